@@ -1,0 +1,38 @@
+//! Stage 6, `Integrate`: leap-frog (velocities half a step behind
+//! positions): `v ← v + F/m·dt`, `x ← x + v·dt`, `θ ← θ + ω·dt`; then the
+//! load accumulators are cleared for the next step and the clock advances.
+use bevy_ecs::prelude::*;
+
+use crate::model::*;
+use crate::schedule::SimSet;
+
+pub struct IntegratePlugin;
+
+impl crate::schedule::StagePlugin for IntegratePlugin {
+    fn build(&self, schedule: &mut Schedule) {
+        schedule.add_systems((leapfrog, advance_clock).chain().in_set(SimSet::Integrate));
+    }
+}
+
+/// Reads `MassProps`, [`Clock`]; writes `Velocity`, `Pose`, `Rotation`,
+/// clears `Load`.
+pub fn leapfrog(
+    clock: Res<Clock>,
+    mut q: Query<(&MassProps, &mut Load, &mut Velocity, &mut Pose, &mut Rotation)>,
+) {
+    let dt = clock.dt;
+    for (m, mut load, mut v, mut pose, mut rot) in &mut q {
+        v.lin += load.force * (m.inv_mass * dt);
+        v.ang += load.torque * m.inv_inertia * dt;
+        pose.pos += v.lin * dt;
+        pose.angle += v.ang * dt;
+        rot.cumulative += v.ang * dt;
+        *load = Load::default();
+    }
+}
+
+/// Writes [`Clock`]: time += dt, step += 1.
+pub fn advance_clock(mut clock: ResMut<Clock>) {
+    clock.time += clock.dt;
+    clock.step += 1;
+}

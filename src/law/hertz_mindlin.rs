@@ -1,0 +1,108 @@
+//! `hertz_mindlin`: PFC's Hertz model. R̂ = 2R1R2/(R1+R2) (ball–wall 2R1),
+//! hn = 2G√(2R̂)/(3(1−ν)), Fn = hn·δ^1.5; tangent shear stiffness
+//! ks = 2(G²·3(1−ν)·R̂)^(1/3)/(2−ν)·Fn^(1/3) (initial Mindlin stiffness, no
+//! partial slip), incremental Coulomb shear; optional dashpots by damping
+//! ratio on the tangent stiffness; optional rolling resistance.
+use super::params::{ParamReader, non_negative, positive};
+use super::rolling::{dashpot, rolling, tangential};
+use super::{ContactInput, ContactLaw, ContactOutput, LawParams};
+use crate::model::ContactHistory;
+
+#[derive(Clone, Debug)]
+pub struct HertzMindlin {
+    pub shear_modulus: f64,
+    pub poisson: f64,
+    pub friction: f64,
+    pub rolling_friction: f64,
+    pub normal_damping: f64,
+    pub shear_damping: f64,
+    /// Reference overlap ratio δ/R̂ for the stiffness estimate (time step).
+    pub reference_overlap: f64,
+}
+
+impl HertzMindlin {
+    pub fn from_params(p: &LawParams) -> Result<Self, String> {
+        let name = "hertz_mindlin";
+        let mut r = ParamReader::new(name, p);
+        let shear_modulus = positive(name, "shear_modulus", r.required("shear_modulus")?)?;
+        let poisson = r.required("poisson")?;
+        if !(poisson > -1.0 && poisson < 0.5) {
+            return Err(format!("law `{name}`: `poisson` must lie in (-1, 0.5), got {poisson}"));
+        }
+        let friction = non_negative(name, "friction", r.optional("friction", 0.0))?;
+        let rolling_friction = non_negative(name, "rolling_friction", r.optional("rolling_friction", 0.0))?;
+        let normal_damping = non_negative(name, "normal_damping", r.optional("normal_damping", 0.0))?;
+        let shear_damping = non_negative(name, "shear_damping", r.optional("shear_damping", 0.0))?;
+        let reference_overlap = positive(name, "reference_overlap", r.optional("reference_overlap", 0.01))?;
+        r.finish(&[])?;
+        Ok(Self {
+            shear_modulus,
+            poisson,
+            friction,
+            rolling_friction,
+            normal_damping,
+            shear_damping,
+            reference_overlap,
+        })
+    }
+
+    /// R̂ = 2R1R2/(R1+R2), 2R1 against a wall.
+    pub fn r_hat(r_a: f64, r_b: f64) -> f64 {
+        2.0 * super::harmonic(r_a, r_b)
+    }
+
+    /// hn = 2G√(2R̂)/(3(1−ν)).
+    pub fn hn(&self, r_hat: f64) -> f64 {
+        2.0 * self.shear_modulus * (2.0 * r_hat).sqrt() / (3.0 * (1.0 - self.poisson))
+    }
+
+    /// Tangent shear stiffness at normal force `fn_`.
+    pub fn ks(&self, r_hat: f64, fn_: f64) -> f64 {
+        let g = self.shear_modulus;
+        let nu = self.poisson;
+        2.0 * (g * g * 3.0 * (1.0 - nu) * r_hat).cbrt() / (2.0 - nu) * fn_.max(0.0).cbrt()
+    }
+}
+
+impl ContactLaw for HertzMindlin {
+    fn name(&self) -> &str {
+        "hertz_mindlin"
+    }
+
+    fn compute(&self, input: &ContactInput, history: &mut ContactHistory) -> ContactOutput {
+        let r_hat = Self::r_hat(input.curvature_a, input.curvature_b);
+        let hn = self.hn(r_hat);
+        let d = input.overlap.max(0.0);
+        let sd = d.sqrt();
+        let elastic = hn * d * sd;
+        let kn = 1.5 * hn * sd;
+        let cn = dashpot(self.normal_damping, input.effective_mass, kn);
+        let fn_total = elastic - cn * input.normal_velocity;
+        let ks = self.ks(r_hat, elastic);
+        let cs = dashpot(self.shear_damping, input.effective_mass, ks);
+        let (ft, sliding) = tangential(input, history, ks, cs, self.friction, elastic);
+        let mr = rolling(input, history, ks, self.rolling_friction, elastic);
+        ContactOutput {
+            normal: fn_total,
+            tangential: ft,
+            rolling: mr,
+            stiffness: kn,
+            sliding,
+        }
+    }
+
+    fn stiffness_estimate(&self, r_a: f64, r_b: f64, _thickness: f64) -> (f64, f64) {
+        let r_hat = Self::r_hat(r_a, r_b);
+        let hn = self.hn(r_hat);
+        let d = self.reference_overlap * r_hat;
+        let fn_ = hn * d.powf(1.5);
+        (1.5 * hn * d.sqrt(), self.ks(r_hat, fn_))
+    }
+
+    fn friction(&self) -> f64 {
+        self.friction
+    }
+    fn set_friction(&mut self, mu: f64) {
+        self.friction = mu;
+    }
+}

@@ -1,0 +1,31 @@
+//! grainbox — a 2D discrete element method framework for granular
+//! mechanics on `bevy_ecs`.
+//!
+//! Particles, walls and contacts are entities; one time step is the stage
+//! graph [`schedule::SimSet`]: `Control → Detect → ContactLaw → Walls →
+//! Damping → Integrate → Measure`. Scenes ([`scene`]) choose shapes, contact
+//! laws and extra systems by registered name ([`registry`]).
+
+pub mod damping;
+pub mod detect;
+pub mod forces;
+pub mod integrate;
+pub mod law;
+pub mod measure;
+pub mod model;
+pub mod output;
+pub mod protocol;
+pub mod registry;
+pub mod scene;
+pub mod schedule;
+pub mod shape;
+pub mod sim;
+pub mod walls;
+
+/// The `Control` stage's plugin lives with the protocols.
+pub mod control {
+    pub use crate::protocol::ControlPlugin;
+}
+
+pub use registry::Registry;
+pub use sim::Simulation;

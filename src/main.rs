@@ -1,0 +1,150 @@
+//! The `grainbox` command line.
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use grainbox::registry::Registry;
+use grainbox::sim::{Simulation, write_summary};
+use indicatif::{ProgressBar, ProgressStyle};
+
+#[derive(Parser)]
+#[command(name = "grainbox", version, about = "2D discrete element method for granular mechanics")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene and write the run directory.
+    Run {
+        scene: PathBuf,
+        /// Output folder (default runs/<scene name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a scene field: path.to.field=value (repeatable).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+        /// Stop after this many steps whatever the protocol says.
+        #[arg(long)]
+        max_steps: Option<u64>,
+        /// Hide the progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate a scene: syntax (line:column), names, physical values.
+    Check {
+        scene: PathBuf,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+    },
+    /// List the registered contact laws, shapes, systems and stages.
+    List,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let registry = Registry::default();
+    match cli.command {
+        Command::List => {
+            println!("contact laws: {}", registry.laws.names().join(", "));
+            println!("shapes:       {}", registry.shapes().join(", "));
+            println!("systems:      {}", registry.systems.names().join(", "));
+            let stages: Vec<_> = grainbox::schedule::SimSet::ALL.iter().map(|s| s.name()).collect();
+            println!("stages:       {}", stages.join(" → "));
+            ExitCode::SUCCESS
+        }
+        Command::Check { scene, sets } => match Simulation::from_file(&scene, &sets, &registry) {
+            Ok(sim) => {
+                let n = sim.world.resource::<grainbox::model::Bodies>().len();
+                let _ = n;
+                println!("{}: ok (time step {:.3e} s)", scene.display(), sim.clock().dt);
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        Command::Run { scene, out, sets, max_steps, quiet } => run(&registry, scene, out, sets, max_steps, quiet),
+    }
+}
+
+fn run(registry: &Registry, scene: PathBuf, out: Option<PathBuf>, sets: Vec<String>, max_steps: Option<u64>, quiet: bool) -> ExitCode {
+    let mut sim = match Simulation::from_file(&scene, &sets, registry) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&sim.scene.name));
+    if let Err(e) = sim.attach_output(&out) {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
+    let show = !quiet && std::io::stderr().is_terminal();
+    let bar = if show { ProgressBar::new_spinner() } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {prefix:>9} {wide_bar} {pos:>4}/{len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut phase = String::new();
+    eprintln!("grainbox: {} particles, dt = {:.3e} s → {}", sim.world.query::<&grainbox::model::Particle>().iter(&sim.world).len(), sim.clock().dt, out.display());
+    let report = sim.run(max_steps, |s| {
+        let obs = s.world.resource::<grainbox::measure::Observables>();
+        let p = s.phase().name().to_string();
+        if p != phase {
+            if !phase.is_empty() && !show {
+                eprintln!("  phase {phase} done at step {}", s.clock().step);
+            }
+            phase = p.clone();
+            bar.set_prefix(p.clone());
+            bar.set_position(0);
+            bar.set_length(1000);
+        }
+        let (pos, msg) = match p.as_str() {
+            "shear" => {
+                let target = match &s.scene.protocol {
+                    grainbox::scene::Protocol::Biaxial(b) => b.target_deviatoric_strain,
+                    _ => 0.2,
+                };
+                (
+                    (1000.0 * obs.deviatoric_strain() / target).clamp(0.0, 1000.0) as u64,
+                    format!("εs {:.3} σ1/σ3 {:.3} r_m {:.1}°", obs.deviatoric_strain(), obs.stress_ratio(), obs.rm_deg),
+                )
+            }
+            _ => (
+                (s.clock().step % 1000),
+                format!("step {} unbalanced {:.1e} σ3 {:.3e} Pa", s.clock().step, obs.unbalanced_ratio, obs.sigma3),
+            ),
+        };
+        bar.set_position(pos);
+        bar.set_message(msg);
+    });
+    bar.finish_and_clear();
+    if let Err(e) = write_summary(&out, &report.summary) {
+        eprintln!("error: {e}");
+    }
+    if sim.scene.output.report {
+        let _ = grainbox_report(&out);
+    }
+    let s = &report.summary;
+    println!("run: {} ({} steps, {:.1} s)", report.stop, report.steps, report.wall_seconds);
+    for k in ["critical_stress_ratio", "peak_stress_ratio", "rm_total_deg", "rotation_ratio_small_big", "final_volumetric_strain", "final_porosity"] {
+        if let Some(v) = s.get(k).and_then(|v| v.as_f64()) {
+            println!("  {k:28} {v:.4}");
+        }
+    }
+    println!("  outputs in {}", out.display());
+    if report.failed {
+        eprintln!("error: {}", report.stop);
+        return ExitCode::from(3);
+    }
+    ExitCode::SUCCESS
+}
+
+fn grainbox_report(_dir: &std::path::Path) -> Result<(), String> {
+    Ok(())
+}

@@ -1,0 +1,52 @@
+//! Contact components: a contact is an entity that lives while two bodies
+//! touch (it is created on touch and removed on separation, never rebuilt in
+//! between, so its history survives).
+use bevy_ecs::prelude::*;
+use glam::DVec2;
+
+use crate::shape::ContactPoint;
+
+/// What the second body of a contact is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Other {
+    Particle(u32),
+    Wall(u32),
+}
+
+/// The two bodies of a contact (`a` is always a particle) and the index of
+/// the interaction law that governs it.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ContactPair {
+    pub a: u32,
+    pub b: Other,
+    pub law: u16,
+}
+
+/// Geometry from the narrow phase, refreshed every step.
+#[derive(Component, Clone, Copy, Debug)]
+pub struct ContactGeometry(pub ContactPoint);
+
+/// History carried by the contact from step to step: the tangential
+/// (shear) spring force along `perp(normal)` and the rolling moment. In 2D
+/// a scalar along the current tangent is the previous shear force rotated
+/// into the current contact frame. `extra` is free for user laws.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactHistory {
+    pub shear: f64,
+    pub rolling: f64,
+    pub extra: [f64; 2],
+}
+
+/// Result of the contact law this step: normal force (≥ 0, acting on `b`
+/// along +normal), tangential force (on `b` along the tangent
+/// `perp(normal)`), rolling moment (on `b`), the normal tangent stiffness
+/// (N/m) and the world force on `b`.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactForce {
+    pub normal: f64,
+    pub tangential: f64,
+    pub rolling: f64,
+    pub stiffness: f64,
+    pub force: DVec2,
+    pub sliding: bool,
+}

@@ -1,0 +1,255 @@
+//! The biaxial test (the seed study): isotropic compression with the right
+//! and top walls servo-controlled to σ3 (left and bottom fixed), friction
+//! set and re-equilibration, strains and rotations zeroed, then shear with
+//! the top wall moving down at a constant axial strain rate while the right
+//! wall holds σ3, until εs = ε1 − ε3 reaches the target.
+//!
+//! Strains are from wall displacements since the start of shear,
+//! compression positive: ε1 = (H0 − H)/H0, ε3 = (W0 − W)/W0. Stresses follow
+//! [`StressSource`] (default: as the apparatus — axial load the mean of top
+//! and bottom walls, lateral load the right wall), over the current lengths.
+use bevy_ecs::prelude::*;
+use glam::DVec2;
+
+use super::{Phase, ProtocolState, set_friction};
+use crate::measure::Observables;
+use crate::model::*;
+use crate::scene::{BiaxialSpec, Protocol, StressSource};
+
+/// Walls by role and the reference state of shear.
+#[derive(Clone, Debug, Default)]
+pub struct BiaxialState {
+    pub walls: Option<[Entity; 4]>,
+    pub h0: f64,
+    pub w0: f64,
+    /// Axial strain rate ε̇1 (1/s) and top wall speed (m/s) during shear.
+    pub axial_rate: f64,
+    pub mean_diameter: f64,
+    pub density: f64,
+    /// (time, εs) at the previous history sample, for the inertial number.
+    pub last: Option<(f64, f64)>,
+    pub peak_ratio: f64,
+}
+
+const LEFT: usize = 0;
+const RIGHT: usize = 1;
+const BOTTOM: usize = 2;
+const TOP: usize = 3;
+
+fn spec(world: &World) -> Option<BiaxialSpec> {
+    match &world.resource::<ProtocolState>().protocol {
+        Protocol::Biaxial(b) => Some(b.clone()),
+        _ => None,
+    }
+}
+
+fn find_walls(world: &mut World) -> Option<[Entity; 4]> {
+    let mut out = [Entity::PLACEHOLDER; 4];
+    let mut found = 0;
+    let mut q = world.query::<(Entity, &Wall)>();
+    for (e, w) in q.iter(world) {
+        let k = match w.name.as_str() {
+            "left" => LEFT,
+            "right" => RIGHT,
+            "bottom" => BOTTOM,
+            "top" => TOP,
+            _ => continue,
+        };
+        out[k] = e;
+        found += 1;
+    }
+    (found == 4).then_some(out)
+}
+
+/// Current width and height of the box (m).
+pub fn box_size(world: &World, walls: &[Entity; 4]) -> (f64, f64) {
+    let c = |k: usize| world.get::<Wall>(walls[k]).map(|w| w.center).unwrap_or(DVec2::ZERO);
+    (c(RIGHT).x - c(LEFT).x, c(TOP).y - c(BOTTOM).y)
+}
+
+fn set_drive(world: &mut World, e: Entity, d: WallDrive) {
+    if let Some(mut drive) = world.get_mut::<WallDrive>(e) {
+        *drive = d;
+    }
+}
+
+/// Exclusive part of the `Control` stage for the biaxial phases.
+pub fn control(world: &mut World) {
+    let Some(b) = spec(world) else { return };
+    let step = world.resource::<Clock>().step;
+    let walls = match world.resource::<ProtocolState>().biaxial.walls {
+        Some(w) => w,
+        None => match find_walls(world) {
+            Some(w) => {
+                world.resource_mut::<ProtocolState>().biaxial.walls = Some(w);
+                w
+            }
+            None => {
+                let mut c = world.resource_mut::<RunControl>();
+                c.stop = Some("protocol: Biaxial needs walls named left, right, bottom, top".into());
+                c.failed = true;
+                return;
+            }
+        },
+    };
+    // Loaded lengths follow the box.
+    let (w, h) = box_size(world, &walls);
+    for (k, len) in [(LEFT, h), (RIGHT, h), (BOTTOM, w), (TOP, w)] {
+        if let Some(mut l) = world.get_mut::<WallLoad>(walls[k]) {
+            l.loaded_length = len;
+        }
+    }
+    let servo = WallDrive::Servo { stress: b.confining_stress, gain: b.servo_gain, max_speed: 0.05 };
+    let st = world.resource::<ProtocolState>();
+    let phase = st.phase;
+    let steps = st.phase_steps(step);
+    let obs = world.resource::<Observables>();
+    let stress = |k: usize| obs.walls.get(k).map(|r| r.normal_stress).unwrap_or(0.0);
+    let err_r = (stress(RIGHT) / b.confining_stress - 1.0).abs();
+    let err_t = (stress(TOP) / b.confining_stress - 1.0).abs();
+    let unb = obs.unbalanced_ratio;
+    let settled = steps > 1000 && err_r < b.stress_tolerance && err_t < b.stress_tolerance && unb < b.equilibrium_ratio;
+    let timeout = steps > b.max_phase_steps;
+    match phase {
+        Phase::Isotropic => {
+            if steps == 0 {
+                set_drive(world, walls[LEFT], WallDrive::Fixed);
+                set_drive(world, walls[BOTTOM], WallDrive::Fixed);
+                set_drive(world, walls[RIGHT], servo.clone());
+                set_drive(world, walls[TOP], servo);
+            } else if settled || timeout {
+                let why = format!(
+                    "σ_right/σ3 − 1 = {:.1e}, σ_top/σ3 − 1 = {:.1e}, unbalanced {unb:.1e}{}",
+                    err_r,
+                    err_t,
+                    if timeout { " (phase step limit)" } else { "" }
+                );
+                let mu = world.resource::<ProtocolState>().friction.clone();
+                set_friction(world, &mu);
+                world.resource_mut::<ProtocolState>().set_phase(Phase::Friction, step, why);
+            }
+        }
+        Phase::Friction => {
+            if settled || timeout {
+                start_shear(world, &b, &walls, step, err_r, err_t, unb);
+            }
+        }
+        Phase::Shear => {
+            let es = world.resource::<Observables>().deviatoric_strain();
+            if es >= b.target_deviatoric_strain {
+                world.resource_mut::<ProtocolState>().set_phase(Phase::Done, step, format!("εs = {es:.4}"));
+                world.resource_mut::<RunControl>().stop = Some("done".into());
+            }
+        }
+        _ => {}
+    }
+}
+
+fn start_shear(world: &mut World, b: &BiaxialSpec, walls: &[Entity; 4], step: u64, er: f64, et: f64, unb: f64) {
+    let (w, h) = box_size(world, walls);
+    // Mean diameter (equivalent disks) and density for the inertial number.
+    let mut q = world.query::<(&ShapeComp, &MassProps, &mut Rotation, &Pose)>();
+    let (mut sum_d, mut sum_rho, mut n) = (0.0, 0.0, 0usize);
+    let thickness = world.resource::<Settings>().thickness;
+    let mut q2 = q;
+    for (s, m, mut rot, pose) in q2.iter_mut(world) {
+        sum_d += 2.0 * s.0.equivalent_radius();
+        sum_rho += m.mass / (s.0.area() * thickness);
+        n += 1;
+        rot.cumulative = 0.0;
+        rot.origin = pose.pos;
+    }
+    q = q2;
+    let _ = q;
+    let d = sum_d / n.max(1) as f64;
+    let rho = sum_rho / n.max(1) as f64;
+    // ε̇s from the target inertial number I = ε̇s·d·√(ρ/p); at the critical
+    // state ε̇3 ≈ −ε̇1, so ε̇1 = ε̇s/2.
+    let axial_rate = match (b.strain_rate, b.inertial_number) {
+        (Some(r), _) => r,
+        (None, Some(i)) => 0.5 * i / (d * (rho / b.confining_stress).sqrt()),
+        (None, None) => 0.01,
+    };
+    for e in walls {
+        if let Some(mut m) = world.get_mut::<WallMotion>(*e) {
+            m.displacement = DVec2::ZERO;
+        }
+    }
+    set_drive(world, walls[TOP], WallDrive::Velocity(DVec2::new(0.0, -axial_rate * h)));
+    let mut st = world.resource_mut::<ProtocolState>();
+    st.biaxial.h0 = h;
+    st.biaxial.w0 = w;
+    st.biaxial.axial_rate = axial_rate;
+    st.biaxial.mean_diameter = d;
+    st.biaxial.density = rho;
+    st.biaxial.last = None;
+    st.set_phase(
+        Phase::Shear,
+        step,
+        format!("re-equilibrated with friction (σ errors {er:.1e}, {et:.1e}, unbalanced {unb:.1e}); ε̇1 = {axial_rate:.3e} 1/s, H0 = {h:.5} m, W0 = {w:.5} m"),
+    );
+}
+
+/// Exclusive `Measure` system: strains, principal stresses, r_m, porosity,
+/// inertial number into [`Observables`].
+pub fn measure(world: &mut World) {
+    let Some(st) = world.get_resource::<ProtocolState>() else { return };
+    let phase = st.phase;
+    let Some(walls) = st.biaxial.walls else {
+        world.resource_mut::<Observables>().phase = phase.name().to_string();
+        return;
+    };
+    let bx = st.biaxial.clone();
+    let source = match &st.protocol {
+        Protocol::Biaxial(b) => b.stress_source,
+        _ => StressSource::Apparatus,
+    };
+    let (w, h) = box_size(world, &walls);
+    let thickness = world.resource::<Settings>().thickness;
+    let mut q = world.query::<(&ShapeComp, &Rotation)>();
+    let (mut area, mut rot, mut n) = (0.0, 0.0, 0usize);
+    for (s, r) in q.iter(world) {
+        area += s.0.area();
+        rot += r.cumulative.abs();
+        n += 1;
+    }
+    let _ = thickness;
+    let time = world.resource::<Clock>().time;
+    let sampled = world.resource::<Clock>().step % world.get_resource::<crate::measure::HistoryWriter>().map(|h| h.every).unwrap_or(100) == 0;
+    let mut obs = world.resource_mut::<Observables>();
+    obs.phase = phase.name().to_string();
+    let sn = |k: usize| obs.walls.get(k).map(|r| r.normal_stress).unwrap_or(0.0);
+    let (axial, lateral) = match source {
+        StressSource::Apparatus => (0.5 * (sn(TOP) + sn(BOTTOM)), sn(RIGHT)),
+        StressSource::MovingWalls => (sn(TOP), sn(RIGHT)),
+        StressSource::AllWalls => (0.5 * (sn(TOP) + sn(BOTTOM)), 0.5 * (sn(LEFT) + sn(RIGHT))),
+    };
+    obs.sigma1 = axial;
+    obs.sigma3 = lateral;
+    obs.porosity = 1.0 - area / (w * h);
+    if phase == Phase::Shear || phase == Phase::Done {
+        obs.axial_strain = (bx.h0 - h) / bx.h0;
+        obs.lateral_strain = (bx.w0 - w) / bx.w0;
+        obs.rm_deg = (rot / n.max(1) as f64).to_degrees();
+        let es = obs.deviatoric_strain();
+        if sampled {
+            if let Some((t0, e0)) = bx.last
+                && time > t0
+            {
+                let rate = (es - e0) / (time - t0);
+                let p = 0.5 * (obs.sigma1 + obs.sigma3);
+                if p > 0.0 {
+                    obs.inertial_number = rate.abs() * bx.mean_diameter * (bx.density / p).sqrt();
+                }
+            }
+            let ratio = obs.stress_ratio();
+            let mut st = world.resource_mut::<ProtocolState>();
+            st.biaxial.last = Some((time, es));
+            st.biaxial.peak_ratio = st.biaxial.peak_ratio.max(ratio);
+        }
+    } else {
+        obs.axial_strain = 0.0;
+        obs.lateral_strain = 0.0;
+        obs.rm_deg = 0.0;
+    }
+}

@@ -1,0 +1,214 @@
+//! Protocols: what a run does, as phases of a state machine run in the
+//! `Control` stage. `Run` runs for a number of steps or a duration; the
+//! biaxial test goes generate → settle → isotropic → friction → shear.
+
+pub mod biaxial;
+pub mod generate;
+pub mod rng;
+pub mod tracks;
+
+use bevy_ecs::prelude::*;
+
+use crate::model::*;
+use crate::scene::{GenerateSpec, Protocol};
+use crate::shape::Shape;
+
+/// A protocol phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// Radius expansion (walls fixed, friction at its generation value).
+    Generate,
+    /// Cycling after expansion until equilibrium.
+    Settle,
+    /// Servo walls to σ1 = σ3 = target.
+    Isotropic,
+    /// Friction set to its value, re-equilibration under the servo.
+    Friction,
+    /// Strain-controlled shear.
+    Shear,
+    /// A plain run.
+    Run,
+    Done,
+}
+
+impl Phase {
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Generate => "generate",
+            Phase::Settle => "settle",
+            Phase::Isotropic => "isotropic",
+            Phase::Friction => "friction",
+            Phase::Shear => "shear",
+            Phase::Run => "run",
+            Phase::Done => "done",
+        }
+    }
+}
+
+/// Radius expansion progress.
+#[derive(Clone, Debug)]
+pub struct Expansion {
+    pub spec: GenerateSpec,
+    /// Full-size shape and density of each particle, by index.
+    pub full: Vec<(Shape, f64)>,
+    pub scale: f64,
+    pub steps_done: u64,
+}
+
+/// State of the protocol.
+#[derive(Resource, Clone, Debug)]
+pub struct ProtocolState {
+    pub protocol: Protocol,
+    pub phase: Phase,
+    pub phase_start: u64,
+    pub expansion: Option<Expansion>,
+    /// Friction of each law as the scene gives it (restored after
+    /// generation).
+    pub friction: Vec<f64>,
+    pub biaxial: biaxial::BiaxialState,
+    /// Messages of phase changes (step, text), for the log and the summary.
+    pub log: Vec<(u64, String)>,
+}
+
+impl ProtocolState {
+    pub fn new(protocol: Protocol, expansion: Option<Expansion>, friction: Vec<f64>) -> Self {
+        let phase = if expansion.is_some() {
+            Phase::Generate
+        } else {
+            match protocol {
+                Protocol::Run { .. } => Phase::Run,
+                Protocol::Biaxial(_) => Phase::Isotropic,
+            }
+        };
+        Self {
+            protocol,
+            phase,
+            phase_start: 0,
+            expansion,
+            friction,
+            biaxial: Default::default(),
+            log: Vec::new(),
+        }
+    }
+
+    pub fn set_phase(&mut self, phase: Phase, step: u64, why: String) {
+        self.log.push((step, format!("{} → {}: {why}", self.phase.name(), phase.name())));
+        self.phase = phase;
+        self.phase_start = step;
+    }
+
+    pub fn phase_steps(&self, step: u64) -> u64 {
+        step - self.phase_start
+    }
+}
+
+/// Set every law's friction (generation runs frictionless).
+pub fn set_friction(world: &mut World, values: &[f64]) {
+    let mut inter = world.resource_mut::<Interactions>();
+    for (law, &mu) in inter.laws.iter_mut().zip(values) {
+        law.set_friction(mu);
+    }
+}
+
+/// Apply the expansion scale to every particle's shape and mass.
+pub fn apply_scale(world: &mut World, full: &[(Shape, f64)], scale: f64) {
+    let thickness = world.resource::<Settings>().thickness;
+    let mut q = world.query::<(&Particle, &mut ShapeComp, &mut MassProps)>();
+    for (p, mut s, mut m) in q.iter_mut(world) {
+        let (shape, density) = &full[p.index as usize];
+        s.0 = shape.scaled(scale);
+        *m = MassProps::of(&s.0, *density, thickness);
+    }
+}
+
+/// Exclusive `Control` system: advances the protocol's state machine.
+pub fn protocol_control(world: &mut World) {
+    let Some(state) = world.get_resource::<ProtocolState>() else {
+        return;
+    };
+    let phase = state.phase;
+    match phase {
+        Phase::Generate => generate_step(world),
+        Phase::Settle => {
+            let st = world.resource::<ProtocolState>();
+            let (ratio, limit) = match &st.expansion {
+                Some(e) => (e.spec.equilibrium_ratio, 200_000),
+                None => (1e-3, 200_000),
+            };
+            let step = world.resource::<Clock>().step;
+            let steps = st.phase_steps(step);
+            let unb = world.resource::<crate::measure::Observables>().unbalanced_ratio;
+            if (steps > 200 && unb < ratio) || steps > limit {
+                let next = match st.protocol {
+                    Protocol::Run { .. } => Phase::Run,
+                    Protocol::Biaxial(_) => Phase::Isotropic,
+                };
+                let why = format!("unbalanced-force ratio {unb:.2e} after {steps} steps");
+                world.resource_mut::<ProtocolState>().set_phase(next, step, why);
+            }
+        }
+        Phase::Run => {
+            let (clock, st) = (*world.resource::<Clock>(), world.resource::<ProtocolState>());
+            if let Protocol::Run { steps, duration } = st.protocol {
+                let n = st.phase_steps(clock.step);
+                let t = n as f64 * clock.dt;
+                if steps.is_some_and(|s| n >= s) || duration.is_some_and(|d| t >= d - 0.5 * clock.dt) {
+                    world.resource_mut::<ProtocolState>().set_phase(Phase::Done, clock.step, "run length reached".into());
+                    world.resource_mut::<RunControl>().stop = Some("done".into());
+                }
+            }
+        }
+        Phase::Isotropic | Phase::Friction | Phase::Shear => biaxial::control(world),
+        Phase::Done => {
+            world.resource_mut::<RunControl>().stop.get_or_insert_with(|| "done".into());
+        }
+    }
+}
+
+fn generate_step(world: &mut World) {
+    let step = world.resource::<Clock>().step;
+    let mut st = world.resource::<ProtocolState>().clone();
+    let Some(exp) = st.expansion.as_mut() else {
+        return;
+    };
+    if exp.steps_done == 0 {
+        let gen_mu = match &st.protocol {
+            Protocol::Biaxial(b) => b.generation_friction,
+            _ => 0.0,
+        };
+        let n = st.friction.len();
+        set_friction(world, &vec![gen_mu; n]);
+        apply_scale(world, &exp.full, exp.scale);
+    }
+    exp.steps_done += 1;
+    let s0 = exp.spec.initial_scale;
+    let total = exp.spec.expand_steps.max(1);
+    // Grow every 10 steps (each growth rebuilds the Verlet list).
+    if exp.steps_done % 10 == 0 || exp.steps_done >= total {
+        let f = (exp.steps_done as f64 / total as f64).min(1.0);
+        exp.scale = s0 + (1.0 - s0) * f;
+        apply_scale(world, &exp.full, exp.scale);
+    }
+    let finished = exp.steps_done >= total;
+    if finished {
+        st.set_phase(Phase::Settle, step, "particles at full size".into());
+    }
+    world.insert_resource(st);
+}
+
+/// Adds the protocol to `Control` and its measurements to `Measure`.
+pub struct ControlPlugin;
+
+impl crate::schedule::StagePlugin for ControlPlugin {
+    fn build(&self, schedule: &mut Schedule) {
+        use crate::schedule::SimSet;
+        schedule.add_systems(protocol_control.in_set(SimSet::Control));
+        schedule.add_systems(
+            (biaxial::measure, tracks::record_tracks)
+                .chain()
+                .in_set(SimSet::Measure)
+                .after(crate::measure::observables::measure_walls)
+                .before(crate::measure::guards::check_state),
+        );
+    }
+}

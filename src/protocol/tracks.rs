@@ -1,0 +1,111 @@
+//! `tracks.csv`: every particle at each `track_interval` of εs during shear
+//! (frame 0 at the start of shear): `frame,deviatoric_strain,id,size_class,
+//! x,y,radius,rotation,sides,angle` (rotation cumulative since the start of
+//! shear; `sides` 0 for disks; radius = bounding radius).
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use bevy_ecs::prelude::*;
+
+use super::{Phase, ProtocolState};
+use crate::measure::Observables;
+use crate::model::*;
+use crate::scene::Protocol;
+use crate::shape::Shape;
+
+/// One particle in one frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackRow {
+    pub frame: u32,
+    pub deviatoric_strain: f64,
+    pub id: u32,
+    pub size_class: u8,
+    pub x: f64,
+    pub y: f64,
+    pub radius: f64,
+    pub rotation: f64,
+    pub sides: u32,
+    pub angle: f64,
+}
+
+#[derive(Resource, Default)]
+pub struct TracksWriter {
+    pub enabled: bool,
+    file: Option<BufWriter<File>>,
+    pub rows: Vec<TrackRow>,
+    pub next_frame: u32,
+    pub error: Option<String>,
+}
+
+pub const HEADER: &str = "frame,deviatoric_strain,id,size_class,x,y,radius,rotation,sides,angle";
+
+impl TracksWriter {
+    pub fn new(enabled: bool) -> Self {
+        Self { enabled, ..Default::default() }
+    }
+    pub fn open(&mut self, path: &Path) -> Result<(), String> {
+        let mut f = BufWriter::new(File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?);
+        writeln!(f, "{HEADER}").and_then(|_| f.flush()).map_err(|e| e.to_string())?;
+        self.file = Some(f);
+        Ok(())
+    }
+}
+
+/// Reads [`ProtocolState`], [`Observables`], particle components; appends
+/// frames to [`TracksWriter`].
+pub fn record_tracks(
+    state: Option<Res<ProtocolState>>,
+    obs: Res<Observables>,
+    mut w: ResMut<TracksWriter>,
+    q: Query<(&Particle, &SizeClass, &Pose, &ShapeComp, &Rotation)>,
+) {
+    let Some(state) = state else { return };
+    if !w.enabled || !matches!(state.phase, Phase::Shear | Phase::Done) {
+        return;
+    }
+    let Protocol::Biaxial(b) = &state.protocol else { return };
+    let es = obs.deviatoric_strain();
+    let due = w.next_frame as f64 * b.track_interval;
+    let last = state.phase == Phase::Done;
+    if es + 1e-12 < due && !last {
+        return;
+    }
+    if last && w.next_frame > 0 && w.rows.last().is_some_and(|r| r.deviatoric_strain >= es) {
+        return;
+    }
+    let frame = w.next_frame;
+    let mut rows: Vec<TrackRow> = q
+        .iter()
+        .map(|(p, c, pose, s, r)| TrackRow {
+            frame,
+            deviatoric_strain: es,
+            id: p.index,
+            size_class: c.0,
+            x: pose.pos.x,
+            y: pose.pos.y,
+            radius: s.0.bounding_radius(),
+            rotation: r.cumulative,
+            sides: match &s.0 {
+                Shape::Disk { .. } => 0,
+                Shape::Polygon(p) => p.vertices.len() as u32,
+            },
+            angle: pose.angle,
+        })
+        .collect();
+    rows.sort_by_key(|r| r.id);
+    if let Some(f) = w.file.as_mut() {
+        let mut text = String::with_capacity(rows.len() * 96);
+        for r in &rows {
+            text.push_str(&format!(
+                "{},{:e},{},{},{:e},{:e},{:e},{:e},{},{:e}\n",
+                r.frame, r.deviatoric_strain, r.id, r.size_class, r.x, r.y, r.radius, r.rotation, r.sides, r.angle
+            ));
+        }
+        if let Err(e) = f.write_all(text.as_bytes()).and_then(|_| f.flush()) {
+            w.error = Some(format!("tracks.csv: {e}"));
+        }
+    }
+    w.rows.extend(rows);
+    w.next_frame += 1;
+}

@@ -1,0 +1,1394 @@
+//! Convex polygons and their narrow phases (polygon–polygon, polygon–wall,
+//! polygon–disk), one contact point per pair.
+//!
+//! # Choice of contact model
+//!
+//! This follows option 1 of `PHYSICS.md` ("Polygon (hexagon) contact"), the
+//! PFC rigid-block approach:
+//!
+//! * **Normal and depth by the separating axis test (SAT).** For two convex
+//!   polygons the minimum translation that separates them is along a face
+//!   normal of one of them, so we evaluate the penetration depth along every
+//!   outward face normal of `a` and of `b` and keep the shallowest. The depth
+//!   along a face normal is found with a rotating-calipers walk over the
+//!   other polygon's vertices (the supporting vertex only advances while the
+//!   face normal turns counter-clockwise), so a pair costs O(n + m), not
+//!   O(n·m); this matters because 64-gons are used as disk stand-ins.
+//! * **Contact point at the centroid of the overlap polygon**, obtained by
+//!   Sutherland–Hodgman clipping of one polygon by the other. Clipping starts
+//!   with the reference face (the SAT face), which cuts the subject down to
+//!   the thin overlap sliver at once, so the remaining clips are cheap. The
+//!   centroid is computed about a local origin (a vertex of the sliver) to
+//!   avoid cancellation for thin slivers. The point does not depend on
+//!   which axis the SAT picked, and it slides continuously along a face as
+//!   the bodies roll, which is how rotational resistance of faceted grains
+//!   emerges. (Area-based energy-conserving laws would use the chord midpoint
+//!   instead; that is not done here.)
+//! * **Hysteresis against normal flipping at corner–corner contacts.** At a
+//!   corner–corner contact two (or more) axes have almost the same depth and a
+//!   plain SAT would flip the normal between them under round-off-sized
+//!   perturbations (for hexagons a 60° jump). The caller passes the normal of
+//!   the same contact at the previous step (`prev`, world frame, from `a` to
+//!   `b`). The candidate axis closest in direction to `prev` (cosine at least
+//!   [`PREV_NORMAL_MIN_COS`]) is kept as long as its depth does not exceed the
+//!   shallowest depth by more than the relative margin [`CONTACT_HYSTERESIS`]
+//!   (1 %, plus an absolute floor of 1e-9 × the sum of bounding radii for
+//!   just-touching contacts). 1 % is far above the relative depth noise
+//!   caused by round-off or by a step's worth of jitter, yet small enough
+//!   that keeping the "wrong" axis overestimates the depth by at most 1 %
+//!   (≤ 1.5 % force with a Hertzian law) before the normal switches; the
+//!   switch then happens once, cleanly, instead of chattering. Without `prev`
+//!   the shallowest axis wins and ties go to the faces of `a`.
+//! * **Curvature convention.** A polygon reports its circumradius
+//!   ([`ConvexPolygon::bounding_radius`]) as radius of curvature — PFC's
+//!   default for non-circular bodies, which gives Hertz-type laws a finite,
+//!   size-consistent stiffness; a disk reports its radius; a wall reports
+//!   `f64::INFINITY`.
+//!
+//! All narrow-phase functions are allocation-free: they use fixed stack
+//! buffers sized for [`MAX_VERTICES`] (64) vertices per polygon. The
+//! constructors enforce that limit; a polygon built by hand with more
+//! vertices makes the narrow phase panic.
+//!
+//! Frames: `angle` is the body rotation (counter-clockwise, radians); a body
+//! vertex `v` is at `pos + R(angle) v` in the world.
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+use super::ContactPoint;
+
+/// Largest number of vertices a [`ConvexPolygon`] may have (the narrow phase
+/// uses fixed buffers of this size).
+pub const MAX_VERTICES: usize = 64;
+
+/// Relative depth margin by which another SAT axis must be shallower than
+/// the previous contact's axis before the normal switches.
+pub const CONTACT_HYSTERESIS: f64 = 1e-2;
+
+/// The previous normal is matched to the candidate axis closest to it only if
+/// their cosine is at least this (cos 20°); otherwise `prev` is ignored.
+pub const PREV_NORMAL_MIN_COS: f64 = 0.939_692_620_785_908_4;
+
+/// Absolute hysteresis floor, relative to the sum of the bounding radii.
+const HYSTERESIS_ABS: f64 = 1e-9;
+
+/// A convex polygon in its body frame: vertices counter-clockwise, centroid at the origin.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConvexPolygon {
+    pub vertices: Vec<DVec2>,
+}
+
+impl ConvexPolygon {
+    /// Regular polygon with `sides` sides and inscribed radius (apothem)
+    /// `inscribed_radius`, with face 0 flat at the bottom (outward normal
+    /// along −y) at angle 0. For a hexagon: side 2r/√3, circumradius
+    /// r/cos 30°, area 2√3 r², corners pointing along ±x.
+    pub fn regular(sides: usize, inscribed_radius: f64) -> Result<Self, String> {
+        if sides < 3 {
+            return Err(format!(
+                "a regular polygon needs at least 3 sides, got {sides}"
+            ));
+        }
+        if sides > MAX_VERTICES {
+            return Err(format!(
+                "a polygon may have at most {MAX_VERTICES} sides, got {sides}"
+            ));
+        }
+        if !(inscribed_radius.is_finite() && inscribed_radius > 0.0) {
+            return Err(format!(
+                "the inscribed radius of a regular polygon must be positive and finite, got {inscribed_radius}"
+            ));
+        }
+        let n = sides as f64;
+        let half = std::f64::consts::PI / n;
+        let circum = inscribed_radius / half.cos();
+        let start = -std::f64::consts::FRAC_PI_2 - half;
+        let vertices = (0..sides)
+            .map(|i| DVec2::from_angle(start + 2.0 * half * i as f64) * circum)
+            .collect();
+        Ok(Self { vertices })
+    }
+
+    /// Polygon from vertices in any frame, counter-clockwise. Duplicate and
+    /// collinear vertices are dropped; the result is recentred so that its
+    /// centroid is at the origin (the caller places the body at the old
+    /// centroid if it cares). Errors: fewer than 3 vertices, more than
+    /// [`MAX_VERTICES`], non-finite coordinates, zero area, non-convex or
+    /// self-intersecting outline, clockwise order.
+    pub fn from_vertices(vertices: Vec<DVec2>) -> Result<Self, String> {
+        if vertices.len() < 3 {
+            return Err(format!(
+                "a polygon needs at least 3 vertices, got {}",
+                vertices.len()
+            ));
+        }
+        if vertices.len() > MAX_VERTICES {
+            return Err(format!(
+                "a polygon may have at most {MAX_VERTICES} vertices, got {}",
+                vertices.len()
+            ));
+        }
+        if vertices.iter().any(|v| !v.is_finite()) {
+            return Err("polygon vertices must be finite".to_string());
+        }
+        let scale = vertices
+            .iter()
+            .map(|v| (*v - vertices[0]).length())
+            .fold(0.0, f64::max);
+        if scale == 0.0 {
+            return Err("degenerate polygon: all vertices coincide (zero area)".to_string());
+        }
+        let tol = 1e-12 * scale;
+        // Drop (near-)duplicates, then collinear vertices, until stable.
+        let mut v: Vec<DVec2> = Vec::with_capacity(vertices.len());
+        for p in &vertices {
+            if v.last().is_none_or(|q| (*p - *q).length() > tol) {
+                v.push(*p);
+            }
+        }
+        while v.len() > 1 && (v[0] - v[v.len() - 1]).length() <= tol {
+            v.pop();
+        }
+        loop {
+            let n = v.len();
+            if n < 3 {
+                break;
+            }
+            let drop = (0..n).find(|&i| {
+                let (p, q, r) = (v[(i + n - 1) % n], v[i], v[(i + 1) % n]);
+                let (e1, e2) = (q - p, r - q);
+                e1.perp_dot(e2).abs() <= 1e-12 * e1.length() * e2.length() && e1.dot(e2) > 0.0
+            });
+            match drop {
+                Some(i) => {
+                    v.remove(i);
+                }
+                None => break,
+            }
+        }
+        let n = v.len();
+        if n < 3 {
+            return Err(
+                "degenerate polygon: vertices are collinear or coincide (zero area)".to_string(),
+            );
+        }
+        // Signed area and convexity: all turns of one sign, winding once.
+        let area2: f64 = (0..n).map(|i| v[i].perp_dot(v[(i + 1) % n])).sum();
+        if area2.abs() <= 1e-12 * scale * scale {
+            return Err("degenerate polygon: zero area".to_string());
+        }
+        let (mut pos, mut neg, mut turning) = (0usize, 0usize, 0.0f64);
+        for i in 0..n {
+            let e1 = v[(i + 1) % n] - v[i];
+            let e2 = v[(i + 2) % n] - v[(i + 1) % n];
+            let c = e1.perp_dot(e2);
+            if c > 0.0 {
+                pos += 1;
+            } else if c < 0.0 {
+                neg += 1;
+            }
+            turning += c.atan2(e1.dot(e2));
+        }
+        let winds_once = (turning.abs() - std::f64::consts::TAU).abs() < 1e-6;
+        if (pos > 0 && neg > 0) || !winds_once {
+            return Err(
+                "polygon is not convex (or its outline self-intersects); give the vertices of a convex polygon in counter-clockwise order"
+                    .to_string(),
+            );
+        }
+        if area2 < 0.0 {
+            return Err(
+                "polygon vertices are in clockwise order; give them counter-clockwise (reverse the list)"
+                    .to_string(),
+            );
+        }
+        let mut poly = Self { vertices: v };
+        let c = poly.centroid();
+        for p in &mut poly.vertices {
+            *p -= c;
+        }
+        Ok(poly)
+    }
+
+    /// Number of vertices (= number of faces).
+    pub fn len(&self) -> usize {
+        self.vertices.len()
+    }
+
+    /// True if the polygon has no vertices (never for a constructed polygon).
+    pub fn is_empty(&self) -> bool {
+        self.vertices.is_empty()
+    }
+
+    /// Area centroid in the body frame (the origin for a well-formed polygon).
+    pub fn centroid(&self) -> DVec2 {
+        polygon_centroid(&self.vertices)
+    }
+
+    /// Area (m²).
+    pub fn area(&self) -> f64 {
+        let n = self.vertices.len();
+        (0..n)
+            .map(|i| self.vertices[i].perp_dot(self.vertices[(i + 1) % n]))
+            .sum::<f64>()
+            * 0.5
+    }
+
+    /// Polar second moment of area about the centroid (the origin) divided by
+    /// the area (m²); polar inertia = mass × this.
+    pub fn inertia_per_mass(&self) -> f64 {
+        let n = self.vertices.len();
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..n {
+            let (a, b) = (self.vertices[i], self.vertices[(i + 1) % n]);
+            let c = a.perp_dot(b);
+            num += c * (a.dot(a) + a.dot(b) + b.dot(b));
+            den += c;
+        }
+        num / (6.0 * den)
+    }
+
+    /// Circumradius about the centroid: the radius of the smallest centred
+    /// circle enclosing the polygon. Also the radius of curvature the narrow
+    /// phase reports for a polygon.
+    pub fn bounding_radius(&self) -> f64 {
+        self.vertices
+            .iter()
+            .map(|v| v.length_squared())
+            .fold(0.0, f64::max)
+            .sqrt()
+    }
+
+    /// Inscribed radius about the centroid: the smallest distance from the
+    /// centroid to a face line.
+    pub fn inscribed_radius(&self) -> f64 {
+        let n = self.vertices.len();
+        (0..n)
+            .map(|i| self.face_normal(i).dot(self.vertices[i]))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Copy with every length scaled by `f`.
+    pub fn scaled(&self, f: f64) -> Self {
+        Self {
+            vertices: self.vertices.iter().map(|v| *v * f).collect(),
+        }
+    }
+
+    /// Outward unit normal of face `i` (from vertex `i` to vertex `i + 1`),
+    /// body frame.
+    pub fn face_normal(&self, i: usize) -> DVec2 {
+        let n = self.vertices.len();
+        edge_normal(self.vertices[i], self.vertices[(i + 1) % n])
+    }
+
+    /// Outward unit face normals in the body frame, face `i` from vertex `i`
+    /// to vertex `i + 1`.
+    pub fn face_normals(&self) -> impl Iterator<Item = DVec2> + '_ {
+        (0..self.vertices.len()).map(|i| self.face_normal(i))
+    }
+
+    /// World-frame vertices of the body at `pos` rotated by `angle`, without
+    /// allocating.
+    pub fn world_vertices_iter(&self, pos: DVec2, angle: f64) -> impl Iterator<Item = DVec2> + '_ {
+        let rot = DVec2::from_angle(angle);
+        self.vertices.iter().map(move |v| pos + rot.rotate(*v))
+    }
+
+    /// World-frame vertices into `out` (cleared first; reuse it to avoid
+    /// allocations).
+    pub fn world_vertices(&self, pos: DVec2, angle: f64, out: &mut Vec<DVec2>) {
+        out.clear();
+        out.extend(self.world_vertices_iter(pos, angle));
+    }
+
+    fn check_size(&self) {
+        assert!(
+            self.vertices.len() >= 3 && self.vertices.len() <= MAX_VERTICES,
+            "ConvexPolygon narrow phase supports 3..={MAX_VERTICES} vertices, got {}",
+            self.vertices.len()
+        );
+    }
+}
+
+/// Outward unit normal of the edge a→b of a counter-clockwise polygon.
+#[inline]
+fn edge_normal(a: DVec2, b: DVec2) -> DVec2 {
+    let e = b - a;
+    DVec2::new(e.y, -e.x) / e.length()
+}
+
+/// Inverse of a rotation given as (cos, sin).
+#[inline]
+fn inv(rot: DVec2) -> DVec2 {
+    DVec2::new(rot.x, -rot.y)
+}
+
+/// Area centroid of a polygon, computed about its first vertex (robust for
+/// thin slivers). Falls back to the vertex average when the area is zero or
+/// the result leaves the bounding box (round-off on a degenerate sliver).
+fn polygon_centroid(p: &[DVec2]) -> DVec2 {
+    let n = p.len();
+    if n == 0 {
+        return DVec2::ZERO;
+    }
+    let o = p[0];
+    let (mut a2, mut c) = (0.0, DVec2::ZERO);
+    let (mut lo, mut hi) = (o, o);
+    let mut sum = DVec2::ZERO;
+    for i in 0..n {
+        let (u, w) = (p[i] - o, p[(i + 1) % n] - o);
+        let cr = u.perp_dot(w);
+        a2 += cr;
+        c += (u + w) * cr;
+        lo = lo.min(p[i]);
+        hi = hi.max(p[i]);
+        sum += p[i];
+    }
+    let avg = sum / n as f64;
+    if a2 > 0.0 {
+        let g = o + c / (3.0 * a2);
+        let slack = 1e-9 * (hi - lo).max_element();
+        if g.is_finite()
+            && g.cmpge(lo - DVec2::splat(slack)).all()
+            && g.cmple(hi + DVec2::splat(slack)).all()
+        {
+            return g;
+        }
+    }
+    avg
+}
+
+/// Fixed-capacity vertex buffer for clipping. The intersection of two convex
+/// polygons with n and m vertices has at most n + m vertices, and each
+/// Sutherland–Hodgman step adds at most one vertex, so a capacity of
+/// 2·N + 2 suffices for polygons of up to N vertices.
+struct ClipBuf<const C: usize> {
+    v: [DVec2; C],
+    len: usize,
+}
+
+impl<const C: usize> ClipBuf<C> {
+    fn new() -> Self {
+        Self {
+            v: [DVec2::ZERO; C],
+            len: 0,
+        }
+    }
+    #[inline]
+    fn push(&mut self, p: DVec2) {
+        // Capacity cannot be exceeded for valid inputs (see above).
+        if self.len < C {
+            self.v[self.len] = p;
+            self.len += 1;
+        }
+    }
+    fn as_slice(&self) -> &[DVec2] {
+        &self.v[..self.len]
+    }
+}
+
+/// Sutherland–Hodgman step: keep the part of `input` with `nrm·x ≤ d`.
+fn clip_half_plane<const C: usize>(input: &ClipBuf<C>, nrm: DVec2, d: f64, out: &mut ClipBuf<C>) {
+    out.len = 0;
+    let k = input.len;
+    if k == 0 {
+        return;
+    }
+    let mut prev = input.v[k - 1];
+    let mut dp = nrm.dot(prev) - d;
+    for i in 0..k {
+        let cur = input.v[i];
+        let dc = nrm.dot(cur) - d;
+        if dc <= 0.0 {
+            if dp > 0.0 {
+                out.push(prev + (cur - prev) * (dp / (dp - dc)));
+            }
+            out.push(cur);
+        } else if dp <= 0.0 {
+            out.push(prev + (cur - prev) * (dp / (dp - dc)));
+        }
+        prev = cur;
+        dp = dc;
+    }
+}
+
+/// Intersection of convex `subject` with convex `clipper` (both CCW, same
+/// frame; `clip_normals[i]` the outward normal of clipper face i), starting
+/// with clipper face `start`. Returns the buffer holding the result.
+fn clip_convex<'a, const C: usize>(
+    subject: &[DVec2],
+    clipper: &[DVec2],
+    clip_normals: &[DVec2],
+    start: usize,
+    b1: &'a mut ClipBuf<C>,
+    b2: &'a mut ClipBuf<C>,
+) -> &'a ClipBuf<C> {
+    b1.len = 0;
+    for p in subject {
+        b1.push(*p);
+    }
+    let n = clipper.len();
+    let (mut src, mut dst) = (b1, b2);
+    // Bounding circle of the region after the first (reference-face) clip;
+    // the region only shrinks, so it stays valid and lets faces far from the
+    // sliver be skipped with one dot product.
+    let (mut centre, mut rho) = (DVec2::ZERO, f64::INFINITY);
+    for s in 0..n {
+        let i = (start + s) % n;
+        let nrm = clip_normals[i];
+        let d = nrm.dot(clipper[i]);
+        if nrm.dot(centre) + rho <= d || src.as_slice().iter().all(|p| nrm.dot(*p) <= d) {
+            continue;
+        }
+        clip_half_plane(src, nrm, d, dst);
+        std::mem::swap(&mut src, &mut dst);
+        if src.len == 0 {
+            break;
+        }
+        if s == 0 {
+            let k = src.len as f64;
+            centre = src.as_slice().iter().copied().sum::<DVec2>() / k;
+            rho = src
+                .as_slice()
+                .iter()
+                .map(|p| p.distance_squared(centre))
+                .fold(0.0, f64::max)
+                .sqrt()
+                * (1.0 + 1e-12);
+        }
+    }
+    src
+}
+
+/// Penetration depth of `other` into `reference` along every outward face
+/// normal of `reference`: `depth[i] = max_ref(n_i·x) − min_other(n_i·x)`.
+/// Rotating-calipers walk, O(n + m). Returns false as soon as some depth is
+/// negative (a separating axis).
+fn face_depths(reference: &[DVec2], normals: &[DVec2], other: &[DVec2], depth: &mut [f64]) -> bool {
+    let m = other.len();
+    let n0 = normals[0];
+    let mut j = 0;
+    let mut fj = n0.dot(other[0]);
+    for (k, w) in other.iter().enumerate().skip(1) {
+        let f = n0.dot(*w);
+        if f < fj {
+            fj = f;
+            j = k;
+        }
+    }
+    for i in 0..reference.len() {
+        let nrm = normals[i];
+        fj = nrm.dot(other[j]);
+        for _ in 0..m {
+            let jn = if j + 1 == m { 0 } else { j + 1 };
+            let f = nrm.dot(other[jn]);
+            if f < fj {
+                j = jn;
+                fj = f;
+            } else {
+                break;
+            }
+        }
+        let d = nrm.dot(reference[i]) - fj;
+        if d < 0.0 {
+            return false;
+        }
+        depth[i] = d;
+    }
+    true
+}
+
+/// Polygon–polygon contact, one point per pair.
+///
+/// `a` at `pa` rotated by `angle_a`, `b` at `pb` rotated by `angle_b`.
+/// Returns `None` when the polygons are separated (or only touch). The
+/// normal is a unit vector from `a` to `b` (a face normal of `a` or the
+/// negated face normal of `b`, whichever SAT axis is shallowest, subject to
+/// the hysteresis on `prev`); `overlap` is the penetration depth along it;
+/// `point` is the centroid of the overlap polygon; curvatures are the
+/// circumradii. `prev` is the normal this contact had at the previous step
+/// (world frame, from `a` to `b`; negate it if you swap `a` and `b`).
+#[allow(clippy::too_many_arguments)]
+pub fn polygon_polygon(
+    pa: DVec2,
+    angle_a: f64,
+    a: &ConvexPolygon,
+    pb: DVec2,
+    angle_b: f64,
+    b: &ConvexPolygon,
+    prev: Option<DVec2>,
+) -> Option<ContactPoint> {
+    a.check_size();
+    b.check_size();
+    // Buffer sizes by polygon size, so that hexagons do not pay for
+    // initialising 64-gon buffers.
+    match a.vertices.len().max(b.vertices.len()) {
+        0..=8 => polygon_polygon_n::<8, 18>(pa, angle_a, a, pb, angle_b, b, prev),
+        9..=16 => polygon_polygon_n::<16, 34>(pa, angle_a, a, pb, angle_b, b, prev),
+        _ => polygon_polygon_n::<MAX_VERTICES, { 2 * MAX_VERTICES + 2 }>(
+            pa, angle_a, a, pb, angle_b, b, prev,
+        ),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn polygon_polygon_n<const N: usize, const C: usize>(
+    pa: DVec2,
+    angle_a: f64,
+    a: &ConvexPolygon,
+    pb: DVec2,
+    angle_b: f64,
+    b: &ConvexPolygon,
+    prev: Option<DVec2>,
+) -> Option<ContactPoint> {
+    let (ra, rb) = (a.bounding_radius(), b.bounding_radius());
+    let d = pb - pa;
+    if d.length_squared() >= (ra + rb) * (ra + rb) {
+        return None;
+    }
+    let (n, m) = (a.vertices.len(), b.vertices.len());
+    let av = &a.vertices[..];
+    // Work in a's body frame.
+    let rot_a = DVec2::from_angle(angle_a);
+    let rot_a_inv = inv(rot_a);
+    let rel = DVec2::from_angle(angle_b - angle_a);
+    let off = rot_a_inv.rotate(d);
+    let mut wb = [DVec2::ZERO; N];
+    for (w, v) in wb.iter_mut().zip(&b.vertices) {
+        *w = off + rel.rotate(*v);
+    }
+    let wb = &wb[..m];
+    let mut na = [DVec2::ZERO; N];
+    for (i, x) in na.iter_mut().enumerate().take(n) {
+        *x = edge_normal(av[i], av[(i + 1) % n]);
+    }
+    let na = &na[..n];
+    let mut nb = [DVec2::ZERO; N];
+    for (k, x) in nb.iter_mut().enumerate().take(m) {
+        *x = edge_normal(wb[k], wb[(k + 1) % m]);
+    }
+    let nb = &nb[..m];
+
+    let mut da = [0.0; N];
+    let mut db = [0.0; N];
+    if !face_depths(av, na, wb, &mut da) || !face_depths(wb, nb, av, &mut db) {
+        return None;
+    }
+    // Candidate c < n: face c of a (normal na[c]); c ≥ n: face c − n of b
+    // (normal −nb[c − n], so that it points from a to b).
+    let depth_of = |c: usize| if c < n { da[c] } else { db[c - n] };
+    let normal_of = |c: usize| if c < n { na[c] } else { -nb[c - n] };
+    let (da, db) = (&da[..n], &db[..m]);
+    let (mut best, mut dmin) = (0, da[0]);
+    for (c, &d) in da.iter().enumerate().chain(db.iter().enumerate().map(|(k, d)| (n + k, d))) {
+        if d < dmin {
+            best = c;
+            dmin = d;
+        }
+    }
+    if dmin <= 0.0 {
+        return None;
+    }
+    if let Some(prev) = prev {
+        let pl = rot_a_inv.rotate(prev);
+        let mut kept = 0;
+        let mut kept_dot = f64::NEG_INFINITY;
+        for (c, dt) in na
+            .iter()
+            .map(|x| x.dot(pl))
+            .enumerate()
+            .chain(nb.iter().map(|x| -x.dot(pl)).enumerate().map(|(k, d)| (n + k, d)))
+        {
+            if dt > kept_dot {
+                kept_dot = dt;
+                kept = c;
+            }
+        }
+        let len = prev.length();
+        if len > 0.0
+            && kept_dot >= PREV_NORMAL_MIN_COS * len
+            && depth_of(kept) <= dmin * (1.0 + CONTACT_HYSTERESIS) + HYSTERESIS_ABS * (ra + rb)
+        {
+            best = kept;
+        }
+    }
+    let nrm = normal_of(best);
+    let depth = depth_of(best);
+
+    // Overlap polygon: clip the non-reference polygon by the reference one,
+    // starting with the reference face.
+    let mut b1 = ClipBuf::<C>::new();
+    let mut b2 = ClipBuf::<C>::new();
+    let region = if best < n {
+        clip_convex(wb, av, na, best, &mut b1, &mut b2)
+    } else {
+        clip_convex(av, wb, nb, best - n, &mut b1, &mut b2)
+    };
+    let pt = if region.len > 0 {
+        polygon_centroid(region.as_slice())
+    } else {
+        // Round-off on a vanishing overlap: midpoint of the deepest points.
+        let sa = av
+            .iter()
+            .copied()
+            .max_by(|p, q| nrm.dot(*p).total_cmp(&nrm.dot(*q)))
+            .unwrap_or_default();
+        let sb = wb
+            .iter()
+            .copied()
+            .min_by(|p, q| nrm.dot(*p).total_cmp(&nrm.dot(*q)))
+            .unwrap_or_default();
+        0.5 * (sa + sb)
+    };
+    Some(ContactPoint {
+        normal: rot_a.rotate(nrm),
+        overlap: depth,
+        point: pa + rot_a.rotate(pt),
+        curvature_a: ra,
+        curvature_b: rb,
+    })
+}
+
+/// Polygon–wall contact. Body a is the polygon, body b the wall.
+///
+/// The wall is the segment through `wall_point` along the unit
+/// `wall_tangent`, extending `wall_half_length` each way (may be
+/// `f64::INFINITY`), with unit `wall_normal` pointing into the particle
+/// side. Solid wall = the half-plane behind the segment line, limited to the
+/// strip of the segment's extent (ends are cut square; a segment end poking
+/// into a polygon face is not detected). The normal is `-wall_normal`
+/// (polygon → wall); overlap is the deepest penetration of the polygon
+/// behind the line; point is the centroid of the part of the polygon behind
+/// the line (within the strip). Curvatures: polygon circumradius, wall
+/// `INFINITY`. A polygon whose centroid lies more than its circumradius
+/// behind the line is considered to be on the other side of the wall (`None`).
+pub fn polygon_wall(
+    p: DVec2,
+    angle: f64,
+    poly: &ConvexPolygon,
+    wall_point: DVec2,
+    wall_normal: DVec2,
+    wall_tangent: DVec2,
+    wall_half_length: f64,
+) -> Option<ContactPoint> {
+    poly.check_size();
+    match poly.vertices.len() {
+        0..=8 => polygon_wall_n::<12>(
+            p,
+            angle,
+            poly,
+            wall_point,
+            wall_normal,
+            wall_tangent,
+            wall_half_length,
+        ),
+        _ => polygon_wall_n::<{ MAX_VERTICES + 4 }>(
+            p,
+            angle,
+            poly,
+            wall_point,
+            wall_normal,
+            wall_tangent,
+            wall_half_length,
+        ),
+    }
+}
+
+fn polygon_wall_n<const C: usize>(
+    p: DVec2,
+    angle: f64,
+    poly: &ConvexPolygon,
+    wall_point: DVec2,
+    wall_normal: DVec2,
+    wall_tangent: DVec2,
+    wall_half_length: f64,
+) -> Option<ContactPoint> {
+    let r = poly.bounding_radius();
+    let rel = p - wall_point;
+    let h = rel.dot(wall_normal);
+    if h >= r || h <= -r {
+        return None;
+    }
+    if rel.dot(wall_tangent).abs() >= wall_half_length + r {
+        return None;
+    }
+    let rot = DVec2::from_angle(angle);
+    let mut b1 = ClipBuf::<C>::new();
+    let mut b2 = ClipBuf::<C>::new();
+    for v in &poly.vertices {
+        b1.push(p + rot.rotate(*v));
+    }
+    let wn = wall_normal.dot(wall_point);
+    clip_half_plane(&b1, wall_normal, wn, &mut b2);
+    if wall_half_length.is_finite() {
+        let wt = wall_tangent.dot(wall_point);
+        clip_half_plane(&b2, wall_tangent, wt + wall_half_length, &mut b1);
+        clip_half_plane(&b1, -wall_tangent, -wt + wall_half_length, &mut b2);
+    }
+    let region = b2.as_slice();
+    let depth = region
+        .iter()
+        .map(|x| wn - wall_normal.dot(*x))
+        .fold(0.0, f64::max);
+    if region.is_empty() || depth <= 0.0 {
+        return None;
+    }
+    Some(ContactPoint {
+        normal: -wall_normal,
+        overlap: depth,
+        point: polygon_centroid(region),
+        curvature_a: r,
+        curvature_b: f64::INFINITY,
+    })
+}
+
+/// Polygon–disk contact. Body a is the polygon, body b the disk (centre `c`,
+/// `radius`).
+///
+/// Face region (the closest boundary feature is a face, or the centre is
+/// inside the polygon): normal = that face's outward normal, overlap =
+/// radius − signed distance of the centre to the face line. Vertex region:
+/// normal = from the vertex towards the centre, overlap = radius − distance.
+/// Point: halfway between the polygon's deepest point (vertex, or foot of the
+/// centre on the face) and the disk's deepest point (`c − radius·normal`).
+/// Curvatures: polygon circumradius, disk radius.
+pub fn polygon_disk(
+    p: DVec2,
+    angle: f64,
+    poly: &ConvexPolygon,
+    c: DVec2,
+    radius: f64,
+) -> Option<ContactPoint> {
+    poly.check_size();
+    let rp = poly.bounding_radius();
+    let d = c - p;
+    if d.length_squared() >= (rp + radius) * (rp + radius) {
+        return None;
+    }
+    let rot = DVec2::from_angle(angle);
+    let cl = inv(rot).rotate(d);
+    let v = &poly.vertices;
+    let n = v.len();
+    let (mut best, mut smax, mut nbest) = (0, f64::NEG_INFINITY, DVec2::ZERO);
+    for i in 0..n {
+        let nrm = edge_normal(v[i], v[(i + 1) % n]);
+        let s = nrm.dot(cl - v[i]);
+        if s > smax {
+            smax = s;
+            best = i;
+            nbest = nrm;
+        }
+    }
+    if smax >= radius {
+        return None;
+    }
+    let face = |s: f64, nrm: DVec2| (nrm, radius - s, cl - nrm * (0.5 * (radius + s)));
+    let (nrm, depth, pt) = if smax <= 0.0 {
+        face(smax, nbest)
+    } else {
+        let (v1, v2) = (v[best], v[(best + 1) % n]);
+        let vert = if (cl - v1).dot(v2 - v1) <= 0.0 {
+            Some(v1)
+        } else if (cl - v2).dot(v1 - v2) <= 0.0 {
+            Some(v2)
+        } else {
+            None
+        };
+        match vert {
+            None => face(smax, nbest),
+            Some(vx) => {
+                let dv = cl - vx;
+                let dist = dv.length();
+                if dist >= radius {
+                    return None;
+                }
+                let nrm = if dist > 0.0 { dv / dist } else { nbest };
+                (nrm, radius - dist, 0.5 * (vx + cl - nrm * radius))
+            }
+        }
+    };
+    Some(ContactPoint {
+        normal: rot.rotate(nrm),
+        overlap: depth,
+        point: p + rot.rotate(pt),
+        curvature_a: rp,
+        curvature_b: radius,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// Small deterministic PRNG (xorshift64*), uniform in [0, 1).
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.next()
+        }
+    }
+
+    fn square(half: f64) -> ConvexPolygon {
+        ConvexPolygon::from_vertices(vec![
+            DVec2::new(-half, -half),
+            DVec2::new(half, -half),
+            DVec2::new(half, half),
+            DVec2::new(-half, half),
+        ])
+        .unwrap()
+    }
+
+    fn close(a: f64, b: f64, tol: f64) -> bool {
+        (a - b).abs() <= tol
+    }
+
+    fn random_convex(rng: &mut Rng, max_sides: usize) -> ConvexPolygon {
+        loop {
+            let k = 3 + (rng.next() * (max_sides - 2) as f64) as usize;
+            let mut angles: Vec<f64> = (0..k).map(|_| rng.range(0.0, 2.0 * PI)).collect();
+            angles.sort_by(f64::total_cmp);
+            let sx = rng.range(0.3, 2.0);
+            let sy = rng.range(0.3, 2.0);
+            let verts: Vec<DVec2> = angles
+                .iter()
+                .map(|t| DVec2::new(sx * t.cos(), sy * t.sin()))
+                .collect();
+            if let Ok(p) = ConvexPolygon::from_vertices(verts) {
+                return p;
+            }
+        }
+    }
+
+    /// Brute-force O(n·m) SAT minimum depth, for checking the calipers walk.
+    fn brute_min_depth(
+        pa: DVec2,
+        aa: f64,
+        a: &ConvexPolygon,
+        pb: DVec2,
+        ab: f64,
+        b: &ConvexPolygon,
+    ) -> Option<f64> {
+        let va: Vec<DVec2> = a.world_vertices_iter(pa, aa).collect();
+        let vb: Vec<DVec2> = b.world_vertices_iter(pb, ab).collect();
+        let mut best = f64::INFINITY;
+        for (p, q) in [(&va, &vb), (&vb, &va)] {
+            for i in 0..p.len() {
+                let nrm = edge_normal(p[i], p[(i + 1) % p.len()]);
+                let maxp = p
+                    .iter()
+                    .map(|x| nrm.dot(*x))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let minq = q.iter().map(|x| nrm.dot(*x)).fold(f64::INFINITY, f64::min);
+                best = best.min(maxp - minq);
+            }
+        }
+        (best > 0.0).then_some(best)
+    }
+
+    #[test]
+    fn hexagon_area_inertia_closed_form() {
+        let r = 0.37;
+        let h = ConvexPolygon::regular(6, r).unwrap();
+        assert!(close(h.area(), 2.0 * 3f64.sqrt() * r * r, 1e-14));
+        assert!(close(h.inertia_per_mass(), 5.0 / 9.0 * r * r, 1e-14));
+        assert!(close(h.inscribed_radius(), r, 1e-14));
+        assert!(close(h.bounding_radius(), r / (PI / 6.0).cos(), 1e-14));
+        // side 2r/√3
+        assert!(close(
+            (h.vertices[1] - h.vertices[0]).length(),
+            2.0 * r / 3f64.sqrt(),
+            1e-14
+        ));
+        // flat face down: face 0 normal is −y
+        let n0 = h.face_normal(0);
+        assert!(close(n0.x, 0.0, 1e-15) && close(n0.y, -1.0, 1e-15));
+        assert!(h.centroid().length() < 1e-15);
+    }
+
+    #[test]
+    fn regular_ngon_closed_forms_and_64gon_vs_disk() {
+        for &n in &[3usize, 4, 5, 6, 8, 17, 64] {
+            let r = 1.3;
+            let p = ConvexPolygon::regular(n, r).unwrap();
+            let t = PI / n as f64;
+            let area = n as f64 * r * r * t.tan();
+            let ipm = r * r * (2.0 + (2.0 * t).cos()) / (6.0 * t.cos() * t.cos());
+            assert!(close(p.area(), area, 1e-12 * area), "n={n}");
+            assert!(close(p.inertia_per_mass(), ipm, 1e-12 * ipm), "n={n}");
+        }
+        let r = 1.0;
+        let p = ConvexPolygon::regular(64, r).unwrap();
+        let rc = p.bounding_radius();
+        // vs circumscribed disk (radius = circumradius) and inscribed disk
+        let rel = |x: f64, y: f64| (x - y).abs() / y;
+        assert!(rel(p.area(), PI * rc * rc) < 2e-3);
+        assert!(rel(p.inertia_per_mass(), 0.5 * rc * rc) < 2e-3);
+        assert!(rel(p.area(), PI * r * r) < 2e-3);
+        assert!(rel(p.inertia_per_mass(), 0.5 * r * r) < 2e-3);
+    }
+
+    #[test]
+    fn regular_rejects_bad_input() {
+        assert!(
+            ConvexPolygon::regular(2, 1.0)
+                .unwrap_err()
+                .contains("at least 3")
+        );
+        assert!(
+            ConvexPolygon::regular(65, 1.0)
+                .unwrap_err()
+                .contains("at most")
+        );
+        assert!(ConvexPolygon::regular(6, 0.0).is_err());
+        assert!(ConvexPolygon::regular(6, f64::NAN).is_err());
+    }
+
+    #[test]
+    fn from_vertices_validation_and_recentring() {
+        let cw = vec![
+            DVec2::new(0.0, 0.0),
+            DVec2::new(0.0, 1.0),
+            DVec2::new(1.0, 1.0),
+            DVec2::new(1.0, 0.0),
+        ];
+        let e = ConvexPolygon::from_vertices(cw).unwrap_err();
+        assert!(e.contains("clockwise"), "{e}");
+        let dart = vec![
+            DVec2::new(0.0, 0.0),
+            DVec2::new(2.0, 1.0),
+            DVec2::new(0.0, 2.0),
+            DVec2::new(0.5, 1.0),
+        ];
+        let e = ConvexPolygon::from_vertices(dart).unwrap_err();
+        assert!(e.contains("not convex"), "{e}");
+        // pentagram: all turns one way but winds twice
+        let star: Vec<DVec2> = (0..5)
+            .map(|i| DVec2::from_angle(i as f64 * 4.0 * PI / 5.0))
+            .collect();
+        let e = ConvexPolygon::from_vertices(star).unwrap_err();
+        assert!(e.contains("not convex"), "{e}");
+        let e = ConvexPolygon::from_vertices(vec![DVec2::ZERO, DVec2::X]).unwrap_err();
+        assert!(e.contains("at least 3"), "{e}");
+        let e =
+            ConvexPolygon::from_vertices(vec![DVec2::ZERO, DVec2::X, 2.0 * DVec2::X]).unwrap_err();
+        assert!(e.contains("degenerate"), "{e}");
+        // offset square with a duplicate and a collinear vertex
+        let p = ConvexPolygon::from_vertices(vec![
+            DVec2::new(3.0, 5.0),
+            DVec2::new(4.0, 5.0),
+            DVec2::new(5.0, 5.0),
+            DVec2::new(5.0, 7.0),
+            DVec2::new(5.0, 7.0),
+            DVec2::new(3.0, 7.0),
+        ])
+        .unwrap();
+        assert_eq!(p.len(), 4);
+        assert!(p.centroid().length() < 1e-14);
+        assert!(close(p.area(), 4.0, 1e-14));
+        assert!(close(p.vertices[0].x, -1.0, 1e-14) && close(p.vertices[0].y, -1.0, 1e-14));
+        assert!(close(p.inscribed_radius(), 1.0, 1e-14));
+    }
+
+    #[test]
+    fn world_vertices_and_normals() {
+        let s = square(1.0);
+        let mut out = Vec::new();
+        s.world_vertices(DVec2::new(10.0, 0.0), PI / 2.0, &mut out);
+        // (-1,-1) rotated 90° → (1,-1)
+        assert!((out[0] - DVec2::new(11.0, -1.0)).length() < 1e-14);
+        let normals: Vec<DVec2> = s.face_normals().collect();
+        assert!((normals[0] - DVec2::new(0.0, -1.0)).length() < 1e-15);
+        assert!((normals[1] - DVec2::new(1.0, 0.0)).length() < 1e-15);
+        let scaled = s.scaled(2.0);
+        assert!(close(scaled.area(), 16.0, 1e-13));
+    }
+
+    #[test]
+    fn square_square_face_contact() {
+        let s = square(1.0);
+        let delta = 1e-3;
+        for &dx in &[0.0, 0.3] {
+            let c = polygon_polygon(
+                DVec2::ZERO,
+                0.0,
+                &s,
+                DVec2::new(dx, 2.0 - delta),
+                0.0,
+                &s,
+                None,
+            )
+            .unwrap();
+            assert!(close(c.overlap, delta, 1e-13));
+            assert!((c.normal - DVec2::Y).length() < 1e-14);
+            // overlap x ∈ [dx − 1, 1], y ∈ [1 − δ, 1]
+            assert!(close(c.point.x, 0.5 * dx, 1e-12), "{:?}", c.point);
+            assert!(close(c.point.y, 1.0 - 0.5 * delta, 1e-12), "{:?}", c.point);
+            assert!(close(c.curvature_a, 2f64.sqrt(), 1e-14));
+        }
+        // rotated frame: whole configuration rotated by phi
+        let phi = 0.7;
+        let rot = DVec2::from_angle(phi);
+        let pa = DVec2::new(1.0, -2.0);
+        let c = polygon_polygon(
+            pa,
+            phi,
+            &s,
+            pa + rot.rotate(DVec2::new(0.3, 2.0 - delta)),
+            phi,
+            &s,
+            None,
+        )
+        .unwrap();
+        assert!(close(c.overlap, delta, 1e-12));
+        assert!((c.normal - rot.rotate(DVec2::Y)).length() < 1e-12);
+        assert!(
+            (c.point - (pa + rot.rotate(DVec2::new(0.15, 1.0 - 0.5 * delta)))).length() < 1e-12
+        );
+    }
+
+    #[test]
+    fn separated_gives_none() {
+        let s = square(1.0);
+        let h = ConvexPolygon::regular(6, 1.0).unwrap();
+        assert!(
+            polygon_polygon(DVec2::ZERO, 0.0, &s, DVec2::new(2.001, 0.0), 0.0, &s, None).is_none()
+        );
+        // bounding circles overlap but SAT separates (corner gap)
+        assert!(
+            polygon_polygon(
+                DVec2::ZERO,
+                0.0,
+                &s,
+                DVec2::new(2.05, 2.05),
+                0.0,
+                &s,
+                Some(DVec2::X)
+            )
+            .is_none()
+        );
+        // hexagons: flat faces 2r apart
+        assert!(
+            polygon_polygon(DVec2::ZERO, 0.0, &h, DVec2::new(0.0, 2.0001), 0.0, &h, None).is_none()
+        );
+        assert!(
+            polygon_wall(
+                DVec2::new(0.0, 1.0001),
+                0.0,
+                &h,
+                DVec2::ZERO,
+                DVec2::Y,
+                DVec2::X,
+                5.0
+            )
+            .is_none()
+        );
+        assert!(polygon_disk(DVec2::ZERO, 0.0, &s, DVec2::new(1.6, 1.6), 0.8).is_none());
+        assert!(polygon_disk(DVec2::ZERO, 0.0, &s, DVec2::new(0.0, 1.5), 0.5).is_none());
+    }
+
+    #[test]
+    fn sat_walk_matches_brute_force_and_swap_symmetry() {
+        let mut rng = Rng(0x1234_5678_9abc_def1);
+        let mut contacts = 0;
+        for _ in 0..4000 {
+            let a = random_convex(&mut rng, 64);
+            let b = random_convex(&mut rng, 64);
+            let pa = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+            let pb = pa + DVec2::from_angle(rng.range(0.0, 2.0 * PI)) * rng.range(0.5, 3.5);
+            let (aa, ab) = (rng.range(-4.0, 4.0), rng.range(-4.0, 4.0));
+            let c1 = polygon_polygon(pa, aa, &a, pb, ab, &b, None);
+            let brute = brute_min_depth(pa, aa, &a, pb, ab, &b);
+            match (c1, brute) {
+                (None, None) => {}
+                (Some(c), Some(d)) => {
+                    contacts += 1;
+                    assert!(close(c.overlap, d, 1e-12), "{} vs {}", c.overlap, d);
+                    assert!(close(c.normal.length(), 1.0, 1e-12));
+                    let c2 = polygon_polygon(pb, ab, &b, pa, aa, &a, None).unwrap();
+                    assert!((c2.normal + c.normal).length() < 1e-9);
+                    assert!(close(c2.overlap, c.overlap, 1e-12));
+                    assert!((c2.point - c.point).length() < 1e-9);
+                    assert!(close(c2.curvature_a, c.curvature_b, 0.0));
+                    // translating b out along the normal by the depth separates them
+                    let pb2 = pb + c.normal * (c.overlap * (1.0 + 1e-9) + 1e-12);
+                    assert!(brute_min_depth(pa, aa, &a, pb2, ab, &b).is_none());
+                }
+                (x, y) => panic!("mismatch {x:?} vs {y:?}"),
+            }
+        }
+        assert!(contacts > 1000, "{contacts}");
+    }
+
+    #[test]
+    fn overlap_point_is_inside_both() {
+        let mut rng = Rng(42);
+        for _ in 0..2000 {
+            let a = random_convex(&mut rng, 12);
+            let b = random_convex(&mut rng, 12);
+            let pb = DVec2::from_angle(rng.range(0.0, 2.0 * PI)) * rng.range(0.5, 3.0);
+            let (aa, ab) = (rng.range(-4.0, 4.0), rng.range(-4.0, 4.0));
+            if let Some(c) = polygon_polygon(DVec2::ZERO, aa, &a, pb, ab, &b, None) {
+                for (p, ang, poly) in [(DVec2::ZERO, aa, &a), (pb, ab, &b)] {
+                    let l = inv(DVec2::from_angle(ang)).rotate(c.point - p);
+                    let out = poly
+                        .face_normals()
+                        .zip(&poly.vertices)
+                        .map(|(nrm, v)| nrm.dot(l - *v))
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    assert!(out < 1e-9, "point outside by {out}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn corner_corner_normal_does_not_flip_with_prev() {
+        // Hexagons tip to tip along x: the four candidate axes are at ±30°,
+        // with equal depths; without prev the choice is decided by round-off.
+        let h = ConvexPolygon::regular(6, 1.0).unwrap();
+        let rc = h.bounding_radius();
+        let delta = 1e-3;
+        let base = DVec2::new(2.0 * rc - delta, 0.0);
+        let first = polygon_polygon(DVec2::ZERO, 0.0, &h, base, 0.0, &h, None).unwrap();
+        assert!(close(first.normal.x, (PI / 6.0).cos(), 1e-12));
+        let mut rng = Rng(7);
+        let (mut plus, mut minus) = (0, 0);
+        for _ in 0..2000 {
+            let eps = 1e-6; // positions perturbed by 1e-3 of the depth
+            let pa = DVec2::new(rng.range(-eps, eps), rng.range(-eps, eps));
+            let pb = base + DVec2::new(rng.range(-eps, eps), rng.range(-eps, eps));
+            let (aa, ab) = (rng.range(-1e-7, 1e-7), rng.range(-1e-7, 1e-7));
+            let with = polygon_polygon(pa, aa, &h, pb, ab, &h, Some(first.normal)).unwrap();
+            assert!(
+                with.normal.dot(first.normal) > 1.0 - 1e-12,
+                "{:?}",
+                with.normal
+            );
+            let cp_with_prev = with.point;
+            let without = polygon_polygon(pa, aa, &h, pb, ab, &h, None).unwrap();
+            if without.normal.y > 0.0 {
+                plus += 1;
+            } else {
+                minus += 1;
+            }
+            // point is independent of the chosen axis
+            assert!((without.point - cp_with_prev).length() < 1e-12);
+            // kept depth is within the hysteresis margin of the true minimum
+            assert!(with.overlap <= without.overlap * (1.0 + CONTACT_HYSTERESIS));
+        }
+        // without prev the normal does flip between +30° and −30°
+        assert!(plus > 100 && minus > 100, "{plus} {minus}");
+
+        // Squares corner to corner: x- and y-axes tie.
+        let s = square(1.0);
+        let base = DVec2::new(2.0 - delta, 2.0 - delta);
+        for &prev in &[DVec2::X, DVec2::Y] {
+            for _ in 0..1000 {
+                let pb = base + DVec2::new(rng.range(-1e-6, 1e-6), rng.range(-1e-6, 1e-6));
+                let c = polygon_polygon(DVec2::ZERO, 0.0, &s, pb, 0.0, &s, Some(prev)).unwrap();
+                assert!((c.normal - prev).length() < 1e-12);
+                assert!((c.point - DVec2::splat(1.0 - 0.5 * delta)).length() < 2e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn hysteresis_releases_when_other_axis_is_clearly_shallower() {
+        let s = square(1.0);
+        // x depth 1e-3, y depth 0.9e-3 (10 % shallower): switches to y.
+        let pb = DVec2::new(2.0 - 1e-3, 2.0 - 0.9e-3);
+        let c = polygon_polygon(DVec2::ZERO, 0.0, &s, pb, 0.0, &s, Some(DVec2::X)).unwrap();
+        assert!((c.normal - DVec2::Y).length() < 1e-14);
+        assert!(close(c.overlap, 0.9e-3, 1e-14));
+        // 0.5 % shallower: keeps x.
+        let pb = DVec2::new(2.0 - 1e-3, 2.0 - 0.995e-3);
+        let c = polygon_polygon(DVec2::ZERO, 0.0, &s, pb, 0.0, &s, Some(DVec2::X)).unwrap();
+        assert!((c.normal - DVec2::X).length() < 1e-14);
+        assert!(close(c.overlap, 1e-3, 1e-14));
+        // stale prev (far from every axis within 20°) is ignored
+        let c = polygon_polygon(
+            DVec2::ZERO,
+            0.0,
+            &s,
+            pb,
+            0.0,
+            &s,
+            Some(DVec2::new(1.0, 1.0).normalize()),
+        )
+        .unwrap();
+        assert!((c.normal - DVec2::Y).length() < 1e-14);
+    }
+
+    #[test]
+    fn polygon_wall_cases() {
+        let r = 0.5;
+        let h = ConvexPolygon::regular(6, r).unwrap();
+        let delta = 1e-3;
+        // resting on a flat face: point straight below the centroid
+        let c = polygon_wall(
+            DVec2::new(0.3, r - delta),
+            0.0,
+            &h,
+            DVec2::ZERO,
+            DVec2::Y,
+            DVec2::X,
+            10.0,
+        )
+        .unwrap();
+        assert!((c.normal - DVec2::new(0.0, -1.0)).length() < 1e-15);
+        assert!(close(c.overlap, delta, 1e-14));
+        assert!(close(c.point.x, 0.3, 1e-12), "{:?}", c.point);
+        // trapezoid sliver: width s at y = −δ, s + 2δ/√3 at y = 0
+        let (b1, b2) = (
+            2.0 * r / 3f64.sqrt(),
+            2.0 * r / 3f64.sqrt() + 2.0 * delta / 3f64.sqrt(),
+        );
+        let yc = -delta + delta * (b1 + 2.0 * b2) / (3.0 * (b1 + b2));
+        assert!(close(c.point.y, yc, 1e-12), "{:?} vs {yc}", c.point);
+        assert!(c.curvature_b.is_infinite() && close(c.curvature_a, h.bounding_radius(), 0.0));
+        // on a corner (rotated 30°): triangle sliver, centroid at depth/3
+        let rc = h.bounding_radius();
+        let c = polygon_wall(
+            DVec2::new(0.3, rc - delta),
+            PI / 6.0,
+            &h,
+            DVec2::ZERO,
+            DVec2::Y,
+            DVec2::X,
+            10.0,
+        )
+        .unwrap();
+        assert!(close(c.overlap, delta, 1e-12));
+        assert!(close(c.point.x, 0.3, 1e-12));
+        assert!(close(c.point.y, -delta / 3.0, 1e-9));
+        // tilted wall (a ceiling facing down), infinite extent
+        let c = polygon_wall(
+            DVec2::new(0.0, 5.0 - r + delta),
+            0.0,
+            &h,
+            DVec2::new(7.0, 5.0),
+            -DVec2::Y,
+            DVec2::X,
+            f64::INFINITY,
+        )
+        .unwrap();
+        assert!((c.normal - DVec2::Y).length() < 1e-15);
+        assert!(close(c.overlap, delta, 1e-12));
+        assert!(close(c.point.x, 0.0, 1e-12));
+        // beyond the segment end: no contact; half over the end: clipped
+        assert!(
+            polygon_wall(
+                DVec2::new(12.0, r - delta),
+                0.0,
+                &h,
+                DVec2::ZERO,
+                DVec2::Y,
+                DVec2::X,
+                10.0
+            )
+            .is_none()
+        );
+        let c = polygon_wall(
+            DVec2::new(10.0, r - delta),
+            0.0,
+            &h,
+            DVec2::ZERO,
+            DVec2::Y,
+            DVec2::X,
+            10.0,
+        )
+        .unwrap();
+        let s = 2.0 * r / 3f64.sqrt(); // bottom face spans x ∈ [10 − s/2, 10 + s/2]
+        // left half of the trapezoid: rectangle + thin triangle
+        let (a_rect, x_rect) = (0.5 * s * delta, 10.0 - 0.25 * s);
+        let t = delta / 3f64.sqrt();
+        let (a_tri, x_tri) = (0.5 * delta * t, 10.0 - 0.5 * s - t / 3.0);
+        let xc = (a_rect * x_rect + a_tri * x_tri) / (a_rect + a_tri);
+        assert!(close(c.point.x, xc, 1e-12), "{:?} vs {xc}", c.point);
+        assert!(close(c.overlap, delta, 1e-12));
+        // far behind the wall: other side, no contact
+        assert!(
+            polygon_wall(
+                DVec2::new(0.0, -0.7),
+                0.0,
+                &h,
+                DVec2::ZERO,
+                DVec2::Y,
+                DVec2::X,
+                10.0
+            )
+            .is_none()
+        );
+    }
+
+    #[test]
+    fn polygon_disk_cases() {
+        let s = square(1.0);
+        // face region, centre outside
+        let c = polygon_disk(DVec2::ZERO, 0.0, &s, DVec2::new(0.2, 1.4), 0.5).unwrap();
+        assert!((c.normal - DVec2::Y).length() < 1e-15);
+        assert!(close(c.overlap, 0.1, 1e-14));
+        assert!((c.point - DVec2::new(0.2, 0.95)).length() < 1e-14);
+        assert!(close(c.curvature_b, 0.5, 0.0) && close(c.curvature_a, 2f64.sqrt(), 1e-15));
+        // vertex region
+        let c = polygon_disk(DVec2::ZERO, 0.0, &s, DVec2::new(1.3, 1.4), 0.6).unwrap();
+        assert!((c.normal - DVec2::new(0.6, 0.8)).length() < 1e-14);
+        assert!(close(c.overlap, 0.1, 1e-14));
+        assert!((c.point - DVec2::new(0.97, 0.96)).length() < 1e-14);
+        // centre inside the polygon
+        let c = polygon_disk(DVec2::ZERO, 0.0, &s, DVec2::new(0.0, 0.9), 0.2).unwrap();
+        assert!((c.normal - DVec2::Y).length() < 1e-15);
+        assert!(close(c.overlap, 0.3, 1e-14));
+        assert!((c.point - DVec2::new(0.0, 0.85)).length() < 1e-14);
+        // rotated and translated polygon: same contact in the rotated frame
+        let phi = 1.1;
+        let rot = DVec2::from_angle(phi);
+        let p = DVec2::new(-3.0, 2.0);
+        let c = polygon_disk(p, phi, &s, p + rot.rotate(DVec2::new(1.3, 1.4)), 0.6).unwrap();
+        assert!((c.normal - rot.rotate(DVec2::new(0.6, 0.8))).length() < 1e-13);
+        assert!(close(c.overlap, 0.1, 1e-13));
+        assert!((c.point - (p + rot.rotate(DVec2::new(0.97, 0.96)))).length() < 1e-13);
+        // a 64-gon disk stand-in gives nearly the same face contact
+        let r = 0.5;
+        let g = ConvexPolygon::regular(64, r).unwrap();
+        let ctr = DVec2::new(0.2, 1.0 + r - 0.01);
+        let cd = polygon_disk(DVec2::ZERO, 0.0, &s, ctr, r).unwrap();
+        let cg = polygon_polygon(DVec2::ZERO, 0.0, &s, ctr, 0.0, &g, None).unwrap();
+        assert!((cg.normal - cd.normal).length() < 1e-12);
+        assert!(close(cg.overlap, cd.overlap, 1e-12)); // flat face of the 64-gon down
+        assert!((cg.point - cd.point).length() < 0.01);
+    }
+
+    #[test]
+    fn polygon_disk_matches_fine_polygon() {
+        // Randomised: disk vs a square compared with a 64-gon of the same
+        // inscribed radius rotated by a random angle: depth differs by at
+        // most circumradius − inscribed radius.
+        let s = square(1.0);
+        let r = 0.5;
+        let g = ConvexPolygon::regular(64, r).unwrap();
+        let gap = g.bounding_radius() - r;
+        let mut rng = Rng(99);
+        let mut n = 0;
+        for _ in 0..2000 {
+            let ctr = DVec2::from_angle(rng.range(0.0, 2.0 * PI)) * rng.range(1.0, 1.9);
+            let ang = rng.range(0.0, 2.0 * PI);
+            if let (Some(cd), Some(cg)) = (
+                polygon_disk(DVec2::ZERO, 0.0, &s, ctr, r),
+                polygon_polygon(DVec2::ZERO, 0.0, &s, ctr, ang, &g, None),
+            ) {
+                n += 1;
+                assert!(cg.overlap >= cd.overlap - 1e-12 && cg.overlap <= cd.overlap + gap + 1e-12);
+            }
+        }
+        assert!(n > 200, "{n}");
+    }
+}

@@ -1,0 +1,198 @@
+//! A simulation: the world built from a scene, the stage graph, and the
+//! loop that runs it and writes the run directory.
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use bevy_ecs::prelude::*;
+use serde_json::json;
+
+use crate::measure::{HistoryWriter, Observables};
+use crate::model::*;
+use crate::protocol::tracks::TracksWriter;
+use crate::protocol::{Expansion, Phase, ProtocolState};
+use crate::registry::Registry;
+use crate::scene::{self, LoadedScene, ParticleSource, Scene};
+use crate::schedule::{SimSet, default_plugins, stage_graph};
+
+pub struct Simulation {
+    pub world: World,
+    pub schedule: Schedule,
+    pub scene: Scene,
+}
+
+/// What a finished run reports.
+#[derive(Clone, Debug)]
+pub struct RunReport {
+    pub stop: String,
+    pub failed: bool,
+    pub steps: u64,
+    pub wall_seconds: f64,
+    pub summary: serde_json::Value,
+}
+
+impl Simulation {
+    /// Validate `scene` and build its world and schedule.
+    pub fn new(loaded: &LoadedScene, registry: &Registry) -> Result<Self, String> {
+        let scene = &loaded.scene;
+        scene::validate::validate(scene, registry).map_err(|e| e.join("\n"))?;
+        let mut world = scene::build::build_world(scene, &loaded.base_dir, registry)?;
+        let friction: Vec<f64> = world.resource::<Interactions>().laws.iter().map(|l| l.friction()).collect();
+        let expansion = match &scene.particles {
+            ParticleSource::Generate(g) => {
+                let mats = world.resource::<Materials>().clone();
+                let mut q = world.query::<(&Particle, &ShapeComp, &MaterialId)>();
+                let mut full: Vec<(u32, crate::shape::Shape, f64)> =
+                    q.iter(&world).map(|(p, s, m)| (p.index, s.0.clone(), mats.list[m.0 as usize].density)).collect();
+                full.sort_by_key(|x| x.0);
+                Some(Expansion {
+                    spec: g.clone(),
+                    full: full.into_iter().map(|x| (x.1, x.2)).collect(),
+                    scale: g.initial_scale,
+                    steps_done: 0,
+                })
+            }
+            _ => None,
+        };
+        world.insert_resource(ProtocolState::new(scene.protocol.clone(), expansion, friction));
+        world.insert_resource(Observables::default());
+        world.insert_resource(HistoryWriter::new(scene.output.history_every));
+        world.insert_resource(TracksWriter::new(scene.output.tracks));
+        let mut schedule = stage_graph(scene.schedule.executor);
+        for p in default_plugins() {
+            p.build(&mut schedule);
+        }
+        for s in &scene.systems {
+            let stage = SimSet::from_name(&s.stage)?;
+            registry.systems.add(&s.name, &mut schedule, stage, &s.params, &mut world)?;
+        }
+        Ok(Self { world, schedule, scene: scene.clone() })
+    }
+
+    /// Load, override, validate and build from a file.
+    pub fn from_file(path: &Path, sets: &[String], registry: &Registry) -> Result<Self, String> {
+        let loaded = scene::load(path, sets)?;
+        Self::new(&loaded, registry)
+    }
+
+    /// Write outputs into `dir` from now on (`scene.ron`, `history.csv`, `tracks.csv`).
+    pub fn attach_output(&mut self, dir: &Path) -> Result<(), String> {
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        crate::output::write_atomic(&dir.join("scene.ron"), scene::to_ron(&self.scene).as_bytes())?;
+        self.world.resource_mut::<HistoryWriter>().open(&dir.join("history.csv"))?;
+        if self.scene.output.tracks && matches!(self.scene.protocol, crate::scene::Protocol::Biaxial(_)) {
+            self.world.resource_mut::<TracksWriter>().open(&dir.join("tracks.csv"))?;
+        }
+        Ok(())
+    }
+
+    pub fn step(&mut self) {
+        self.schedule.run(&mut self.world);
+    }
+
+    pub fn clock(&self) -> Clock {
+        *self.world.resource::<Clock>()
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.world.resource::<ProtocolState>().phase
+    }
+
+    pub fn stop_reason(&self) -> Option<String> {
+        self.world.resource::<RunControl>().stop.clone()
+    }
+
+    /// Run until the protocol ends, a guard stops it, or `max_steps`.
+    /// `progress` is called every `every` steps.
+    pub fn run(&mut self, max_steps: Option<u64>, mut progress: impl FnMut(&Simulation)) -> RunReport {
+        let start = Instant::now();
+        let every = 500;
+        loop {
+            self.step();
+            let step = self.clock().step;
+            if step % every == 0 {
+                progress(self);
+            }
+            if self.stop_reason().is_some() {
+                break;
+            }
+            if max_steps.is_some_and(|m| step >= m) {
+                self.world.resource_mut::<RunControl>().stop = Some(format!("step limit {step}"));
+                break;
+            }
+        }
+        progress(self);
+        let rc = self.world.resource::<RunControl>().clone();
+        let wall_seconds = start.elapsed().as_secs_f64();
+        let summary = self.summary(wall_seconds);
+        RunReport {
+            stop: rc.stop.unwrap_or_default(),
+            failed: rc.failed,
+            steps: self.clock().step,
+            wall_seconds,
+            summary,
+        }
+    }
+
+    /// Headline observables and run facts.
+    pub fn summary(&mut self, wall_seconds: f64) -> serde_json::Value {
+        let n = self.world.query::<&Particle>().iter(&self.world).len();
+        let clock = self.clock();
+        let st = self.world.resource::<ProtocolState>().clone();
+        let h = self.world.resource::<HistoryWriter>();
+        let obs = self.world.resource::<Observables>().clone();
+        let (col_es, col_r) = (h.column("deviatoric_strain"), h.column("stress_ratio"));
+        let shear: Vec<(f64, f64)> = match (col_es, col_r) {
+            (Some(a), Some(b)) => h.rows.iter().filter(|r| r.phase == "shear" || r.phase == "done").map(|r| (r.values[a], r.values[b])).collect(),
+            _ => Vec::new(),
+        };
+        let peak = shear.iter().map(|x| x.1).fold(f64::NAN, f64::max);
+        let cs: Vec<f64> = shear.iter().filter(|x| x.0 >= 0.15 && x.0 <= 0.20 + 1e-9).map(|x| x.1).collect();
+        let critical = if cs.is_empty() { f64::NAN } else { cs.iter().sum::<f64>() / cs.len() as f64 };
+        let tracks = self.world.resource::<TracksWriter>();
+        let (mut small, mut big) = ((0.0, 0usize), (0.0, 0usize));
+        if let Some(last) = tracks.rows.last().map(|r| r.frame) {
+            for r in tracks.rows.iter().filter(|r| r.frame == last) {
+                if r.size_class == 0 {
+                    small.0 += r.rotation.abs();
+                    small.1 += 1;
+                } else {
+                    big.0 += r.rotation.abs();
+                    big.1 += 1;
+                }
+            }
+        }
+        let ratio_sb = if small.1 > 0 && big.1 > 0 && big.0 > 0.0 {
+            (small.0 / small.1 as f64) / (big.0 / big.1 as f64)
+        } else {
+            f64::NAN
+        };
+        let num = |x: f64| if x.is_finite() { json!(x) } else { serde_json::Value::Null };
+        json!({
+            "scene": self.scene.name,
+            "critical_stress_ratio": num(critical),
+            "critical_stress_ratio_definition": "mean of sigma1/sigma3 over history rows with 0.15 <= deviatoric_strain <= 0.20",
+            "peak_stress_ratio": num(peak),
+            "rm_total_deg": num(obs.rm_deg),
+            "rotation_ratio_small_big": num(ratio_sb),
+            "final_deviatoric_strain": num(obs.deviatoric_strain()),
+            "final_volumetric_strain": num(obs.volumetric_strain()),
+            "final_porosity": num(obs.porosity),
+            "final_coordination": num(obs.coordination),
+            "axial_strain_rate": num(st.biaxial.axial_rate),
+            "particles": n,
+            "steps": clock.step,
+            "dt": clock.dt,
+            "simulated_seconds": clock.time,
+            "wall_seconds": wall_seconds,
+            "phase_log": st.log.iter().map(|(s, m)| json!({"step": s, "event": m})).collect::<Vec<_>>(),
+        })
+    }
+}
+
+/// Write `summary.json` into `dir` (atomically).
+pub fn write_summary(dir: &Path, summary: &serde_json::Value) -> Result<PathBuf, String> {
+    let p = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(summary).map_err(|e| e.to_string())?;
+    crate::output::write_atomic(&p, text.as_bytes())?;
+    Ok(p)
+}
