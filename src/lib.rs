@@ -6,6 +6,7 @@
 //! Damping → Integrate → Measure`. Scenes ([`scene`]) choose shapes, contact
 //! laws and extra systems by registered name ([`registry`]).
 
+pub mod analysis;
 pub mod damping;
 pub mod detect;
 pub mod forces;
@@ -14,12 +15,15 @@ pub mod law;
 pub mod measure;
 pub mod model;
 pub mod output;
+pub mod plot;
 pub mod protocol;
 pub mod registry;
+pub mod report;
 pub mod scene;
 pub mod schedule;
 pub mod shape;
 pub mod sim;
+pub mod vtk;
 pub mod walls;
 
 /// The `Control` stage's plugin lives with the protocols.

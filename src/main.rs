@@ -39,6 +39,8 @@ enum Command {
         #[arg(long = "set", value_name = "PATH=VALUE")]
         sets: Vec<String>,
     },
+    /// Write DIR/report.html (plots, band analysis) for a run directory or dataset.
+    Report { dir: PathBuf },
     /// List the registered contact laws, shapes, systems and stages.
     List,
 }
@@ -60,6 +62,16 @@ fn main() -> ExitCode {
                 let n = sim.world.resource::<grainbox::model::Bodies>().len();
                 let _ = n;
                 println!("{}: ok (time step {:.3e} s)", scene.display(), sim.clock().dt);
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        Command::Report { dir } => match grainbox::report::write_report(&dir) {
+            Ok(p) => {
+                println!("report: {}", p.display());
                 ExitCode::SUCCESS
             }
             Err(e) => {
@@ -92,7 +104,7 @@ fn run(registry: &Registry, scene: PathBuf, out: Option<PathBuf>, sets: Vec<Stri
     );
     let mut phase = String::new();
     eprintln!("grainbox: {} particles, dt = {:.3e} s → {}", sim.world.query::<&grainbox::model::Particle>().iter(&sim.world).len(), sim.clock().dt, out.display());
-    let report = sim.run(max_steps, |s| {
+    let mut report = sim.run(max_steps, |s| {
         let obs = s.world.resource::<grainbox::measure::Observables>();
         let p = s.phase().name().to_string();
         if p != phase {
@@ -127,12 +139,39 @@ fn run(registry: &Registry, scene: PathBuf, out: Option<PathBuf>, sets: Vec<Stri
     if let Err(e) = write_summary(&out, &report.summary) {
         eprintln!("error: {e}");
     }
-    if sim.scene.output.report {
-        let _ = grainbox_report(&out);
+    if sim.scene.output.report && !report.failed {
+        match grainbox::report::analyse_run(&out) {
+            Ok(a) => {
+                if let Ok(v) = serde_json::to_value(&a)
+                    && let (Some(extra), Some(base)) = (v.as_object(), report.summary.as_object())
+                {
+                    let mut merged = base.clone();
+                    for (k, x) in extra {
+                        merged.insert(k.clone(), x.clone());
+                    }
+                    let _ = write_summary(&out, &serde_json::Value::Object(merged.clone()));
+                    report.summary = serde_json::Value::Object(merged);
+                }
+            }
+            Err(e) => eprintln!("note: no band analysis ({e})"),
+        }
+        if let Err(e) = grainbox::report::write_report(&out) {
+            eprintln!("note: report not written: {e}");
+        }
     }
     let s = &report.summary;
     println!("run: {} ({} steps, {:.1} s)", report.stop, report.steps, report.wall_seconds);
-    for k in ["critical_stress_ratio", "peak_stress_ratio", "rm_total_deg", "rotation_ratio_small_big", "final_volumetric_strain", "final_porosity"] {
+    for k in [
+        "critical_stress_ratio",
+        "peak_stress_ratio",
+        "rm_total_deg",
+        "rm_inside_band_deg",
+        "rm_outside_band_deg",
+        "band_fraction",
+        "rotation_ratio_small_big",
+        "final_volumetric_strain",
+        "final_porosity",
+    ] {
         if let Some(v) = s.get(k).and_then(|v| v.as_f64()) {
             println!("  {k:28} {v:.4}");
         }
@@ -145,6 +184,3 @@ fn run(registry: &Registry, scene: PathBuf, out: Option<PathBuf>, sets: Vec<Stri
     ExitCode::SUCCESS
 }
 
-fn grainbox_report(_dir: &std::path::Path) -> Result<(), String> {
-    Ok(())
-}

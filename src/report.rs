@@ -394,14 +394,13 @@ pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, St
     if contacts_path.is_file() {
         let cf = load_contacts(&contacts_path)?;
         let mut picks = vec![0usize, cf.len() - 1];
-        if let Some(fr) = &frames {
-            if let Some(i) = run
+        if let Some(fr) = &frames
+            && let Some(i) = run
                 .as_ref()
                 .map(|r| fr[r.final_index].deviatoric_strain)
                 .and_then(|e| nearest_frame_contacts(&cf, e))
-            {
-                picks[1] = i;
-            }
+        {
+            picks[1] = i;
         }
         picks.dedup();
         for (k, &i) in picks.iter().enumerate() {

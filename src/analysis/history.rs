@@ -64,10 +64,10 @@ impl History {
 
     /// The stress ratio σ1/σ3 per row: the `stress_ratio` column, or sigma1/sigma3 if absent.
     pub fn stress_ratio(&self) -> Option<Vec<f64>> {
-        if let Some(c) = self.col("stress_ratio") {
-            if c.iter().any(|v| v.is_finite()) {
-                return Some(c.to_vec());
-            }
+        if let Some(c) = self.col("stress_ratio")
+            && c.iter().any(|v| v.is_finite())
+        {
+            return Some(c.to_vec());
         }
         let (s1, s3) = (self.col("sigma1")?, self.col("sigma3")?);
         Some(

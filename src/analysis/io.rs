@@ -24,11 +24,11 @@ pub fn temp_sibling(path: &Path) -> PathBuf {
 /// Write `bytes` to `path` via a temporary file in the same folder and a rename, so a reader
 /// never sees a half-written file. Creates the parent folder if needed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    if let Some(parent) = path.parent() {
-        if !parent.as_os_str().is_empty() {
-            fs::create_dir_all(parent)
-                .map_err(|e| format!("{}: cannot create folder: {e}", parent.display()))?;
-        }
+    if let Some(parent) = path.parent()
+        && !parent.as_os_str().is_empty()
+    {
+        fs::create_dir_all(parent)
+            .map_err(|e| format!("{}: cannot create folder: {e}", parent.display()))?;
     }
     let tmp = temp_sibling(path);
     let result = (|| {

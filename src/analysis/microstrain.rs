@@ -362,3 +362,32 @@ pub fn shear_band_from_frames(frames: &[Frame], opts: &BandOptions) -> Result<Sh
     let (i, j) = select_band_frames(frames, opts.from_strain, opts.to_strain)?;
     shear_band(&frames[i], &frames[j], opts.threshold, &opts.micro)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(k: i64, eps: f64) -> Frame {
+        Frame {
+            frame: k,
+            deviatoric_strain: eps,
+            ..Frame::default()
+        }
+    }
+
+    #[test]
+    fn band_frames_nearest_and_short_runs() {
+        let f: Vec<Frame> = (0..=20).map(|k| frame(k, k as f64 / 100.0)).collect();
+        assert_eq!(select_band_frames(&f, 0.16, 0.20).unwrap(), (16, 20));
+        // A run that stopped at 10 %: last frame and the one 4 % before it.
+        assert_eq!(select_band_frames(&f[..11], 0.16, 0.20).unwrap(), (6, 10));
+        assert!(select_band_frames(&f[..1], 0.16, 0.20).is_err());
+    }
+
+    #[test]
+    fn conventions_scale() {
+        let e = [0.03, -0.01, 0.0];
+        assert!((StrainConvention::PrincipalDifference.apply(e) - 0.04).abs() < 1e-15);
+        assert!((StrainConvention::MaxShear.apply(e) - 0.02).abs() < 1e-15);
+    }
+}

@@ -128,3 +128,22 @@ pub fn rotation_histogram(
     let deg: Vec<f64> = rotations_rad.iter().map(|t| t.to_degrees()).collect();
     histogram(&deg, lo_deg, hi_deg, bin_deg)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn histogram_counts_out_of_range_and_rejects_bad_bins() {
+        let h = histogram(
+            &[-100.0, -90.0, 0.0, 89.9, 90.0, f64::NAN],
+            -90.0,
+            90.0,
+            5.0,
+        );
+        assert_eq!((h.n, h.underflow, h.overflow), (5, 1, 1));
+        assert_eq!(h.counts.iter().sum::<usize>(), 3);
+        assert!(histogram(&[1.0], 0.0, 1.0, 0.0).counts.is_empty());
+        assert!(histogram(&[1.0], 1.0, 0.0, 0.1).counts.is_empty());
+    }
+}

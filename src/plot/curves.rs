@@ -226,10 +226,10 @@ pub fn volumetric_plot(dir: &Path, name: &str, curves: &[Curve]) -> Result<Vec<P
     )
 }
 
-fn rm_curves(
-    h: &RmHistory,
-    sets: &[(&str, fn(&crate::analysis::RmSets) -> Option<f64>)],
-) -> Vec<Curve> {
+/// Picks one set's r_m out of an [`crate::analysis::RmSets`].
+type RmGetter = fn(&crate::analysis::RmSets) -> Option<f64>;
+
+fn rm_curves(h: &RmHistory, sets: &[(&str, RmGetter)]) -> Vec<Curve> {
     sets.iter()
         .filter_map(|(label, get)| {
             let (x, y): (Vec<f64>, Vec<f64>) = h

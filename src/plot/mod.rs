@@ -171,7 +171,9 @@ pub(crate) fn outline(x: f64, y: f64, radius: f64, sides: u32, angle: f64) -> Ve
     use std::f64::consts::PI;
     let (n, r, phase) = if sides >= 3 {
         let n = sides as usize;
-        (n, radius / (PI / n as f64).cos(), angle + PI / n as f64)
+        // tracks.csv gives the circumradius; regular polygons are built with
+        // a flat face down at angle 0 (vertices at −π/2 + π/n + 2πk/n).
+        (n, radius, angle - PI / 2.0 + PI / n as f64)
     } else {
         (24, radius, 0.0)
     };

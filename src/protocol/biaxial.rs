@@ -103,6 +103,7 @@ pub fn control(world: &mut World) {
     let st = world.resource::<ProtocolState>();
     let phase = st.phase;
     let steps = st.phase_steps(step);
+    let entered = st.entered;
     let obs = world.resource::<Observables>();
     let stress = |k: usize| obs.walls.get(k).map(|r| r.normal_stress).unwrap_or(0.0);
     let err_r = (stress(RIGHT) / b.confining_stress - 1.0).abs();
@@ -112,7 +113,8 @@ pub fn control(world: &mut World) {
     let timeout = steps > b.max_phase_steps;
     match phase {
         Phase::Isotropic => {
-            if steps == 0 {
+            if !entered {
+                world.resource_mut::<ProtocolState>().entered = true;
                 set_drive(world, walls[LEFT], WallDrive::Fixed);
                 set_drive(world, walls[BOTTOM], WallDrive::Fixed);
                 set_drive(world, walls[RIGHT], servo.clone());

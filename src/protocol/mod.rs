@@ -66,6 +66,8 @@ pub struct ProtocolState {
     /// generation).
     pub friction: Vec<f64>,
     pub biaxial: biaxial::BiaxialState,
+    /// Whether the current phase's entry actions have run.
+    pub entered: bool,
     /// Messages of phase changes (step, text), for the log and the summary.
     pub log: Vec<(u64, String)>,
 }
@@ -87,6 +89,7 @@ impl ProtocolState {
             expansion,
             friction,
             biaxial: Default::default(),
+            entered: false,
             log: Vec::new(),
         }
     }
@@ -95,6 +98,7 @@ impl ProtocolState {
         self.log.push((step, format!("{} → {}: {why}", self.phase.name(), phase.name())));
         self.phase = phase;
         self.phase_start = step;
+        self.entered = false;
     }
 
     pub fn phase_steps(&self, step: u64) -> u64 {

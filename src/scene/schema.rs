@@ -322,7 +322,7 @@ pub struct BiaxialSpec {
 }
 
 fn default_phase_limit() -> u64 {
-    400_000
+    200_000
 }
 
 fn default_every() -> u64 {

@@ -46,9 +46,10 @@
 //!   `f64::INFINITY`.
 //!
 //! All narrow-phase functions are allocation-free: they use fixed stack
-//! buffers sized for [`MAX_VERTICES`] (64) vertices per polygon. The
-//! constructors enforce that limit; a polygon built by hand with more
-//! vertices makes the narrow phase panic.
+//! buffers, sized (by const generics) for 8, 16 or [`MAX_VERTICES`] = 64
+//! vertices per polygon so that hexagons do not pay for zeroing 64-gon
+//! buffers. The constructors enforce the 64 limit; a polygon built by hand
+//! with more vertices makes the narrow phase panic.
 //!
 //! Frames: `angle` is the body rotation (counter-clockwise, radians); a body
 //! vertex `v` is at `pos + R(angle) v` in the world.
@@ -581,7 +582,11 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
     let normal_of = |c: usize| if c < n { na[c] } else { -nb[c - n] };
     let (da, db) = (&da[..n], &db[..m]);
     let (mut best, mut dmin) = (0, da[0]);
-    for (c, &d) in da.iter().enumerate().chain(db.iter().enumerate().map(|(k, d)| (n + k, d))) {
+    for (c, &d) in da
+        .iter()
+        .enumerate()
+        .chain(db.iter().enumerate().map(|(k, d)| (n + k, d)))
+    {
         if d < dmin {
             best = c;
             dmin = d;
@@ -594,12 +599,12 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
         let pl = rot_a_inv.rotate(prev);
         let mut kept = 0;
         let mut kept_dot = f64::NEG_INFINITY;
-        for (c, dt) in na
-            .iter()
-            .map(|x| x.dot(pl))
-            .enumerate()
-            .chain(nb.iter().map(|x| -x.dot(pl)).enumerate().map(|(k, d)| (n + k, d)))
-        {
+        for (c, dt) in na.iter().map(|x| x.dot(pl)).enumerate().chain(
+            nb.iter()
+                .map(|x| -x.dot(pl))
+                .enumerate()
+                .map(|(k, d)| (n + k, d)),
+        ) {
             if dt > kept_dot {
                 kept_dot = dt;
                 kept = c;
@@ -656,11 +661,15 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
 /// `wall_tangent`, extending `wall_half_length` each way (may be
 /// `f64::INFINITY`), with unit `wall_normal` pointing into the particle
 /// side. Solid wall = the half-plane behind the segment line, limited to the
-/// strip of the segment's extent (ends are cut square; a segment end poking
-/// into a polygon face is not detected). The normal is `-wall_normal`
-/// (polygon → wall); overlap is the deepest penetration of the polygon
-/// behind the line; point is the centroid of the part of the polygon behind
-/// the line (within the strip). Curvatures: polygon circumradius, wall
+/// strip of the segment's extent. While the polygon centroid lies within the
+/// strip: the normal is `-wall_normal` (polygon → wall); overlap is the
+/// deepest penetration of the polygon behind the line; point is the centroid
+/// of the part of the polygon behind the line, within the strip (the strip
+/// cuts it square at the segment ends). When the centroid lies beyond a
+/// segment end (the rule `disk_wall` uses): contact only if that end point is
+/// inside the polygon, with normal = outward normal of the polygon face
+/// nearest to it, overlap = its distance to that face, point halfway between
+/// the end point and its foot on the face. Curvatures: polygon circumradius, wall
 /// `INFINITY`. A polygon whose centroid lies more than its circumradius
 /// behind the line is considered to be on the other side of the wall (`None`).
 pub fn polygon_wall(
@@ -710,8 +719,18 @@ fn polygon_wall_n<const C: usize>(
     if h >= r || h <= -r {
         return None;
     }
-    if rel.dot(wall_tangent).abs() >= wall_half_length + r {
+    let st = rel.dot(wall_tangent);
+    if st.abs() >= wall_half_length + r {
         return None;
+    }
+    if st.abs() > wall_half_length {
+        // Centroid beyond the end (as disk_wall): the end point, if inside
+        // the polygon, pushes on the nearest face.
+        let end = wall_point + wall_tangent * wall_half_length.copysign(st);
+        return polygon_disk(p, angle, poly, end, 0.0).map(|c| ContactPoint {
+            curvature_b: f64::INFINITY,
+            ..c
+        });
     }
     let rot = DVec2::from_angle(angle);
     let mut b1 = ClipBuf::<C>::new();
@@ -1314,6 +1333,52 @@ mod tests {
         let xc = (a_rect * x_rect + a_tri * x_tri) / (a_rect + a_tri);
         assert!(close(c.point.x, xc, 1e-12), "{:?} vs {xc}", c.point);
         assert!(close(c.overlap, delta, 1e-12));
+        // centroid just beyond the end: the end point pushes on the bottom face
+        let c = polygon_wall(
+            DVec2::new(10.01, r - delta),
+            0.0,
+            &h,
+            DVec2::ZERO,
+            DVec2::Y,
+            DVec2::X,
+            10.0,
+        )
+        .unwrap();
+        assert!((c.normal - DVec2::new(0.0, -1.0)).length() < 1e-14);
+        assert!(close(c.overlap, delta, 1e-12));
+        assert!((c.point - DVec2::new(10.0, -0.5 * delta)).length() < 1e-12);
+        assert!(c.curvature_b.is_infinite());
+        // ... and near a corner of the hexagon: end point inside, nearest face slanted
+        let c = polygon_wall(
+            DVec2::new(10.0 + h.bounding_radius() - 0.01, 0.0),
+            0.0,
+            &h,
+            DVec2::ZERO,
+            DVec2::Y,
+            DVec2::X,
+            10.0,
+        )
+        .unwrap();
+        assert!(
+            (c.normal - DVec2::from_angle(-5.0 * PI / 6.0)).length() < 1e-12
+                || (c.normal - DVec2::from_angle(5.0 * PI / 6.0)).length() < 1e-12,
+            "{:?}",
+            c.normal
+        );
+        assert!(close(c.overlap, 0.01 * (PI / 6.0).cos(), 1e-12));
+        // beyond the end with the end point outside the polygon: none
+        assert!(
+            polygon_wall(
+                DVec2::new(10.4, r - delta),
+                0.0,
+                &h,
+                DVec2::ZERO,
+                DVec2::Y,
+                DVec2::X,
+                10.0
+            )
+            .is_none()
+        );
         // far behind the wall: other side, no contact
         assert!(
             polygon_wall(
