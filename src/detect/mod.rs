@@ -88,14 +88,18 @@ pub fn detect_contacts(
             commands.entity(e).despawn();
         }
     }
-    let found: Vec<Option<ContactPoint>> = workers.install(|| {
-        broad
-            .candidates
-            .par_iter()
-            .with_min_len(256)
-            .map(|c| narrow_phase(c, &bodies, &walls))
-            .collect()
-    });
+    let found: Vec<Option<ContactPoint>> = if workers.threads() > 1 {
+        workers.install(|| {
+            broad
+                .candidates
+                .par_iter()
+                .with_min_len(256)
+                .map(|c| narrow_phase(c, &bodies, &walls))
+                .collect()
+        })
+    } else {
+        broad.candidates.iter().map(|c| narrow_phase(c, &bodies, &walls)).collect()
+    };
     for (c, hit) in broad.candidates.iter_mut().zip(found) {
         match (hit, c.contact) {
             (Some(cp), Some(e)) => {

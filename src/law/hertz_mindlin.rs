@@ -56,11 +56,18 @@ impl HertzMindlin {
         2.0 * self.shear_modulus * (2.0 * r_hat).sqrt() / (3.0 * (1.0 - self.poisson))
     }
 
-    /// Tangent shear stiffness at normal force `fn_`.
+    /// Tangent shear stiffness at normal force `fn_` (PFC's form).
     pub fn ks(&self, r_hat: f64, fn_: f64) -> f64 {
         let g = self.shear_modulus;
         let nu = self.poisson;
         2.0 * (g * g * 3.0 * (1.0 - nu) * r_hat).cbrt() / (2.0 - nu) * fn_.max(0.0).cbrt()
+    }
+
+    /// The same stiffness from the overlap: with Fn = hn·δ^1.5 the PFC form
+    /// reduces to ks = 2√2·G·√(R̂·δ)/(2−ν) (= 8G*a, a = √(R*δ)); no cube roots.
+    #[inline]
+    pub fn ks_from_overlap(&self, r_hat: f64, overlap: f64) -> f64 {
+        2.0 * std::f64::consts::SQRT_2 * self.shear_modulus * (r_hat * overlap.max(0.0)).sqrt() / (2.0 - self.poisson)
     }
 }
 
@@ -78,7 +85,7 @@ impl ContactLaw for HertzMindlin {
         let kn = 1.5 * hn * sd;
         let cn = dashpot(self.normal_damping, input.effective_mass, kn);
         let fn_total = elastic - cn * input.normal_velocity;
-        let ks = self.ks(r_hat, elastic);
+        let ks = self.ks_from_overlap(r_hat, d);
         let cs = dashpot(self.shear_damping, input.effective_mass, ks);
         let (ft, sliding) = tangential(input, history, ks, cs, self.friction, elastic);
         let mr = rolling(input, history, ks, self.rolling_friction, elastic);
@@ -104,5 +111,22 @@ impl ContactLaw for HertzMindlin {
     }
     fn set_friction(&mut self, mu: f64) {
         self.friction = mu;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shear_stiffness_forms_agree() {
+        let p: LawParams = [("shear_modulus".to_string(), 26e9), ("poisson".to_string(), 0.3)].into();
+        let law = HertzMindlin::from_params(&p).unwrap();
+        for (r_hat, d) in [(0.003, 1e-5), (0.006, 3e-5), (0.01, 2e-7)] {
+            let fn_ = law.hn(r_hat) * f64::powf(d, 1.5);
+            let a = law.ks(r_hat, fn_);
+            let b = law.ks_from_overlap(r_hat, d);
+            assert!((a - b).abs() < 1e-9 * a, "{a} vs {b}");
+        }
     }
 }

@@ -11,7 +11,14 @@ use bevy_ecs::prelude::*;
 pub use history::HistoryWriter;
 pub use observables::Observables;
 
+use crate::model::{Clock, RunControl};
 use crate::schedule::SimSet;
+
+/// Observables are computed on output steps only (every
+/// `output.history_every` steps) and when the run is about to stop.
+pub fn sample_due(clock: Res<Clock>, w: Res<HistoryWriter>, control: Res<RunControl>) -> bool {
+    clock.step % w.every == 0 || control.stop.is_some()
+}
 
 pub struct MeasurePlugin;
 
@@ -21,10 +28,15 @@ impl crate::schedule::StagePlugin for MeasurePlugin {
             (
                 observables::measure_state,
                 observables::measure_walls,
-                guards::check_state,
             )
                 .chain()
+                .run_if(sample_due)
                 .in_set(SimSet::Measure),
+        );
+        schedule.add_systems(
+            guards::check_state
+                .in_set(SimSet::Measure)
+                .after(observables::measure_walls),
         );
         schedule.add_systems(history::write_history.in_set(SimSet::Measure).after(guards::check_state));
     }

@@ -210,6 +210,7 @@ impl crate::schedule::StagePlugin for ControlPlugin {
         schedule.add_systems(
             (biaxial::measure, tracks::record_tracks)
                 .chain()
+                .run_if(crate::measure::sample_due)
                 .in_set(SimSet::Measure)
                 .after(crate::measure::observables::measure_walls)
                 .before(crate::measure::guards::check_state),
