@@ -136,5 +136,8 @@ pub fn apply_contact_loads(
         wl.tangential_force = walls.tangential_force[k];
         wl.stiffness = walls.stiffness[k];
         wl.contacts = walls.contacts[k];
+        wl.sum_normal += wl.normal_force;
+        wl.sum_tangential += wl.tangential_force;
+        wl.samples += 1;
     }
 }

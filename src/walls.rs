@@ -2,7 +2,11 @@
 //! normal with `v = −g·(F − F*)/(Σk·dt)` (PFC's servo; F the normal load the
 //! particles exert, F* = σ*·L·t with L the current loaded length, Σk the sum
 //! of its contacts' normal tangent stiffnesses), capped at `max_speed`; with
-//! no contact it advances at `max_speed`.
+//! no contact it advances at `max_speed`. A slow integral part (time
+//! constant [`SERVO_INTEGRAL_STEPS`] steps) removes the steady lag of the
+//! pure proportional servo when the wall must keep moving (a dilating
+//! sample): without it σ3 sits above target by ≈ v·Σk·dt/(g·F*), 5 % on the
+//! quick scenes.
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
@@ -17,7 +21,10 @@ impl crate::schedule::StagePlugin for WallsPlugin {
     }
 }
 
-/// Velocity of a servo wall along its inward normal (m/s).
+/// Time constant (steps) of the servo's integral part.
+pub const SERVO_INTEGRAL_STEPS: f64 = 200.0;
+
+/// Proportional velocity of a servo wall along its inward normal (m/s).
 pub fn servo_speed(measured: f64, target: f64, stiffness: f64, dt: f64, gain: f64, max_speed: f64) -> f64 {
     let v = if stiffness > 0.0 {
         -gain * (measured - target) / (stiffness * dt)
@@ -46,8 +53,12 @@ pub fn servo_walls(
                 max_speed,
             } => {
                 let target = stress * load.loaded_length * settings.thickness;
-                let v = servo_speed(load.normal_force, target, load.stiffness, clock.dt, gain, max_speed);
-                wall.normal * v
+                let p = servo_speed(load.normal_force, target, load.stiffness, clock.dt, gain, max_speed);
+                if load.stiffness > 0.0 {
+                    motion.servo_integral =
+                        (motion.servo_integral + p / SERVO_INTEGRAL_STEPS).clamp(-max_speed, max_speed);
+                }
+                wall.normal * (p + motion.servo_integral).clamp(-max_speed, max_speed)
             }
         };
     }

@@ -85,13 +85,20 @@ fn disk_mass(rho: f64, r: f64) -> f64 {
 /// Peak force K·δmax^1.5. Also: an elastic impact restores the relative speed.
 #[test]
 fn hertz_central_impact_duration_and_peak_force() {
+    for wall in [false, true] {
+        hertz_impact(wall);
+    }
+}
+
+/// `wall`: the disk of radius R1 hits a flat wall instead (PFC ball–wall
+/// R̂ = 2R1, i.e. R* = R1, m* = m1: a sphere on a half-space).
+fn hertz_impact(wall: bool) {
     let (g, nu, rho) = (1e8, 0.3, 2700.0);
     let (r1, r2) = (0.01, 0.006);
     let (v1, v2) = (0.06, -0.04);
     let v = v1 - v2;
     let (m1, m2) = (disk_mass(rho, r1), disk_mass(rho, r2));
-    let m_star = m1 * m2 / (m1 + m2);
-    let r_star = r1 * r2 / (r1 + r2);
+    let (m_star, r_star) = if wall { (m1, r1) } else { (m1 * m2 / (m1 + m2), r1 * r2 / (r1 + r2)) };
     let e_star = g / (1.0 - nu);
     let k = 4.0 / 3.0 * e_star * r_star.sqrt();
     let d_max = (15.0 * m_star * v * v / (16.0 * e_star * r_star.sqrt())).powf(0.4);
@@ -102,6 +109,21 @@ fn hertz_central_impact_duration_and_peak_force() {
     let dt = t_c / 2000.0;
     let gap = 20.0 * dt * v;
     let law = format!(r#"law: "hertz_mindlin", params: {{"shear_modulus": {g:?}, "poisson": {nu:?}}}"#);
+    let (particles, walls) = if wall {
+        (
+            format!(r#"(pos: ({x:?}, 0.5), shape: Disk(radius: {r1:?}), material: "m", velocity: ({v:?}, 0.0))"#, x = 1.0 - r1 - gap),
+            r#"List([(name: "right", center: (1.0, 0.5), normal: (-1.0, 0.0), length: 1.0, material: "wall")])"#.to_string(),
+        )
+    } else {
+        (
+            format!(
+                r#"(pos: (0.5, 0.5), shape: Disk(radius: {r1:?}), material: "m", velocity: ({v1:?}, 0.0)),
+                   (pos: ({x2:?}, 0.5), shape: Disk(radius: {r2:?}), material: "m", velocity: ({v2:?}, 0.0))"#,
+                x2 = 0.5 + r1 + r2 + gap
+            ),
+            r#"Box((width: 1.0, height: 1.0, material: "wall"))"#.to_string(),
+        )
+    };
     let text = format!(
         r#"(
     name: "hertz_impact",
@@ -110,23 +132,19 @@ fn hertz_central_impact_duration_and_peak_force() {
         (materials: ("m", "m"), {law}),
         (materials: ("m", "wall"), {law}),
     ],
-    particles: List([
-        (pos: (0.5, 0.5), shape: Disk(radius: {r1:?}), material: "m", velocity: ({v1:?}, 0.0)),
-        (pos: ({x2:?}, 0.5), shape: Disk(radius: {r2:?}), material: "m", velocity: ({v2:?}, 0.0)),
-    ]),
-    walls: Box((width: 1.0, height: 1.0, material: "wall")),
+    particles: List([{particles}]),
+    walls: {walls},
     damping: (local: 0.0),
     time_step: Fixed({dt:?}),
     protocol: Run(steps: 100000000),
-)"#,
-        x2 = 0.5 + r1 + r2 + gap
+)"#
     );
     let mut sim = build(&text, &Registry::default());
     let (mut steps_in_contact, mut peak, mut touched) = (0u64, 0.0f64, false);
     for _ in 0..10_000 {
         sim.step();
         let c = contacts(&mut sim);
-        assert!(c.iter().all(|x| matches!(x.0.b, Other::Particle(_))), "a disk touched a wall");
+        assert!(c.iter().all(|x| matches!(x.0.b, Other::Particle(_)) != wall), "unexpected contact kind");
         if let Some(x) = c.first() {
             touched = true;
             steps_in_contact += 1;
@@ -137,20 +155,23 @@ fn hertz_central_impact_duration_and_peak_force() {
     }
     let measured_tc = steps_in_contact as f64 * dt;
     let b = bodies(&mut sim);
-    let v_after = b[1].2.lin.x - b[0].2.lin.x;
+    let v_after = if wall { -b[0].2.lin.x } else { b[1].2.lin.x - b[0].2.lin.x };
     eprintln!(
-        "hertz impact: t_c measured {measured_tc:.6e} s vs closed form {t_c:.6e} s ({:+.3} %); \
+        "hertz impact {}: t_c measured {measured_tc:.6e} s vs closed form {t_c:.6e} s ({:+.3} %); \
          peak force {peak:.5} N vs {f_peak:.5} N ({:+.3} %); relative speed after {v_after:.6} (before {v})",
+        if wall { "disk–wall" } else { "disk–disk" },
         100.0 * (measured_tc / t_c - 1.0),
         100.0 * (peak / f_peak - 1.0)
     );
-    assert!(touched, "the disks never touched");
+    assert!(touched, "the bodies never touched");
     assert!(rel(measured_tc, t_c) < 0.02, "contact duration {measured_tc} vs {t_c}");
     assert!(rel(peak, f_peak) < 0.02, "peak force {peak} vs {f_peak}");
-    // Undamped Hertz is elastic: e = 1 (momentum conserving too).
+    // Undamped Hertz is elastic: e = 1 (and momentum is conserved).
     assert!(rel(v_after, v) < 1e-3, "relative speed after impact {v_after} vs {v}");
-    let p_after = m1 * b[0].2.lin.x + m2 * b[1].2.lin.x;
-    assert!((p_after - (m1 * v1 + m2 * v2)).abs() < 1e-9, "momentum {p_after}");
+    if !wall {
+        let p_after = m1 * b[0].2.lin.x + m2 * b[1].2.lin.x;
+        assert!((p_after - (m1 * v1 + m2 * v2)).abs() < 1e-9, "momentum {p_after}");
+    }
 }
 
 // ------------------------------------------- 2. linear dashpot restitution
@@ -478,7 +499,10 @@ fn rolling_resistance_threshold() {
         end.2.ang
     );
     assert!(rel(theta, tz / kr) < 0.05, "elastic rolling rotation {theta} vs τ/kr = {}", tz / kr);
-    assert!(creep < 1e-3 * tz / kr, "still turning below the cap: {creep} rad");
+    // The undamped rolling spring keeps a small oscillation (≈0.1 % of θ);
+    // rolling would turn the disk by ≥ 0.1 rad in this time (case below).
+    assert!(creep < 1e-2 * tz / kr, "still turning below the cap: {creep} rad");
+    assert!(end.2.ang.abs() < 1e-3, "still spinning below the cap: ω = {}", end.2.ang);
 
     // Above the threshold.
     let tz = 1.5 * cap;
@@ -515,6 +539,10 @@ impl Rng {
 /// KE + Σ½kδ² stays constant at all times up to the O(dt²) leap-frog offset.
 #[test]
 fn elastic_gas_conserves_energy() {
+    // Leap-frog's energy error per collision is O(dt²) with random sign
+    // (measured max |ΔKE|/KE0 over 1e5 steps: 4.4e-3 at safety 0.2, 8.4e-4 at
+    // 0.1, 1.0e-4 at 0.05), so a small step is used for a 0.1 % bound.
+    let safety = 0.05;
     let mut rng = Rng(7);
     let mut parts = Vec::new();
     for i in 0..6 {
@@ -538,7 +566,7 @@ fn elastic_gas_conserves_energy() {
     particles: List([{}]),
     walls: Box((width: 0.2, height: 0.2, material: "wall")),
     damping: (local: 0.0),
-    time_step: Auto(safety: 0.1),
+    time_step: Auto(safety: {safety:?}),
     protocol: Run(steps: 100000000),
 )"#,
         parts.join(",\n")
@@ -548,6 +576,8 @@ fn elastic_gas_conserves_energy() {
         bodies(sim).iter().map(|b| 0.5 * b.3.mass * b.2.lin.length_squared() + 0.5 * b.3.inertia * b.2.ang * b.2.ang).sum()
     };
     let ke0 = ke(&mut sim);
+    let mut ke_prev = ke0;
+    let mut drift = Vec::new();
     let (mut max_free, mut max_total, mut free_samples, mut contact_steps, mut wall_hits) = (0.0f64, 0.0f64, 0u64, 0u64, 0u64);
     let mut q = sim.world.query::<(&ContactPair, &ContactGeometry, &ContactForce)>();
     for step in 0..100_000u64 {
@@ -560,23 +590,25 @@ fn elastic_gas_conserves_energy() {
                 wall_hits += 1;
             }
         }
-        if n == 0 || step % 10 == 0 {
-            let k = ke(&mut sim);
-            if n == 0 {
-                free_samples += 1;
-                max_free = max_free.max(rel(k, ke0));
-            } else {
-                contact_steps += 1;
-            }
-            max_total = max_total.max(rel(k + elastic, ke0));
+        let k = ke(&mut sim);
+        if n == 0 {
+            free_samples += 1;
+            max_free = max_free.max(rel(k, ke0));
+            if drift.len() < (step / 10000 + 1) as usize { drift.push(format!("{:.2e}", k / ke0 - 1.0)); }
+        } else {
+            contact_steps += 1;
         }
+        // Leap-frog: the overlaps of this step belong to x_n, between the
+        // velocities v_{n-1/2} (before) and v_{n+1/2} (after).
+        max_total = max_total.max(rel(0.5 * (k + ke_prev) + elastic, ke0));
+        ke_prev = k;
     }
     eprintln!(
-        "elastic gas: max |ΔKE|/KE0 at contact-free steps {max_free:.3e} ({free_samples} samples); max |Δ(KE+½kδ²)|/KE0 {max_total:.3e}; {contact_steps} sampled steps with contacts, {wall_hits} sampled wall contacts"
+        "elastic gas: max |ΔKE|/KE0 at contact-free steps {max_free:.3e} ({free_samples} samples); max |Δ(KE+½kδ²)|/KE0 {max_total:.3e}; {contact_steps} sampled steps with contacts, {wall_hits} sampled wall contacts; KE at contact-free steps every 10⁴ steps, relative {drift:?}"
     );
     assert!(free_samples > 1000 && contact_steps > 100 && wall_hits > 10, "too few collisions to test anything");
     assert!(max_free < 1e-3, "kinetic energy changed by {max_free} between contact-free instants");
-    assert!(max_total < 5e-3, "total energy changed by {max_total}");
+    assert!(max_total < 1e-3, "total energy changed by {max_total}");
 }
 
 // ------------------------------------------------------ 7. determinism

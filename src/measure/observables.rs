@@ -100,22 +100,29 @@ pub fn measure_state(
     obs.unbalanced_ratio = if mean_c > 0.0 { mean_net / mean_c } else { 0.0 };
 }
 
-/// Reads `Wall`, `WallLoad`, [`Settings`]; writes [`Observables::walls`].
-pub fn measure_walls(mut obs: ResMut<Observables>, settings: Res<Settings>, walls: Query<(&Wall, &WallLoad)>) {
+/// Reads `Wall`, `WallLoad` (the force sums since the last sample, then
+/// resets them), [`Settings`]; writes [`Observables::walls`] with the mean
+/// stresses over the interval.
+pub fn measure_walls(mut obs: ResMut<Observables>, settings: Res<Settings>, mut walls: Query<(&Wall, &mut WallLoad)>) {
     let mut list: Vec<(u32, WallReading)> = walls
-        .iter()
-        .map(|(w, l)| {
+        .iter_mut()
+        .map(|(w, mut l)| {
             let area = (l.loaded_length * settings.thickness).max(1e-300);
+            let k = l.samples.max(1) as f64;
+            let (fn_, ft) = if l.samples > 0 { (l.sum_normal / k, l.sum_tangential / k) } else { (l.normal_force, l.tangential_force) };
+            l.sum_normal = 0.0;
+            l.sum_tangential = 0.0;
+            l.samples = 0;
             let axis = if w.normal.x.abs() > w.normal.y.abs() { w.center.x } else { w.center.y };
             (
                 w.index,
                 WallReading {
                     name: w.name.clone(),
                     position: axis,
-                    normal_stress: l.normal_force / area,
-                    shear_stress: l.tangential_force / area,
-                    normal_force: l.normal_force,
-                    tangential_force: l.tangential_force,
+                    normal_stress: fn_ / area,
+                    shear_stress: ft / area,
+                    normal_force: fn_,
+                    tangential_force: ft,
                 },
             )
         })

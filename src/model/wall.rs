@@ -48,6 +48,8 @@ pub enum WallDrive {
 pub struct WallMotion {
     pub velocity: DVec2,
     pub displacement: DVec2,
+    /// Integral part of the servo speed (m/s).
+    pub servo_integral: f64,
 }
 
 /// Force that the particles exert on the wall this step (N), split into its
@@ -64,4 +66,10 @@ pub struct WallLoad {
     /// current distance between the walls that bound it. Defaults to the
     /// segment length.
     pub loaded_length: f64,
+    /// Sums of the normal and tangential force since the last sample, and
+    /// their count: the recorded stresses are means over the output
+    /// interval, as a load cell read by a data logger.
+    pub sum_normal: f64,
+    pub sum_tangential: f64,
+    pub samples: u32,
 }

@@ -195,6 +195,10 @@ fn start_shear(world: &mut World, b: &BiaxialSpec, walls: &[Entity; 4], step: u6
 /// Exclusive `Measure` system: strains, principal stresses, r_m, porosity,
 /// inertial number into [`Observables`].
 pub fn measure(world: &mut World) {
+    if world.get_resource::<ProtocolState>().is_some_and(|s| s.biaxial.walls.is_none()) {
+        let found = find_walls(world);
+        world.resource_mut::<ProtocolState>().biaxial.walls = found;
+    }
     let Some(st) = world.get_resource::<ProtocolState>() else { return };
     let phase = st.phase;
     let Some(walls) = st.biaxial.walls else {
