@@ -42,7 +42,8 @@ fn prepared(law: &str, sets: &[&str]) -> Simulation {
         check = scene::overrides::apply(&check, s).expect("override");
     }
     assert_eq!(check, loaded.scene);
-    let mut sim = Simulation::new(&loaded, &Registry::default()).unwrap_or_else(|e| panic!("{law}: {e}"));
+    let mut sim =
+        Simulation::new(&loaded, &Registry::default()).unwrap_or_else(|e| panic!("{law}: {e}"));
     for _ in 0..WARMUP_STEPS {
         sim.step();
     }
@@ -56,24 +57,37 @@ fn n_particles(sim: &Simulation) -> u64 {
 fn bench_step(c: &mut Criterion) {
     let packing = Path::new(env!("CARGO_MANIFEST_DIR")).join(PACKING);
     if !packing.exists() {
-        eprintln!("note: {} is missing; skipping the step benchmarks", packing.display());
+        eprintln!(
+            "note: {} is missing; skipping the step benchmarks",
+            packing.display()
+        );
         return;
     }
     let variants: &[(&str, &str, &[&str])] = &[
         ("hertz", "baseline", &[]),
-        ("hertz", "executor_multi", &["schedule.executor=\"MultiThreaded\""]),
+        (
+            "hertz",
+            "executor_multi",
+            &["schedule.executor=\"MultiThreaded\""],
+        ),
         ("hertz", "threads_2", &["schedule.threads=2"]),
         ("hertz", "skin_1e-6", &["schedule.skin=1e-6"]),
         ("rolling", "baseline", &[]),
     ];
     for law in ["hertz", "rolling"] {
         let mut group = c.benchmark_group(law);
-        group.sample_size(15).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(4));
+        group
+            .sample_size(15)
+            .warm_up_time(Duration::from_secs(1))
+            .measurement_time(Duration::from_secs(4));
         for &(_, name, sets) in variants.iter().filter(|v| v.0 == law) {
             let mut sim = prepared(law, sets);
             let n = n_particles(&sim);
             group.throughput(Throughput::Elements(n));
-            let rebuilds0 = sim.world.resource::<grainbox::detect::BroadPhase>().rebuilds;
+            let rebuilds0 = sim
+                .world
+                .resource::<grainbox::detect::BroadPhase>()
+                .rebuilds;
             let step0 = sim.clock().step;
             group.bench_function(name, |b| b.iter(|| black_box(&mut sim).step()));
             let bp = sim.world.resource::<grainbox::detect::BroadPhase>();

@@ -17,7 +17,11 @@ impl crate::schedule::StagePlugin for DampingPlugin {
 #[inline]
 fn damp(f: f64, v_half: f64, inv_m: f64, dt: f64, alpha: f64) -> f64 {
     let v = v_half + 0.5 * f * inv_m * dt;
-    if v == 0.0 { f } else { f - alpha * f.abs() * v.signum() }
+    if v == 0.0 {
+        f
+    } else {
+        f - alpha * f.abs() * v.signum()
+    }
 }
 
 /// Reads `Velocity`, `MassProps`, [`Settings`], [`Clock`]; writes `Load`
@@ -38,7 +42,11 @@ pub fn local_damping(
         let fx = damp(load.force.x, v.lin.x, m.inv_mass, dt, alpha);
         let fy = damp(load.force.y, v.lin.y, m.inv_mass, dt, alpha);
         let tz = damp(load.torque, v.ang, m.inv_inertia, dt, alpha);
-        lost += ((load.force.x - fx) * v.lin.x + (load.force.y - fy) * v.lin.y + (load.torque - tz) * v.ang).abs() * dt;
+        lost += ((load.force.x - fx) * v.lin.x
+            + (load.force.y - fy) * v.lin.y
+            + (load.torque - tz) * v.ang)
+            .abs()
+            * dt;
         load.force.x = fx;
         load.force.y = fy;
         load.torque = tz;

@@ -67,7 +67,11 @@ pub fn compute_contact_forces(
                 let rb = cp.point - b.pos[j];
                 let ma = b.mass[a];
                 let mb = b.mass[j];
-                (b.vel[j] + cross(b.spin[j], rb), b.spin[j], ma * mb / (ma + mb))
+                (
+                    b.vel[j] + cross(b.spin[j], rb),
+                    b.spin[j],
+                    ma * mb / (ma + mb),
+                )
             }
             Other::Wall(k) => (w.velocity[k as usize], 0.0, b.mass[a]),
         };

@@ -18,7 +18,13 @@ impl crate::schedule::StagePlugin for IntegratePlugin {
 /// clears `Load`.
 pub fn leapfrog(
     clock: Res<Clock>,
-    mut q: Query<(&MassProps, &mut Load, &mut Velocity, &mut Pose, &mut Rotation)>,
+    mut q: Query<(
+        &MassProps,
+        &mut Load,
+        &mut Velocity,
+        &mut Pose,
+        &mut Rotation,
+    )>,
 ) {
     let dt = clock.dt;
     for (m, mut load, mut v, mut pose, mut rot) in &mut q {

@@ -1,3 +1,6 @@
+// Validation writes `!(x > 0.0)` on purpose: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 //! grainbox — a 2D discrete element method framework for granular
 //! mechanics on `bevy_ecs`.
 //!

@@ -9,7 +9,11 @@ use grainbox::sim::{Simulation, write_summary};
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Parser)]
-#[command(name = "grainbox", version, about = "2D discrete element method for granular mechanics")]
+#[command(
+    name = "grainbox",
+    version,
+    about = "2D discrete element method for granular mechanics"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -53,7 +57,10 @@ fn main() -> ExitCode {
             println!("contact laws: {}", registry.laws.names().join(", "));
             println!("shapes:       {}", registry.shapes().join(", "));
             println!("systems:      {}", registry.systems.names().join(", "));
-            let stages: Vec<_> = grainbox::schedule::SimSet::ALL.iter().map(|s| s.name()).collect();
+            let stages: Vec<_> = grainbox::schedule::SimSet::ALL
+                .iter()
+                .map(|s| s.name())
+                .collect();
             println!("stages:       {}", stages.join(" → "));
             ExitCode::SUCCESS
         }
@@ -61,7 +68,11 @@ fn main() -> ExitCode {
             Ok(sim) => {
                 let n = sim.world.resource::<grainbox::model::Bodies>().len();
                 let _ = n;
-                println!("{}: ok (time step {:.3e} s)", scene.display(), sim.clock().dt);
+                println!(
+                    "{}: ok (time step {:.3e} s)",
+                    scene.display(),
+                    sim.clock().dt
+                );
                 ExitCode::SUCCESS
             }
             Err(e) => {
@@ -79,11 +90,24 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        Command::Run { scene, out, sets, max_steps, quiet } => run(&registry, scene, out, sets, max_steps, quiet),
+        Command::Run {
+            scene,
+            out,
+            sets,
+            max_steps,
+            quiet,
+        } => run(&registry, scene, out, sets, max_steps, quiet),
     }
 }
 
-fn run(registry: &Registry, scene: PathBuf, out: Option<PathBuf>, sets: Vec<String>, max_steps: Option<u64>, quiet: bool) -> ExitCode {
+fn run(
+    registry: &Registry,
+    scene: PathBuf,
+    out: Option<PathBuf>,
+    sets: Vec<String>,
+    max_steps: Option<u64>,
+    quiet: bool,
+) -> ExitCode {
     let mut sim = match Simulation::from_file(&scene, &sets, registry) {
         Ok(s) => s,
         Err(e) => {
@@ -97,13 +121,27 @@ fn run(registry: &Registry, scene: PathBuf, out: Option<PathBuf>, sets: Vec<Stri
         return ExitCode::from(2);
     }
     let show = !quiet && std::io::stderr().is_terminal();
-    let bar = if show { ProgressBar::new_spinner() } else { ProgressBar::hidden() };
+    let bar = if show {
+        ProgressBar::new_spinner()
+    } else {
+        ProgressBar::hidden()
+    };
     bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {prefix:>9} {wide_bar} {pos:>4}/{len} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {prefix:>9} {wide_bar} {pos:>4}/{len} {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let mut phase = String::new();
-    eprintln!("grainbox: {} particles, dt = {:.3e} s → {}", sim.world.query::<&grainbox::model::Particle>().iter(&sim.world).len(), sim.clock().dt, out.display());
+    eprintln!(
+        "grainbox: {} particles, dt = {:.3e} s → {}",
+        sim.world
+            .query::<&grainbox::model::Particle>()
+            .iter(&sim.world)
+            .len(),
+        sim.clock().dt,
+        out.display()
+    );
     let mut report = sim.run(max_steps, |s| {
         let obs = s.world.resource::<grainbox::measure::Observables>();
         let p = s.phase().name().to_string();
@@ -124,12 +162,22 @@ fn run(registry: &Registry, scene: PathBuf, out: Option<PathBuf>, sets: Vec<Stri
                 };
                 (
                     (1000.0 * obs.deviatoric_strain() / target).clamp(0.0, 1000.0) as u64,
-                    format!("εs {:.3} σ1/σ3 {:.3} r_m {:.1}°", obs.deviatoric_strain(), obs.stress_ratio(), obs.rm_deg),
+                    format!(
+                        "εs {:.3} σ1/σ3 {:.3} r_m {:.1}°",
+                        obs.deviatoric_strain(),
+                        obs.stress_ratio(),
+                        obs.rm_deg
+                    ),
                 )
             }
             _ => (
                 (s.clock().step % 1000),
-                format!("step {} unbalanced {:.1e} σ3 {:.3e} Pa", s.clock().step, obs.unbalanced_ratio, obs.sigma3),
+                format!(
+                    "step {} unbalanced {:.1e} σ3 {:.3e} Pa",
+                    s.clock().step,
+                    obs.unbalanced_ratio,
+                    obs.sigma3
+                ),
             ),
         };
         bar.set_position(pos);
@@ -160,7 +208,10 @@ fn run(registry: &Registry, scene: PathBuf, out: Option<PathBuf>, sets: Vec<Stri
         }
     }
     let s = &report.summary;
-    println!("run: {} ({} steps, {:.1} s)", report.stop, report.steps, report.wall_seconds);
+    println!(
+        "run: {} ({} steps, {:.1} s)",
+        report.stop, report.steps, report.wall_seconds
+    );
     for k in [
         "critical_stress_ratio",
         "peak_stress_ratio",
@@ -183,4 +234,3 @@ fn run(registry: &Registry, scene: PathBuf, out: Option<PathBuf>, sets: Vec<Stri
     }
     ExitCode::SUCCESS
 }
-

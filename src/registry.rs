@@ -48,7 +48,10 @@ impl SystemRegistry {
         world: &mut World,
     ) -> Result<(), String> {
         let f = self.factories.get(name).ok_or_else(|| {
-            format!("unknown system `{name}`; known systems: {}", self.names().join(", "))
+            format!(
+                "unknown system `{name}`; known systems: {}",
+                self.names().join(", ")
+            )
         })?;
         f(schedule, stage, params, world)
     }
@@ -64,20 +67,36 @@ pub struct Registry {
 impl Registry {
     /// Names of the shape kinds.
     pub fn shapes(&self) -> Vec<String> {
-        crate::shape::SHAPE_KINDS.iter().map(|s| s.to_string()).collect()
+        crate::shape::SHAPE_KINDS
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
     }
 }
 
-fn add_gravity(schedule: &mut Schedule, stage: SimSet, p: &LawParams, world: &mut World) -> Result<(), String> {
+fn add_gravity(
+    schedule: &mut Schedule,
+    stage: SimSet,
+    p: &LawParams,
+    world: &mut World,
+) -> Result<(), String> {
     for k in p.keys() {
         if k != "gx" && k != "gy" {
-            return Err(format!("system `gravity` has no parameter `{k}`; known parameters: gx, gy"));
+            return Err(format!(
+                "system `gravity` has no parameter `{k}`; known parameters: gx, gy"
+            ));
         }
     }
-    let g = DVec2::new(p.get("gx").copied().unwrap_or(0.0), p.get("gy").copied().unwrap_or(-9.81));
+    let g = DVec2::new(
+        p.get("gx").copied().unwrap_or(0.0),
+        p.get("gy").copied().unwrap_or(-9.81),
+    );
     world.insert_resource(Gravity(g));
     if matches!(stage, SimSet::Integrate | SimSet::Measure) {
-        return Err(format!("system `gravity` must run before Damping, not in {}", stage.name()));
+        return Err(format!(
+            "system `gravity` must run before Damping, not in {}",
+            stage.name()
+        ));
     }
     schedule.add_systems(apply_gravity.in_set(stage));
     Ok(())

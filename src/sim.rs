@@ -36,13 +36,20 @@ impl Simulation {
         let scene = &loaded.scene;
         scene::validate::validate(scene, registry).map_err(|e| e.join("\n"))?;
         let mut world = scene::build::build_world(scene, &loaded.base_dir, registry)?;
-        let friction: Vec<f64> = world.resource::<Interactions>().laws.iter().map(|l| l.friction()).collect();
+        let friction: Vec<f64> = world
+            .resource::<Interactions>()
+            .laws
+            .iter()
+            .map(|l| l.friction())
+            .collect();
         let expansion = match &scene.particles {
             ParticleSource::Generate(g) => {
                 let mats = world.resource::<Materials>().clone();
                 let mut q = world.query::<(&Particle, &ShapeComp, &MaterialId)>();
-                let mut full: Vec<(u32, crate::shape::Shape, f64)> =
-                    q.iter(&world).map(|(p, s, m)| (p.index, s.0.clone(), mats.list[m.0 as usize].density)).collect();
+                let mut full: Vec<(u32, crate::shape::Shape, f64)> = q
+                    .iter(&world)
+                    .map(|(p, s, m)| (p.index, s.0.clone(), mats.list[m.0 as usize].density))
+                    .collect();
                 full.sort_by_key(|x| x.0);
                 Some(Expansion {
                     spec: g.clone(),
@@ -53,7 +60,11 @@ impl Simulation {
             }
             _ => None,
         };
-        world.insert_resource(ProtocolState::new(scene.protocol.clone(), expansion, friction));
+        world.insert_resource(ProtocolState::new(
+            scene.protocol.clone(),
+            expansion,
+            friction,
+        ));
         world.insert_resource(Observables::default());
         world.insert_resource(HistoryWriter::new(scene.output.history_every));
         world.insert_resource(TracksWriter::new(scene.output.tracks));
@@ -63,9 +74,15 @@ impl Simulation {
         }
         for s in &scene.systems {
             let stage = SimSet::from_name(&s.stage)?;
-            registry.systems.add(&s.name, &mut schedule, stage, &s.params, &mut world)?;
+            registry
+                .systems
+                .add(&s.name, &mut schedule, stage, &s.params, &mut world)?;
         }
-        Ok(Self { world, schedule, scene: scene.clone() })
+        Ok(Self {
+            world,
+            schedule,
+            scene: scene.clone(),
+        })
     }
 
     /// Load, override, validate and build from a file.
@@ -76,11 +93,21 @@ impl Simulation {
 
     /// Write outputs into `dir` from now on (`scene.ron`, `history.csv`, `tracks.csv`).
     pub fn attach_output(&mut self, dir: &Path) -> Result<(), String> {
-        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-        crate::output::write_atomic(&dir.join("scene.ron"), scene::to_ron(&self.scene).as_bytes())?;
-        self.world.resource_mut::<HistoryWriter>().open(&dir.join("history.csv"))?;
-        if self.scene.output.tracks && matches!(self.scene.protocol, crate::scene::Protocol::Biaxial(_)) {
-            self.world.resource_mut::<TracksWriter>().open(&dir.join("tracks.csv"))?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        crate::output::write_atomic(
+            &dir.join("scene.ron"),
+            scene::to_ron(&self.scene).as_bytes(),
+        )?;
+        self.world
+            .resource_mut::<HistoryWriter>()
+            .open(&dir.join("history.csv"))?;
+        if self.scene.output.tracks
+            && matches!(self.scene.protocol, crate::scene::Protocol::Biaxial(_))
+        {
+            self.world
+                .resource_mut::<TracksWriter>()
+                .open(&dir.join("tracks.csv"))?;
         }
         Ok(())
     }
@@ -103,13 +130,17 @@ impl Simulation {
 
     /// Run until the protocol ends, a guard stops it, or `max_steps`.
     /// `progress` is called every `every` steps.
-    pub fn run(&mut self, max_steps: Option<u64>, mut progress: impl FnMut(&Simulation)) -> RunReport {
+    pub fn run(
+        &mut self,
+        max_steps: Option<u64>,
+        mut progress: impl FnMut(&Simulation),
+    ) -> RunReport {
         let start = Instant::now();
         let every = 500;
         loop {
             self.step();
             let step = self.clock().step;
-            if step % every == 0 {
+            if step.is_multiple_of(every) {
                 progress(self);
             }
             if self.stop_reason().is_some() {
@@ -140,14 +171,28 @@ impl Simulation {
         let st = self.world.resource::<ProtocolState>().clone();
         let h = self.world.resource::<HistoryWriter>();
         let obs = self.world.resource::<Observables>().clone();
+        let biaxial = matches!(self.scene.protocol, crate::scene::Protocol::Biaxial(_));
         let (col_es, col_r) = (h.column("deviatoric_strain"), h.column("stress_ratio"));
         let shear: Vec<(f64, f64)> = match (col_es, col_r) {
-            (Some(a), Some(b)) => h.rows.iter().filter(|r| r.phase == "shear" || r.phase == "done").map(|r| (r.values[a], r.values[b])).collect(),
+            (Some(a), Some(b)) => h
+                .rows
+                .iter()
+                .filter(|r| r.phase == "shear" || (r.phase == "done" && biaxial))
+                .map(|r| (r.values[a], r.values[b]))
+                .collect(),
             _ => Vec::new(),
         };
         let peak = shear.iter().map(|x| x.1).fold(f64::NAN, f64::max);
-        let cs: Vec<f64> = shear.iter().filter(|x| x.0 >= 0.15 && x.0 <= 0.20 + 1e-9).map(|x| x.1).collect();
-        let critical = if cs.is_empty() { f64::NAN } else { cs.iter().sum::<f64>() / cs.len() as f64 };
+        let cs: Vec<f64> = shear
+            .iter()
+            .filter(|x| x.0 >= 0.15 && x.0 <= 0.20 + 1e-9)
+            .map(|x| x.1)
+            .collect();
+        let critical = if cs.is_empty() {
+            f64::NAN
+        } else {
+            cs.iter().sum::<f64>() / cs.len() as f64
+        };
         let tracks = self.world.resource::<TracksWriter>();
         let (mut small, mut big) = ((0.0, 0usize), (0.0, 0usize));
         if let Some(last) = tracks.rows.last().map(|r| r.frame) {
@@ -166,7 +211,13 @@ impl Simulation {
         } else {
             f64::NAN
         };
-        let num = |x: f64| if x.is_finite() { json!(x) } else { serde_json::Value::Null };
+        let num = |x: f64| {
+            if x.is_finite() {
+                json!(x)
+            } else {
+                serde_json::Value::Null
+            }
+        };
         json!({
             "scene": self.scene.name,
             "critical_stress_ratio": num(critical),

@@ -25,7 +25,14 @@ impl crate::schedule::StagePlugin for WallsPlugin {
 pub const SERVO_INTEGRAL_STEPS: f64 = 200.0;
 
 /// Proportional velocity of a servo wall along its inward normal (m/s).
-pub fn servo_speed(measured: f64, target: f64, stiffness: f64, dt: f64, gain: f64, max_speed: f64) -> f64 {
+pub fn servo_speed(
+    measured: f64,
+    target: f64,
+    stiffness: f64,
+    dt: f64,
+    gain: f64,
+    max_speed: f64,
+) -> f64 {
     let v = if stiffness > 0.0 {
         -gain * (measured - target) / (stiffness * dt)
     } else if target > 0.0 {
@@ -53,10 +60,17 @@ pub fn servo_walls(
                 max_speed,
             } => {
                 let target = stress * load.loaded_length * settings.thickness;
-                let p = servo_speed(load.normal_force, target, load.stiffness, clock.dt, gain, max_speed);
+                let p = servo_speed(
+                    load.normal_force,
+                    target,
+                    load.stiffness,
+                    clock.dt,
+                    gain,
+                    max_speed,
+                );
                 if load.stiffness > 0.0 {
-                    motion.servo_integral =
-                        (motion.servo_integral + p / SERVO_INTEGRAL_STEPS).clamp(-max_speed, max_speed);
+                    motion.servo_integral = (motion.servo_integral + p / SERVO_INTEGRAL_STEPS)
+                        .clamp(-max_speed, max_speed);
                 }
                 wall.normal * (p + motion.servo_integral).clamp(-max_speed, max_speed)
             }

@@ -49,7 +49,10 @@ impl BroadPhase {
     /// Whether the list must be rebuilt: something moved more than half the
     /// skin (walls count with particles: worst case both approach).
     pub fn needs_rebuild(&self, bodies: &Bodies, walls: &WallBodies) -> bool {
-        if self.dirty || self.built_pos.len() != bodies.len() || self.built_walls.len() != walls.len() {
+        if self.dirty
+            || self.built_pos.len() != bodies.len()
+            || self.built_walls.len() != walls.len()
+        {
             return true;
         }
         let mut max_p = 0.0f64;
@@ -91,7 +94,8 @@ impl BroadPhase {
         // Contacts whose pair is no longer listed must be removed.
         let mut orphans = Vec::new();
         if kept != old.len() {
-            let listed: std::collections::HashSet<(u32, Other)> = out.iter().map(|c| (c.a, c.b)).collect();
+            let listed: std::collections::HashSet<(u32, Other)> =
+                out.iter().map(|c| (c.a, c.b)).collect();
             for (k, (e, _)) in &old {
                 if !listed.contains(k) {
                     orphans.push(*e);

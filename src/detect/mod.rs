@@ -20,7 +20,11 @@ pub struct DetectPlugin;
 
 impl crate::schedule::StagePlugin for DetectPlugin {
     fn build(&self, schedule: &mut Schedule) {
-        schedule.add_systems((pack_bodies, detect_contacts).chain().in_set(SimSet::Detect));
+        schedule.add_systems(
+            (pack_bodies, detect_contacts)
+                .chain()
+                .in_set(SimSet::Detect),
+        );
     }
 }
 
@@ -98,7 +102,11 @@ pub fn detect_contacts(
                 .collect()
         })
     } else {
-        broad.candidates.iter().map(|c| narrow_phase(c, &bodies, &walls)).collect()
+        broad
+            .candidates
+            .iter()
+            .map(|c| narrow_phase(c, &bodies, &walls))
+            .collect()
     };
     for (c, hit) in broad.candidates.iter_mut().zip(found) {
         match (hit, c.contact) {
@@ -116,7 +124,11 @@ pub fn detect_contacts(
                 let law = interactions.law_index(bodies.material[c.a as usize], mat_b);
                 let e = commands
                     .spawn((
-                        ContactPair { a: c.a, b: c.b, law },
+                        ContactPair {
+                            a: c.a,
+                            b: c.b,
+                            law,
+                        },
                         ContactGeometry(cp),
                         ContactHistory::default(),
                         ContactForce::default(),

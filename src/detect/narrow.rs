@@ -15,7 +15,9 @@ pub fn particle_particle(
     prev: Option<DVec2>,
 ) -> Option<ContactPoint> {
     match (a, b) {
-        (Shape::Disk { radius: ra }, Shape::Disk { radius: rb }) => disk::disk_disk(pa, *ra, pb, *rb),
+        (Shape::Disk { radius: ra }, Shape::Disk { radius: rb }) => {
+            disk::disk_disk(pa, *ra, pb, *rb)
+        }
         (Shape::Polygon(pa_), Shape::Polygon(pb_)) => {
             polygon::polygon_polygon(pa, angle_a, pa_, pb, angle_b, pb_, prev)
         }

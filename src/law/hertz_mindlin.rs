@@ -27,13 +27,29 @@ impl HertzMindlin {
         let shear_modulus = positive(name, "shear_modulus", r.required("shear_modulus")?)?;
         let poisson = r.required("poisson")?;
         if !(poisson > -1.0 && poisson < 0.5) {
-            return Err(format!("law `{name}`: `poisson` must lie in (-1, 0.5), got {poisson}"));
+            return Err(format!(
+                "law `{name}`: `poisson` must lie in (-1, 0.5), got {poisson}"
+            ));
         }
         let friction = non_negative(name, "friction", r.optional("friction", 0.0))?;
-        let rolling_friction = non_negative(name, "rolling_friction", r.optional("rolling_friction", 0.0))?;
-        let normal_damping = non_negative(name, "normal_damping", r.optional("normal_damping", 0.0))?;
+        let rolling_friction = non_negative(
+            name,
+            "rolling_friction",
+            r.optional("rolling_friction", 0.0),
+        )?;
+        let normal_damping =
+            non_negative(name, "normal_damping", r.optional("normal_damping", 0.0))?;
         let shear_damping = non_negative(name, "shear_damping", r.optional("shear_damping", 0.0))?;
-        let reference_overlap = positive(name, "reference_overlap", r.optional("reference_overlap", 0.01))?;
+        if normal_damping >= 1.0 {
+            return Err(format!(
+                "law `{name}`: `normal_damping` is a damping ratio and must be < 1, got {normal_damping}"
+            ));
+        }
+        let reference_overlap = positive(
+            name,
+            "reference_overlap",
+            r.optional("reference_overlap", 0.01),
+        )?;
         r.finish(&[])?;
         Ok(Self {
             shear_modulus,
@@ -67,7 +83,8 @@ impl HertzMindlin {
     /// reduces to ks = 2√2·G·√(R̂·δ)/(2−ν) (= 8G*a, a = √(R*δ)); no cube roots.
     #[inline]
     pub fn ks_from_overlap(&self, r_hat: f64, overlap: f64) -> f64 {
-        2.0 * std::f64::consts::SQRT_2 * self.shear_modulus * (r_hat * overlap.max(0.0)).sqrt() / (2.0 - self.poisson)
+        2.0 * std::f64::consts::SQRT_2 * self.shear_modulus * (r_hat * overlap.max(0.0)).sqrt()
+            / (2.0 - self.poisson)
     }
 }
 
@@ -120,7 +137,11 @@ mod tests {
 
     #[test]
     fn shear_stiffness_forms_agree() {
-        let p: LawParams = [("shear_modulus".to_string(), 26e9), ("poisson".to_string(), 0.3)].into();
+        let p: LawParams = [
+            ("shear_modulus".to_string(), 26e9),
+            ("poisson".to_string(), 0.3),
+        ]
+        .into();
         let law = HertzMindlin::from_params(&p).unwrap();
         for (r_hat, d) in [(0.003, 1e-5), (0.006, 3e-5), (0.01, 2e-7)] {
             let fn_ = law.hn(r_hat) * f64::powf(d, 1.5);

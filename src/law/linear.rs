@@ -42,10 +42,13 @@ impl Linear {
         } else {
             0.0
         };
-        let normal_damping = non_negative(name, "normal_damping", r.optional("normal_damping", 0.0))?;
+        let normal_damping =
+            non_negative(name, "normal_damping", r.optional("normal_damping", 0.0))?;
         let shear_damping = non_negative(name, "shear_damping", r.optional("shear_damping", 0.0))?;
         if normal_damping >= 1.0 {
-            return Err(format!("law `{name}`: `normal_damping` is a damping ratio and must be < 1, got {normal_damping}"));
+            return Err(format!(
+                "law `{name}`: `normal_damping` is a damping ratio and must be < 1, got {normal_damping}"
+            ));
         }
         r.finish(&["kn"])?;
         Ok(Self {

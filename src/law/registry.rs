@@ -19,11 +19,15 @@ impl Default for LawRegistry {
         let mut r = Self {
             factories: BTreeMap::new(),
         };
-        r.register("linear", |p| Ok(Box::new(Linear::from_params("linear", p)?)));
+        r.register("linear", |p| {
+            Ok(Box::new(Linear::from_params("linear", p)?))
+        });
         r.register("rolling_linear", |p| {
             Ok(Box::new(Linear::from_params("rolling_linear", p)?))
         });
-        r.register("hertz_mindlin", |p| Ok(Box::new(HertzMindlin::from_params(p)?)));
+        r.register("hertz_mindlin", |p| {
+            Ok(Box::new(HertzMindlin::from_params(p)?))
+        });
         r
     }
 }

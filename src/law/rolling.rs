@@ -29,7 +29,13 @@ pub fn tangential(
 /// Rolling resistance (Iwashita & Oda; PFC `rrlinear`): R̄ = R1R2/(R1+R2)
 /// (wall: R1), kr = ks·R̄², `Mr ← Mr − kr·(ω_b − ω_a)·dt`, `|Mr| ≤ μr·R̄·Fn`.
 /// Returns the moment on body b.
-pub fn rolling(input: &ContactInput, history: &mut ContactHistory, ks: f64, mu_r: f64, fn_: f64) -> f64 {
+pub fn rolling(
+    input: &ContactInput,
+    history: &mut ContactHistory,
+    ks: f64,
+    mu_r: f64,
+    fn_: f64,
+) -> f64 {
     if mu_r <= 0.0 {
         history.rolling = 0.0;
         return 0.0;

@@ -21,35 +21,49 @@ pub fn check_state(
     }
     // Cheap check every step; the full scan every 100 steps.
     let bad_energy = !obs.kinetic_energy.is_finite();
-    if !bad_energy && obs.max_overlap_ratio <= MAX_OVERLAP_RATIO && clock.step % 100 != 0 {
+    if !bad_energy && obs.max_overlap_ratio <= MAX_OVERLAP_RATIO && !clock.step.is_multiple_of(100)
+    {
         return;
     }
     for (p, pose, v) in &particles {
-        if !(pose.pos.is_finite() && pose.angle.is_finite() && v.lin.is_finite() && v.ang.is_finite()) {
-            fail(&mut control, format!(
-                "step {}: particle {} has a non-finite position or velocity; likely cause: time step too large for the stiffness (try a smaller time_step safety) or a servo gain too high",
-                clock.step, p.index
-            ));
+        if !(pose.pos.is_finite()
+            && pose.angle.is_finite()
+            && v.lin.is_finite()
+            && v.ang.is_finite())
+        {
+            fail(
+                &mut control,
+                format!(
+                    "step {}: particle {} has a non-finite position or velocity; likely cause: time step too large for the stiffness (try a smaller time_step safety) or a servo gain too high",
+                    clock.step, p.index
+                ),
+            );
             return;
         }
         for w in &walls {
             let t = w.tangent();
             let along = (pose.pos - w.center).dot(t).abs();
             if along <= w.half_length && w.distance(pose.pos) < -0.5 * w.half_length.min(1.0) {
-                fail(&mut control, format!(
-                    "step {}: particle {} escaped through wall `{}` (at {:?}); likely cause: time step too large or walls moving too fast",
-                    clock.step, p.index, w.name, pose.pos
-                ));
+                fail(
+                    &mut control,
+                    format!(
+                        "step {}: particle {} escaped through wall `{}` (at {:?}); likely cause: time step too large or walls moving too fast",
+                        clock.step, p.index, w.name, pose.pos
+                    ),
+                );
                 return;
             }
         }
     }
     if obs.max_overlap_ratio > MAX_OVERLAP_RATIO {
-        fail(&mut control, format!(
-            "step {}: a contact overlaps by {:.0} % of the particle radius; likely cause: stiffness too low for the load, time step too large, or a servo gain too high",
-            clock.step,
-            100.0 * obs.max_overlap_ratio
-        ));
+        fail(
+            &mut control,
+            format!(
+                "step {}: a contact overlaps by {:.0} % of the particle radius; likely cause: stiffness too low for the load, time step too large, or a servo gain too high",
+                clock.step,
+                100.0 * obs.max_overlap_ratio
+            ),
+        );
     }
 }
 

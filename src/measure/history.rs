@@ -44,7 +44,11 @@ pub struct Row {
 impl Row {
     /// Value of a numeric column by name (not `step`, `time`, `phase`).
     pub fn get(&self, header: &[String], name: &str) -> Option<f64> {
-        header.iter().position(|h| h == name).and_then(|i| i.checked_sub(3)).map(|i| self.values[i])
+        header
+            .iter()
+            .position(|h| h == name)
+            .and_then(|i| i.checked_sub(3))
+            .map(|i| self.values[i])
     }
 }
 
@@ -59,7 +63,10 @@ pub struct HistoryWriter {
 
 impl HistoryWriter {
     pub fn new(every: u64) -> Self {
-        Self { every: every.max(1), ..Default::default() }
+        Self {
+            every: every.max(1),
+            ..Default::default()
+        }
     }
 
     /// Write rows to `path` from now on (the header is written with the first row).
@@ -99,9 +106,19 @@ impl HistoryWriter {
             obs.contacts as f64,
         ];
         for w in &obs.walls {
-            values.extend([w.position, w.normal_stress, w.shear_stress, w.normal_force, w.tangential_force]);
+            values.extend([
+                w.position,
+                w.normal_stress,
+                w.shear_stress,
+                w.normal_force,
+                w.tangential_force,
+            ]);
         }
-        let phase = if obs.phase.is_empty() { "run".to_string() } else { obs.phase.clone() };
+        let phase = if obs.phase.is_empty() {
+            "run".to_string()
+        } else {
+            obs.phase.clone()
+        };
         if let Some(f) = self.file.as_mut() {
             let mut line = format!("{},{:e},{}", clock.step, clock.time, phase);
             for v in &values {
@@ -113,19 +130,32 @@ impl HistoryWriter {
                 self.error = Some(format!("history.csv: {e}"));
             }
         }
-        self.rows.push(Row { step: clock.step, time: clock.time, phase, values });
+        self.rows.push(Row {
+            step: clock.step,
+            time: clock.time,
+            phase,
+            values,
+        });
     }
 
     /// Index of a numeric column in `Row::values`.
     pub fn column(&self, name: &str) -> Option<usize> {
-        self.header.iter().position(|h| h == name).and_then(|i| i.checked_sub(3))
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .and_then(|i| i.checked_sub(3))
     }
 }
 
 /// Reads [`Clock`], [`Observables`]; appends to [`HistoryWriter`] every
 /// `every` steps and at the last step of the run.
-pub fn write_history(clock: Res<Clock>, obs: Res<Observables>, control: Res<RunControl>, mut w: ResMut<HistoryWriter>) {
-    if clock.step % w.every == 0 || control.stop.is_some() {
+pub fn write_history(
+    clock: Res<Clock>,
+    obs: Res<Observables>,
+    control: Res<RunControl>,
+    mut w: ResMut<HistoryWriter>,
+) {
+    if clock.step.is_multiple_of(w.every) || control.stop.is_some() {
         w.record(&clock, &obs);
     }
 }

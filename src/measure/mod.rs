@@ -17,7 +17,7 @@ use crate::schedule::SimSet;
 /// Observables are computed on output steps only (every
 /// `output.history_every` steps) and when the run is about to stop.
 pub fn sample_due(clock: Res<Clock>, w: Res<HistoryWriter>, control: Res<RunControl>) -> bool {
-    clock.step % w.every == 0 || control.stop.is_some()
+    clock.step.is_multiple_of(w.every) || control.stop.is_some()
 }
 
 pub struct MeasurePlugin;
@@ -25,10 +25,7 @@ pub struct MeasurePlugin;
 impl crate::schedule::StagePlugin for MeasurePlugin {
     fn build(&self, schedule: &mut Schedule) {
         schedule.add_systems(
-            (
-                observables::measure_state,
-                observables::measure_walls,
-            )
+            (observables::measure_state, observables::measure_walls)
                 .chain()
                 .run_if(sample_due)
                 .in_set(SimSet::Measure),
@@ -38,6 +35,10 @@ impl crate::schedule::StagePlugin for MeasurePlugin {
                 .in_set(SimSet::Measure)
                 .after(observables::measure_walls),
         );
-        schedule.add_systems(history::write_history.in_set(SimSet::Measure).after(guards::check_state));
+        schedule.add_systems(
+            history::write_history
+                .in_set(SimSet::Measure)
+                .after(guards::check_state),
+        );
     }
 }

@@ -49,7 +49,11 @@ impl Observables {
         self.axial_strain + self.lateral_strain
     }
     pub fn stress_ratio(&self) -> f64 {
-        if self.sigma3 != 0.0 { self.sigma1 / self.sigma3 } else { 0.0 }
+        if self.sigma3 != 0.0 {
+            self.sigma1 / self.sigma3
+        } else {
+            0.0
+        }
     }
 }
 
@@ -78,7 +82,8 @@ pub fn measure_state(
     for (pair, f, g) in &contacts {
         c_all += 1;
         sum_f += f.force.length();
-        let ra = g.0.curvature_a.min(bodies.bound.get(pair.a as usize).copied().unwrap_or(f64::INFINITY));
+        // Overlap relative to the smaller body (a wall's radius is infinite).
+        let ra = g.0.curvature_a.min(g.0.curvature_b);
         max_ov = max_ov.max(g.0.overlap / ra);
         counts[pair.a as usize] += 1;
         if let Other::Particle(j) = pair.b {
@@ -89,31 +94,55 @@ pub fn measure_state(
     obs.contacts = c_all;
     obs.particle_contacts = c_pp;
     obs.max_overlap_ratio = max_ov;
-    obs.coordination = if n > 0 { 2.0 * c_pp as f64 / n as f64 } else { 0.0 };
+    obs.coordination = if n > 0 {
+        2.0 * c_pp as f64 / n as f64
+    } else {
+        0.0
+    };
     let n0 = counts.iter().filter(|&&c| c == 0).count();
     let n1 = counts.iter().filter(|&&c| c == 1).count();
     let total: u32 = counts.iter().sum();
     let denom = n as f64 - n0 as f64 - n1 as f64;
-    obs.mech_coordination = if denom > 0.0 { (total as f64 - n1 as f64) / denom } else { 0.0 };
+    obs.mech_coordination = if denom > 0.0 {
+        (total as f64 - n1 as f64) / denom
+    } else {
+        0.0
+    };
     let mean_c = if c_all > 0 { sum_f / c_all as f64 } else { 0.0 };
-    let mean_net = if n > 0 { bodies.force.iter().map(|f| f.length()).sum::<f64>() / n as f64 } else { 0.0 };
+    let mean_net = if n > 0 {
+        bodies.force.iter().map(|f| f.length()).sum::<f64>() / n as f64
+    } else {
+        0.0
+    };
     obs.unbalanced_ratio = if mean_c > 0.0 { mean_net / mean_c } else { 0.0 };
 }
 
 /// Reads `Wall`, `WallLoad` (the force sums since the last sample, then
 /// resets them), [`Settings`]; writes [`Observables::walls`] with the mean
 /// stresses over the interval.
-pub fn measure_walls(mut obs: ResMut<Observables>, settings: Res<Settings>, mut walls: Query<(&Wall, &mut WallLoad)>) {
+pub fn measure_walls(
+    mut obs: ResMut<Observables>,
+    settings: Res<Settings>,
+    mut walls: Query<(&Wall, &mut WallLoad)>,
+) {
     let mut list: Vec<(u32, WallReading)> = walls
         .iter_mut()
         .map(|(w, mut l)| {
             let area = (l.loaded_length * settings.thickness).max(1e-300);
             let k = l.samples.max(1) as f64;
-            let (fn_, ft) = if l.samples > 0 { (l.sum_normal / k, l.sum_tangential / k) } else { (l.normal_force, l.tangential_force) };
+            let (fn_, ft) = if l.samples > 0 {
+                (l.sum_normal / k, l.sum_tangential / k)
+            } else {
+                (l.normal_force, l.tangential_force)
+            };
             l.sum_normal = 0.0;
             l.sum_tangential = 0.0;
             l.samples = 0;
-            let axis = if w.normal.x.abs() > w.normal.y.abs() { w.center.x } else { w.center.y };
+            let axis = if w.normal.x.abs() > w.normal.y.abs() {
+                w.center.x
+            } else {
+                w.center.y
+            };
             (
                 w.index,
                 WallReading {

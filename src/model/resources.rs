@@ -38,7 +38,10 @@ pub struct Materials {
 
 impl Materials {
     pub fn index_of(&self, name: &str) -> Option<u16> {
-        self.list.iter().position(|m| m.name == name).map(|i| i as u16)
+        self.list
+            .iter()
+            .position(|m| m.name == name)
+            .map(|i| i as u16)
     }
     pub fn names(&self) -> Vec<String> {
         self.list.iter().map(|m| m.name.clone()).collect()

@@ -63,7 +63,12 @@ fn find_walls(world: &mut World) -> Option<[Entity; 4]> {
 
 /// Current width and height of the box (m).
 pub fn box_size(world: &World, walls: &[Entity; 4]) -> (f64, f64) {
-    let c = |k: usize| world.get::<Wall>(walls[k]).map(|w| w.center).unwrap_or(DVec2::ZERO);
+    let c = |k: usize| {
+        world
+            .get::<Wall>(walls[k])
+            .map(|w| w.center)
+            .unwrap_or(DVec2::ZERO)
+    };
     (c(RIGHT).x - c(LEFT).x, c(TOP).y - c(BOTTOM).y)
 }
 
@@ -86,7 +91,8 @@ pub fn control(world: &mut World) {
             }
             None => {
                 let mut c = world.resource_mut::<RunControl>();
-                c.stop = Some("protocol: Biaxial needs walls named left, right, bottom, top".into());
+                c.stop =
+                    Some("protocol: Biaxial needs walls named left, right, bottom, top".into());
                 c.failed = true;
                 return;
             }
@@ -99,7 +105,11 @@ pub fn control(world: &mut World) {
             l.loaded_length = len;
         }
     }
-    let servo = WallDrive::Servo { stress: b.confining_stress, gain: b.servo_gain, max_speed: 0.05 };
+    let servo = WallDrive::Servo {
+        stress: b.confining_stress,
+        gain: b.servo_gain,
+        max_speed: 0.05,
+    };
     let st = world.resource::<ProtocolState>();
     let phase = st.phase;
     let steps = st.phase_steps(step);
@@ -109,7 +119,10 @@ pub fn control(world: &mut World) {
     let err_r = (stress(RIGHT) / b.confining_stress - 1.0).abs();
     let err_t = (stress(TOP) / b.confining_stress - 1.0).abs();
     let unb = obs.unbalanced_ratio;
-    let settled = steps > 1000 && err_r < b.stress_tolerance && err_t < b.stress_tolerance && unb < b.equilibrium_ratio;
+    let settled = steps > 1000
+        && err_r < b.stress_tolerance
+        && err_t < b.stress_tolerance
+        && unb < b.equilibrium_ratio;
     let timeout = steps > b.max_phase_steps;
     match phase {
         Phase::Isotropic => {
@@ -128,18 +141,22 @@ pub fn control(world: &mut World) {
                 );
                 let mu = world.resource::<ProtocolState>().friction.clone();
                 set_friction(world, &mu);
-                world.resource_mut::<ProtocolState>().set_phase(Phase::Friction, step, why);
+                world
+                    .resource_mut::<ProtocolState>()
+                    .set_phase(Phase::Friction, step, why);
             }
         }
-        Phase::Friction => {
-            if settled || timeout {
-                start_shear(world, &b, &walls, step, err_r, err_t, unb);
-            }
+        Phase::Friction if settled || timeout => {
+            start_shear(world, &b, &walls, step, err_r, err_t, unb);
         }
         Phase::Shear => {
             let es = world.resource::<Observables>().deviatoric_strain();
             if es >= b.target_deviatoric_strain {
-                world.resource_mut::<ProtocolState>().set_phase(Phase::Done, step, format!("εs = {es:.4}"));
+                world.resource_mut::<ProtocolState>().set_phase(
+                    Phase::Done,
+                    step,
+                    format!("εs = {es:.4}"),
+                );
                 world.resource_mut::<RunControl>().stop = Some("done".into());
             }
         }
@@ -147,7 +164,15 @@ pub fn control(world: &mut World) {
     }
 }
 
-fn start_shear(world: &mut World, b: &BiaxialSpec, walls: &[Entity; 4], step: u64, er: f64, et: f64, unb: f64) {
+fn start_shear(
+    world: &mut World,
+    b: &BiaxialSpec,
+    walls: &[Entity; 4],
+    step: u64,
+    er: f64,
+    et: f64,
+    unb: f64,
+) {
     let (w, h) = box_size(world, walls);
     // Mean diameter (equivalent disks) and density for the inertial number.
     let mut q = world.query::<(&ShapeComp, &MassProps, &mut Rotation, &Pose)>();
@@ -177,7 +202,11 @@ fn start_shear(world: &mut World, b: &BiaxialSpec, walls: &[Entity; 4], step: u6
             m.displacement = DVec2::ZERO;
         }
     }
-    set_drive(world, walls[TOP], WallDrive::Velocity(DVec2::new(0.0, -axial_rate * h)));
+    set_drive(
+        world,
+        walls[TOP],
+        WallDrive::Velocity(DVec2::new(0.0, -axial_rate * h)),
+    );
     let mut st = world.resource_mut::<ProtocolState>();
     st.biaxial.h0 = h;
     st.biaxial.w0 = w;
@@ -195,11 +224,16 @@ fn start_shear(world: &mut World, b: &BiaxialSpec, walls: &[Entity; 4], step: u6
 /// Exclusive `Measure` system: strains, principal stresses, r_m, porosity,
 /// inertial number into [`Observables`].
 pub fn measure(world: &mut World) {
-    if world.get_resource::<ProtocolState>().is_some_and(|s| s.biaxial.walls.is_none()) {
+    if world
+        .get_resource::<ProtocolState>()
+        .is_some_and(|s| s.biaxial.walls.is_none())
+    {
         let found = find_walls(world);
         world.resource_mut::<ProtocolState>().biaxial.walls = found;
     }
-    let Some(st) = world.get_resource::<ProtocolState>() else { return };
+    let Some(st) = world.get_resource::<ProtocolState>() else {
+        return;
+    };
     let phase = st.phase;
     let Some(walls) = st.biaxial.walls else {
         world.resource_mut::<Observables>().phase = phase.name().to_string();
@@ -221,7 +255,11 @@ pub fn measure(world: &mut World) {
     }
     let _ = thickness;
     let time = world.resource::<Clock>().time;
-    let sampled = world.resource::<Clock>().step % world.get_resource::<crate::measure::HistoryWriter>().map(|h| h.every).unwrap_or(100) == 0;
+    let every = world
+        .get_resource::<crate::measure::HistoryWriter>()
+        .map(|h| h.every)
+        .unwrap_or(100);
+    let sampled = world.resource::<Clock>().step.is_multiple_of(every);
     let mut obs = world.resource_mut::<Observables>();
     obs.phase = phase.name().to_string();
     let sn = |k: usize| obs.walls.get(k).map(|r| r.normal_stress).unwrap_or(0.0);

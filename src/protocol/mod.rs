@@ -95,7 +95,10 @@ impl ProtocolState {
     }
 
     pub fn set_phase(&mut self, phase: Phase, step: u64, why: String) {
-        self.log.push((step, format!("{} → {}: {why}", self.phase.name(), phase.name())));
+        self.log.push((
+            step,
+            format!("{} → {}: {why}", self.phase.name(), phase.name()),
+        ));
         self.phase = phase;
         self.phase_start = step;
         self.entered = false;
@@ -141,30 +144,47 @@ pub fn protocol_control(world: &mut World) {
             };
             let step = world.resource::<Clock>().step;
             let steps = st.phase_steps(step);
-            let unb = world.resource::<crate::measure::Observables>().unbalanced_ratio;
+            let unb = world
+                .resource::<crate::measure::Observables>()
+                .unbalanced_ratio;
             if (steps > 200 && unb < ratio) || steps > limit {
                 let next = match st.protocol {
                     Protocol::Run { .. } => Phase::Run,
                     Protocol::Biaxial(_) => Phase::Isotropic,
                 };
                 let why = format!("unbalanced-force ratio {unb:.2e} after {steps} steps");
-                world.resource_mut::<ProtocolState>().set_phase(next, step, why);
+                world
+                    .resource_mut::<ProtocolState>()
+                    .set_phase(next, step, why);
             }
         }
         Phase::Run => {
-            let (clock, st) = (*world.resource::<Clock>(), world.resource::<ProtocolState>());
+            let (clock, st) = (
+                *world.resource::<Clock>(),
+                world.resource::<ProtocolState>(),
+            );
             if let Protocol::Run { steps, duration } = st.protocol {
-                let n = st.phase_steps(clock.step);
+                // This step is the (n+1)-th of the phase: stop after it.
+                let n = st.phase_steps(clock.step) + 1;
                 let t = n as f64 * clock.dt;
-                if steps.is_some_and(|s| n >= s) || duration.is_some_and(|d| t >= d - 0.5 * clock.dt) {
-                    world.resource_mut::<ProtocolState>().set_phase(Phase::Done, clock.step, "run length reached".into());
+                if steps.is_some_and(|s| n >= s)
+                    || duration.is_some_and(|d| t >= d - 0.5 * clock.dt)
+                {
+                    world.resource_mut::<ProtocolState>().set_phase(
+                        Phase::Done,
+                        clock.step,
+                        "run length reached".into(),
+                    );
                     world.resource_mut::<RunControl>().stop = Some("done".into());
                 }
             }
         }
         Phase::Isotropic | Phase::Friction | Phase::Shear => biaxial::control(world),
         Phase::Done => {
-            world.resource_mut::<RunControl>().stop.get_or_insert_with(|| "done".into());
+            world
+                .resource_mut::<RunControl>()
+                .stop
+                .get_or_insert_with(|| "done".into());
         }
     }
 }

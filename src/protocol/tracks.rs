@@ -42,11 +42,18 @@ pub const HEADER: &str = "frame,deviatoric_strain,id,size_class,x,y,radius,rotat
 
 impl TracksWriter {
     pub fn new(enabled: bool) -> Self {
-        Self { enabled, ..Default::default() }
+        Self {
+            enabled,
+            ..Default::default()
+        }
     }
     pub fn open(&mut self, path: &Path) -> Result<(), String> {
-        let mut f = BufWriter::new(File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?);
-        writeln!(f, "{HEADER}").and_then(|_| f.flush()).map_err(|e| e.to_string())?;
+        let mut f = BufWriter::new(
+            File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?,
+        );
+        writeln!(f, "{HEADER}")
+            .and_then(|_| f.flush())
+            .map_err(|e| e.to_string())?;
         self.file = Some(f);
         Ok(())
     }
@@ -64,7 +71,9 @@ pub fn record_tracks(
     if !w.enabled || !matches!(state.phase, Phase::Shear | Phase::Done) {
         return;
     }
-    let Protocol::Biaxial(b) = &state.protocol else { return };
+    let Protocol::Biaxial(b) = &state.protocol else {
+        return;
+    };
     let es = obs.deviatoric_strain();
     let due = w.next_frame as f64 * b.track_interval;
     let last = state.phase == Phase::Done;
@@ -99,7 +108,16 @@ pub fn record_tracks(
         for r in &rows {
             text.push_str(&format!(
                 "{},{:e},{},{},{:e},{:e},{:e},{:e},{},{:e}\n",
-                r.frame, r.deviatoric_strain, r.id, r.size_class, r.x, r.y, r.radius, r.rotation, r.sides, r.angle
+                r.frame,
+                r.deviatoric_strain,
+                r.id,
+                r.size_class,
+                r.x,
+                r.y,
+                r.radius,
+                r.rotation,
+                r.sides,
+                r.angle
             ));
         }
         if let Err(e) = f.write_all(text.as_bytes()).and_then(|_| f.flush()) {

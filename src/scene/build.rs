@@ -21,14 +21,20 @@ pub fn shape_of(s: &ShapeSpec) -> Result<Shape, String> {
                 Err(format!("radius must be > 0, got {radius}"))
             }
         }
-        ShapeSpec::Regular { sides, inscribed_radius } => {
+        ShapeSpec::Regular {
+            sides,
+            inscribed_radius,
+        } => {
             if !(inscribed_radius.is_finite() && *inscribed_radius > 0.0) {
-                return Err(format!("inscribed_radius must be > 0, got {inscribed_radius}"));
+                return Err(format!(
+                    "inscribed_radius must be > 0, got {inscribed_radius}"
+                ));
             }
             ConvexPolygon::regular(*sides, *inscribed_radius).map(Shape::Polygon)
         }
         ShapeSpec::Vertices(v) => {
-            ConvexPolygon::from_vertices(v.iter().map(|&(x, y)| DVec2::new(x, y)).collect()).map(Shape::Polygon)
+            ConvexPolygon::from_vertices(v.iter().map(|&(x, y)| DVec2::new(x, y)).collect())
+                .map(Shape::Polygon)
         }
     }
 }
@@ -55,15 +61,26 @@ pub fn spawn_particles(world: &mut World, list: Vec<NewParticle>, thickness: f64
         .map(|(k, p)| {
             let mass = MassProps::of(&p.shape, mats.list[p.material as usize].density, thickness);
             (
-                Particle { index: start + k as u32 },
+                Particle {
+                    index: start + k as u32,
+                },
                 ShapeComp(p.shape),
-                Pose { pos: p.pos, angle: p.angle },
-                Velocity { lin: p.velocity, ang: p.spin },
+                Pose {
+                    pos: p.pos,
+                    angle: p.angle,
+                },
+                Velocity {
+                    lin: p.velocity,
+                    ang: p.spin,
+                },
                 Load::default(),
                 mass,
                 MaterialId(p.material),
                 SizeClass(p.size_class),
-                Rotation { cumulative: 0.0, origin: p.pos },
+                Rotation {
+                    cumulative: 0.0,
+                    origin: p.pos,
+                },
             )
         })
         .collect();
@@ -76,32 +93,43 @@ pub fn read_packing(path: &Path) -> Result<Vec<(DVec2, f64)>, String> {
         .trim(csv::Trim::All)
         .from_path(path)
         .map_err(|e| format!("particles.file: cannot read {}: {e}", path.display()))?;
-    let headers = rdr.headers().map_err(|e| format!("{}: {e}", path.display()))?.clone();
+    let headers = rdr
+        .headers()
+        .map_err(|e| format!("{}: {e}", path.display()))?
+        .clone();
     let col = |name: &str| {
-        headers
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| format!("{}: missing column `{name}` (need id,x,y,radius)", path.display()))
+        headers.iter().position(|h| h == name).ok_or_else(|| {
+            format!(
+                "{}: missing column `{name}` (need id,x,y,radius)",
+                path.display()
+            )
+        })
     };
     let (cx, cy, cr) = (col("x")?, col("y")?, col("radius")?);
     let mut out = Vec::new();
     for (line, rec) in rdr.records().enumerate() {
         let rec = rec.map_err(|e| format!("{}: {e}", path.display()))?;
         let num = |c: usize, name: &str| -> Result<f64, String> {
-            let v: f64 = rec
-                .get(c)
-                .unwrap_or("")
-                .parse()
-                .map_err(|_| format!("{}:{}: `{name}` is not a number", path.display(), line + 2))?;
+            let v: f64 = rec.get(c).unwrap_or("").parse().map_err(|_| {
+                format!("{}:{}: `{name}` is not a number", path.display(), line + 2)
+            })?;
             if v.is_finite() {
                 Ok(v)
             } else {
-                Err(format!("{}:{}: `{name}` is not finite", path.display(), line + 2))
+                Err(format!(
+                    "{}:{}: `{name}` is not finite",
+                    path.display(),
+                    line + 2
+                ))
             }
         };
         let r = num(cr, "radius")?;
         if r <= 0.0 {
-            return Err(format!("{}:{}: radius must be > 0", path.display(), line + 2));
+            return Err(format!(
+                "{}:{}: radius must be > 0",
+                path.display(),
+                line + 2
+            ));
         }
         out.push((DVec2::new(num(cx, "x")?, num(cy, "y")?), r));
     }
@@ -118,10 +146,38 @@ pub fn box_walls(b: &BoxSpec) -> Vec<WallSpec> {
     let len = 3.0 * w.max(h);
     let m = |o: &Option<String>| o.clone().unwrap_or_else(|| b.material.clone());
     vec![
-        WallSpec { name: "left".into(), center: (0.0, 0.5 * h), normal: (1.0, 0.0), length: len, material: m(&b.left), drive: DriveSpec::Fixed },
-        WallSpec { name: "right".into(), center: (w, 0.5 * h), normal: (-1.0, 0.0), length: len, material: m(&b.right), drive: DriveSpec::Fixed },
-        WallSpec { name: "bottom".into(), center: (0.5 * w, 0.0), normal: (0.0, 1.0), length: len, material: m(&b.bottom), drive: DriveSpec::Fixed },
-        WallSpec { name: "top".into(), center: (0.5 * w, h), normal: (0.0, -1.0), length: len, material: m(&b.top), drive: DriveSpec::Fixed },
+        WallSpec {
+            name: "left".into(),
+            center: (0.0, 0.5 * h),
+            normal: (1.0, 0.0),
+            length: len,
+            material: m(&b.left),
+            drive: DriveSpec::Fixed,
+        },
+        WallSpec {
+            name: "right".into(),
+            center: (w, 0.5 * h),
+            normal: (-1.0, 0.0),
+            length: len,
+            material: m(&b.right),
+            drive: DriveSpec::Fixed,
+        },
+        WallSpec {
+            name: "bottom".into(),
+            center: (0.5 * w, 0.0),
+            normal: (0.0, 1.0),
+            length: len,
+            material: m(&b.bottom),
+            drive: DriveSpec::Fixed,
+        },
+        WallSpec {
+            name: "top".into(),
+            center: (0.5 * w, h),
+            normal: (0.0, -1.0),
+            length: len,
+            material: m(&b.top),
+            drive: DriveSpec::Fixed,
+        },
     ]
 }
 
@@ -129,7 +185,15 @@ pub fn drive_of(d: &DriveSpec) -> WallDrive {
     match *d {
         DriveSpec::Fixed => WallDrive::Fixed,
         DriveSpec::Velocity((x, y)) => WallDrive::Velocity(DVec2::new(x, y)),
-        DriveSpec::Servo { stress, gain, max_speed } => WallDrive::Servo { stress, gain, max_speed },
+        DriveSpec::Servo {
+            stress,
+            gain,
+            max_speed,
+        } => WallDrive::Servo {
+            stress,
+            gain,
+            max_speed,
+        },
     }
 }
 
@@ -140,15 +204,26 @@ pub fn build_world(scene: &Scene, base_dir: &Path, registry: &Registry) -> Resul
         list: scene
             .materials
             .iter()
-            .map(|m| Material { name: m.name.clone(), density: m.density })
+            .map(|m| Material {
+                name: m.name.clone(),
+                density: m.density,
+            })
             .collect(),
     };
     let nm = materials.list.len();
-    let mut interactions = Interactions { laws: Vec::new(), pair: vec![u16::MAX; nm * nm], materials: nm };
+    let mut interactions = Interactions {
+        laws: Vec::new(),
+        pair: vec![u16::MAX; nm * nm],
+        materials: nm,
+    };
     for it in &scene.interactions {
         let law = registry.laws.build(&it.law, &it.params)?;
-        let i = materials.index_of(&it.materials.0).ok_or("unknown material")? as usize;
-        let j = materials.index_of(&it.materials.1).ok_or("unknown material")? as usize;
+        let i = materials
+            .index_of(&it.materials.0)
+            .ok_or("unknown material")? as usize;
+        let j = materials
+            .index_of(&it.materials.1)
+            .ok_or("unknown material")? as usize;
         let k = interactions.laws.len() as u16;
         interactions.laws.push(law);
         interactions.pair[i * nm + j] = k;
@@ -160,7 +235,11 @@ pub fn build_world(scene: &Scene, base_dir: &Path, registry: &Registry) -> Resul
         local_damping: scene.damping.local,
         threads: scene.schedule.threads,
     });
-    world.insert_resource(Clock { dt: 0.0, time: 0.0, step: 0 });
+    world.insert_resource(Clock {
+        dt: 0.0,
+        time: 0.0,
+        step: 0,
+    });
     world.insert_resource(Energy::default());
     world.insert_resource(RunControl::default());
     world.insert_resource(Gravity::default());
@@ -179,17 +258,28 @@ pub fn build_world(scene: &Scene, base_dir: &Path, registry: &Registry) -> Resul
     };
     for (k, w) in walls.iter().enumerate() {
         let n = DVec2::new(w.normal.0, w.normal.1).normalize();
-        let mat = materials.index_of(&w.material).ok_or_else(|| format!("walls: unknown material `{}`", w.material))?;
+        let mat = materials
+            .index_of(&w.material)
+            .ok_or_else(|| format!("walls: unknown material `{}`", w.material))?;
         let loaded = match (box_dims, w.name.as_str()) {
             (Some((_, h)), "left" | "right") => h,
             (Some((wd, _)), "bottom" | "top") => wd,
             _ => w.length,
         };
         world.spawn((
-            Wall { name: w.name.clone(), index: k as u32, center: DVec2::new(w.center.0, w.center.1), normal: n, half_length: 0.5 * w.length },
+            Wall {
+                name: w.name.clone(),
+                index: k as u32,
+                center: DVec2::new(w.center.0, w.center.1),
+                normal: n,
+                half_length: 0.5 * w.length,
+            },
             drive_of(&w.drive),
             WallMotion::default(),
-            WallLoad { loaded_length: loaded, ..Default::default() },
+            WallLoad {
+                loaded_length: loaded,
+                ..Default::default()
+            },
             MaterialId(mat),
         ));
     }
@@ -214,10 +304,16 @@ pub fn build_world(scene: &Scene, base_dir: &Path, registry: &Registry) -> Resul
             }
             spawn_particles(&mut world, out, scene.thickness);
         }
-        ParticleSource::Packing { file, material, size_split } => {
+        ParticleSource::Packing {
+            file,
+            material,
+            size_split,
+        } => {
             let path = base_dir.join(file);
             let disks = read_packing(&path)?;
-            let (rmin, rmax) = disks.iter().fold((f64::INFINITY, 0.0f64), |(a, b), d| (a.min(d.1), b.max(d.1)));
+            let (rmin, rmax) = disks.iter().fold((f64::INFINITY, 0.0f64), |(a, b), d| {
+                (a.min(d.1), b.max(d.1))
+            });
             let split = size_split.unwrap_or(0.5 * (rmin + rmax));
             let mat = materials.index_of(material).unwrap_or(0);
             mean_r = disks.iter().map(|d| d.1).sum::<f64>() / disks.len() as f64;
@@ -238,16 +334,26 @@ pub fn build_world(scene: &Scene, base_dir: &Path, registry: &Registry) -> Resul
         ParticleSource::Generate(g) => {
             let (w, h) = box_dims.ok_or("particles: Generate needs walls: Box(...)")?;
             let placed = crate::protocol::generate::place(g, &materials, w, h, scene.seed)?;
-            mean_r = placed.iter().map(|p| p.shape.equivalent_radius()).sum::<f64>() / placed.len().max(1) as f64;
+            mean_r = placed
+                .iter()
+                .map(|p| p.shape.equivalent_radius())
+                .sum::<f64>()
+                / placed.len().max(1) as f64;
             spawn_particles(&mut world, placed, scene.thickness);
         }
     }
     // Every pair of materials that can meet (particle–particle,
     // particle–wall) needs a law.
-    let particle_mats: std::collections::BTreeSet<u16> =
-        world.query_filtered::<&MaterialId, With<Particle>>().iter(&world).map(|m| m.0).collect();
-    let wall_mats: std::collections::BTreeSet<u16> =
-        world.query_filtered::<&MaterialId, With<Wall>>().iter(&world).map(|m| m.0).collect();
+    let particle_mats: std::collections::BTreeSet<u16> = world
+        .query_filtered::<&MaterialId, With<Particle>>()
+        .iter(&world)
+        .map(|m| m.0)
+        .collect();
+    let wall_mats: std::collections::BTreeSet<u16> = world
+        .query_filtered::<&MaterialId, With<Wall>>()
+        .iter(&world)
+        .map(|m| m.0)
+        .collect();
     for &i in &particle_mats {
         for &j in particle_mats.iter().chain(&wall_mats) {
             if interactions.pair[i as usize * nm + j as usize] == u16::MAX {
@@ -280,11 +386,18 @@ pub fn critical_time_step(world: &mut World) -> f64 {
     let mut q = world.query::<(&ShapeComp, &MassProps, &MaterialId)>();
     for (s, m, mat) in q.iter(world) {
         let r = s.0.bounding_radius();
-        if !seen.iter().any(|x| x.0 == r && x.1 == mat.0 && x.2 == m.mass) {
+        if !seen
+            .iter()
+            .any(|x| x.0 == r && x.1 == mat.0 && x.2 == m.mass)
+        {
             seen.push((r, mat.0, m.mass, m.inertia));
         }
     }
-    let walls: Vec<u16> = world.query::<(&Wall, &MaterialId)>().iter(world).map(|(_, m)| m.0).collect();
+    let walls: Vec<u16> = world
+        .query::<(&Wall, &MaterialId)>()
+        .iter(world)
+        .map(|(_, m)| m.0)
+        .collect();
     let inter = world.resource::<Interactions>();
     let mut dt = f64::INFINITY;
     for &(r, mat, mass, inertia) in &seen {

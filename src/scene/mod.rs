@@ -22,12 +22,18 @@ pub fn parse(text: &str, origin: &str) -> Result<Scene, String> {
     ron::Options::default()
         .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
         .from_str::<Scene>(text)
-        .map_err(|e| format!("{origin}:{}:{}: {}", e.span.start.line, e.span.start.col, e.code))
+        .map_err(|e| {
+            format!(
+                "{origin}:{}:{}: {}",
+                e.span.start.line, e.span.start.col, e.code
+            )
+        })
 }
 
 /// Read, parse and override a scene file (no validation).
 pub fn load(path: &Path, sets: &[String]) -> Result<LoadedScene, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read scene {}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read scene {}: {e}", path.display()))?;
     let mut scene = parse(&text, &path.display().to_string())?;
     for s in sets {
         scene = overrides::apply(&scene, s)?;

@@ -15,12 +15,14 @@ pub fn apply(scene: &Scene, assignment: &str) -> Result<Scene, String> {
     if path.is_empty() {
         return Err(format!("--set `{assignment}`: empty field path"));
     }
-    let value: Value = serde_json::from_str(raw.trim()).unwrap_or_else(|_| Value::String(raw.trim().to_string()));
+    let value: Value =
+        serde_json::from_str(raw.trim()).unwrap_or_else(|_| Value::String(raw.trim().to_string()));
     let mut doc = serde_json::to_value(scene).map_err(|e| format!("--set: {e}"))?;
     let mut cur = &mut doc;
     let parts: Vec<&str> = path.split('.').collect();
     for (k, part) in parts.iter().enumerate() {
-        cur = step(cur, part).map_err(|e| format!("--set `{path}`: {e} (at `{}`)", parts[..=k].join(".")))?;
+        cur = step(cur, part)
+            .map_err(|e| format!("--set `{path}`: {e} (at `{}`)", parts[..=k].join(".")))?;
     }
     *cur = value;
     serde_json::from_value(doc).map_err(|e| format!("--set `{path}`: {e}"))
@@ -36,7 +38,9 @@ fn step<'a>(cur: &'a mut Value, part: &str) -> Result<&'a mut Value, String> {
         && !map.contains_key(part)
         && map.keys().next().is_some_and(|k| is_variant(k)));
     if wrapped {
-        let Value::Object(map) = cur else { unreachable!() };
+        let Value::Object(map) = cur else {
+            unreachable!()
+        };
         let inner = map.values_mut().next().unwrap();
         return step(inner, part);
     }
@@ -55,8 +59,12 @@ fn step<'a>(cur: &'a mut Value, part: &str) -> Result<&'a mut Value, String> {
         }
         Value::Array(items) => {
             let n = items.len();
-            let i: usize = part.parse().map_err(|_| format!("`{part}` is not a list index"))?;
-            items.get_mut(i).ok_or_else(|| format!("index {i} out of range (list has {n} items)"))
+            let i: usize = part
+                .parse()
+                .map_err(|_| format!("`{part}` is not a list index"))?;
+            items
+                .get_mut(i)
+                .ok_or_else(|| format!("index {i} out of range (list has {n} items)"))
         }
         _ => Err(format!("cannot descend into a value with `{part}`")),
     }

@@ -68,9 +68,14 @@ pub struct InteractionSpec {
 /// A particle shape as a scene gives it.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub enum ShapeSpec {
-    Disk { radius: f64 },
+    Disk {
+        radius: f64,
+    },
     /// Regular polygon by number of sides and inscribed radius.
-    Regular { sides: usize, inscribed_radius: f64 },
+    Regular {
+        sides: usize,
+        inscribed_radius: f64,
+    },
     /// Convex polygon, vertices counter-clockwise in the body frame.
     Vertices(Vec<(f64, f64)>),
 }

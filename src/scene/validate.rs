@@ -15,20 +15,37 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), Vec<String>> {
     let names: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
     for (i, m) in scene.materials.iter().enumerate() {
         if !(m.density.is_finite() && m.density > 0.0) {
-            err(format!("materials[{i}].density: must be > 0, got {}", m.density));
+            err(format!(
+                "materials[{i}].density: must be > 0, got {}",
+                m.density
+            ));
         }
         if names.iter().filter(|n| **n == m.name).count() > 1 {
-            err(format!("materials[{i}].name: `{}` is defined twice", m.name));
+            err(format!(
+                "materials[{i}].name: `{}` is defined twice",
+                m.name
+            ));
         }
     }
     let known_mat = |field: String, name: &str, err: &mut dyn FnMut(String)| {
         if !names.contains(&name) {
-            err(format!("{field}: unknown material `{name}`; known materials: {}", names.join(", ")));
+            err(format!(
+                "{field}: unknown material `{name}`; known materials: {}",
+                names.join(", ")
+            ));
         }
     };
     for (i, it) in scene.interactions.iter().enumerate() {
-        known_mat(format!("interactions[{i}].materials.0"), &it.materials.0, &mut err);
-        known_mat(format!("interactions[{i}].materials.1"), &it.materials.1, &mut err);
+        known_mat(
+            format!("interactions[{i}].materials.0"),
+            &it.materials.0,
+            &mut err,
+        );
+        known_mat(
+            format!("interactions[{i}].materials.1"),
+            &it.materials.1,
+            &mut err,
+        );
         if let Err(e) = registry.laws.build(&it.law, &it.params) {
             err(format!("interactions[{i}].law: {e}"));
         }
@@ -43,11 +60,14 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), Vec<String>> {
                 .interactions
                 .iter()
                 .filter(|it| {
-                    (it.materials.0 == *a && it.materials.1 == *b) || (it.materials.0 == *b && it.materials.1 == *a)
+                    (it.materials.0 == *a && it.materials.1 == *b)
+                        || (it.materials.0 == *b && it.materials.1 == *a)
                 })
                 .count();
             if n > 1 {
-                err(format!("interactions: materials ({a}, {b}) have {n} laws; give one"));
+                err(format!(
+                    "interactions: materials ({a}, {b}) have {n} laws; give one"
+                ));
             }
         }
     }
@@ -82,19 +102,34 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), Vec<String>> {
             let total: f64 = g.species.iter().map(|s| s.mass_fraction).sum();
             for (i, s) in g.species.iter().enumerate() {
                 shape_ok(format!("particles.species[{i}].shape"), &s.shape, &mut err);
-                known_mat(format!("particles.species[{i}].material"), &s.material, &mut err);
+                known_mat(
+                    format!("particles.species[{i}].material"),
+                    &s.material,
+                    &mut err,
+                );
                 if !(s.mass_fraction > 0.0 && s.mass_fraction.is_finite()) {
-                    err(format!("particles.species[{i}].mass_fraction: must be > 0, got {}", s.mass_fraction));
+                    err(format!(
+                        "particles.species[{i}].mass_fraction: must be > 0, got {}",
+                        s.mass_fraction
+                    ));
                 }
             }
             if (total - 1.0).abs() > 1e-6 && !g.species.is_empty() {
-                err(format!("particles.species: mass fractions sum to {total}, not 1"));
+                err(format!(
+                    "particles.species: mass fractions sum to {total}, not 1"
+                ));
             }
             if !(g.porosity > 0.0 && g.porosity < 1.0) {
-                err(format!("particles.porosity: must lie in (0, 1), got {}", g.porosity));
+                err(format!(
+                    "particles.porosity: must lie in (0, 1), got {}",
+                    g.porosity
+                ));
             }
             if !(g.initial_scale > 0.0 && g.initial_scale <= 1.0) {
-                err(format!("particles.initial_scale: must lie in (0, 1], got {}", g.initial_scale));
+                err(format!(
+                    "particles.initial_scale: must lie in (0, 1], got {}",
+                    g.initial_scale
+                ));
             }
             if !matches!(scene.walls, WallsSpec::Box(_)) {
                 err("particles: Generate needs walls: Box(...) to fill".into());
@@ -110,7 +145,12 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), Vec<String>> {
                 err(format!("walls.height: must be > 0, got {}", b.height));
             }
             known_mat("walls.material".into(), &b.material, &mut err);
-            for (side, m) in [("left", &b.left), ("right", &b.right), ("bottom", &b.bottom), ("top", &b.top)] {
+            for (side, m) in [
+                ("left", &b.left),
+                ("right", &b.right),
+                ("bottom", &b.bottom),
+                ("top", &b.top),
+            ] {
                 if let Some(m) = m {
                     known_mat(format!("walls.{side}"), m, &mut err);
                 }
@@ -146,13 +186,18 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), Vec<String>> {
         }
     }
     if !(scene.damping.local >= 0.0 && scene.damping.local < 1.0) {
-        err(format!("damping.local: must lie in [0, 1), got {}", scene.damping.local));
+        err(format!(
+            "damping.local: must lie in [0, 1), got {}",
+            scene.damping.local
+        ));
     }
     match scene.time_step {
-        TimeStep::Auto { safety } if !(safety > 0.0 && safety <= 1.0) => {
-            err(format!("time_step.safety: must lie in (0, 1], got {safety}"))
+        TimeStep::Auto { safety } if !(safety > 0.0 && safety <= 1.0) => err(format!(
+            "time_step.safety: must lie in (0, 1], got {safety}"
+        )),
+        TimeStep::Fixed(dt) if !(dt > 0.0 && dt.is_finite()) => {
+            err(format!("time_step: must be > 0, got {dt}"))
         }
-        TimeStep::Fixed(dt) if !(dt > 0.0 && dt.is_finite()) => err(format!("time_step: must be > 0, got {dt}")),
         _ => {}
     }
     match &scene.protocol {
@@ -168,7 +213,10 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), Vec<String>> {
         }
         Protocol::Biaxial(b) => {
             if !(b.confining_stress > 0.0 && b.confining_stress.is_finite()) {
-                err(format!("protocol.confining_stress: must be > 0, got {}", b.confining_stress));
+                err(format!(
+                    "protocol.confining_stress: must be > 0, got {}",
+                    b.confining_stress
+                ));
             }
             if !(b.target_deviatoric_strain > 0.0 && b.target_deviatoric_strain < 1.0) {
                 err(format!(
@@ -190,10 +238,16 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), Vec<String>> {
                 err("protocol: give `inertial_number` or `strain_rate`".into());
             }
             if !(b.servo_gain > 0.0 && b.servo_gain <= 1.0) {
-                err(format!("protocol.servo_gain: must lie in (0, 1], got {}", b.servo_gain));
+                err(format!(
+                    "protocol.servo_gain: must lie in (0, 1], got {}",
+                    b.servo_gain
+                ));
             }
             if b.generation_friction < 0.0 {
-                err(format!("protocol.generation_friction: must be ≥ 0, got {}", b.generation_friction));
+                err(format!(
+                    "protocol.generation_friction: must be ≥ 0, got {}",
+                    b.generation_friction
+                ));
             }
             if !matches!(scene.walls, WallsSpec::Box(_)) {
                 err("protocol: Biaxial needs walls: Box(...)".into());
@@ -207,7 +261,10 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), Vec<String>> {
         err("schedule.threads: must be ≥ 1".into());
     }
     if !(scene.schedule.skin > 0.0) {
-        err(format!("schedule.skin: must be > 0, got {}", scene.schedule.skin));
+        err(format!(
+            "schedule.skin: must be > 0, got {}",
+            scene.schedule.skin
+        ));
     }
     for (i, s) in scene.systems.iter().enumerate() {
         if let Err(e) = crate::schedule::SimSet::from_name(&s.stage) {
@@ -225,7 +282,12 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), Vec<String>> {
 }
 
 fn check_drive(field: &str, d: &DriveSpec, err: &mut dyn FnMut(String)) {
-    if let DriveSpec::Servo { stress, gain, max_speed } = d {
+    if let DriveSpec::Servo {
+        stress,
+        gain,
+        max_speed,
+    } = d
+    {
         if !(*stress >= 0.0 && stress.is_finite()) {
             err(format!("{field}.stress: must be ≥ 0, got {stress}"));
         }
