@@ -12,6 +12,7 @@
 pub mod analysis;
 pub mod damping;
 pub mod detect;
+pub mod diagnose;
 pub mod forces;
 pub mod integrate;
 pub mod law;

@@ -23,7 +23,10 @@ fn temp_dir(name: &str) -> PathBuf {
 }
 
 fn quick_gas() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/quick_gas.ron").display().to_string()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes/quick_gas.ron")
+        .display()
+        .to_string()
 }
 
 #[test]
@@ -31,11 +34,21 @@ fn list_prints_laws_systems_and_stages() {
     let out = grainbox(&["list"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let s = text(&out.stdout);
-    let laws = s.lines().find(|l| l.starts_with("contact laws:")).unwrap_or_else(|| panic!("no law line:\n{s}"));
+    let laws = s
+        .lines()
+        .find(|l| l.starts_with("contact laws:"))
+        .unwrap_or_else(|| panic!("no law line:\n{s}"));
     for law in ["linear", "rolling_linear", "hertz_mindlin"] {
-        assert!(laws.split([' ', ',']).any(|w| w == law), "`{law}` missing from: {laws}");
+        assert!(
+            laws.split([' ', ',']).any(|w| w == law),
+            "`{law}` missing from: {laws}"
+        );
     }
-    assert!(s.lines().any(|l| l.starts_with("systems:") && l.contains("gravity")), "{s}");
+    assert!(
+        s.lines()
+            .any(|l| l.starts_with("systems:") && l.contains("gravity")),
+        "{s}"
+    );
     assert!(s.contains("Control") && s.contains("Measure"), "{s}");
 }
 
@@ -67,7 +80,10 @@ fn check_rejects_a_broken_scene_with_line_and_column() {
     // What follows `line:` is a column number.
     let rest = &err[err.find(&needle).unwrap() + needle.len()..];
     let col: String = rest.chars().take_while(|c| c.is_ascii_digit()).collect();
-    assert!(col.parse::<usize>().is_ok_and(|c| c > 0), "no column in {err}");
+    assert!(
+        col.parse::<usize>().is_ok_and(|c| c > 0),
+        "no column in {err}"
+    );
 }
 
 #[test]
@@ -91,7 +107,11 @@ fn run_rejects_a_bad_scene_without_writing_outputs() {
         "damping.local=2.0",
     ]);
     assert!(!out.status.success());
-    assert!(text(&out.stderr).contains("damping.local"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("damping.local"),
+        "{}",
+        text(&out.stderr)
+    );
     assert!(!out_dir.exists(), "outputs written for a rejected scene");
 }
 
@@ -107,7 +127,12 @@ fn run_quick_gas(name: &str) -> PathBuf {
         "protocol.steps=2000",
         "--quiet",
     ]);
-    assert!(out.status.success(), "run failed: {}\n{}", text(&out.stdout), text(&out.stderr));
+    assert!(
+        out.status.success(),
+        "run failed: {}\n{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
     dir
 }
 
@@ -118,15 +143,31 @@ fn run_writes_the_run_directory() {
     let scene_text = std::fs::read_to_string(dir.join("scene.ron")).expect("scene.ron");
     let scene = grainbox::scene::parse(&scene_text, "scene.ron").expect("scene.ron parses back");
     assert_eq!(scene.name, "quick_gas");
-    assert_eq!(scene.protocol, grainbox::scene::Protocol::Run { steps: Some(2000), duration: None });
+    assert_eq!(
+        scene.protocol,
+        grainbox::scene::Protocol::Run {
+            steps: Some(2000),
+            duration: None
+        }
+    );
 
     // history.csv: the contract columns, then every wall's columns.
     let hist = std::fs::read_to_string(dir.join("history.csv")).expect("history.csv");
     let mut lines = hist.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(&header[..3], ["step", "time", "phase"]);
-    for col in ["kinetic_energy", "contacts", "sigma1", "sigma3", "porosity", "coordination"] {
-        assert!(header.contains(&col), "history.csv lacks `{col}`: {header:?}");
+    for col in [
+        "kinetic_energy",
+        "contacts",
+        "sigma1",
+        "sigma3",
+        "porosity",
+        "coordination",
+    ] {
+        assert!(
+            header.contains(&col),
+            "history.csv lacks `{col}`: {header:?}"
+        );
     }
     for wall in ["left", "right", "bottom", "top"] {
         for s in ["sn", "st", "pos"] {
@@ -135,9 +176,12 @@ fn run_writes_the_run_directory() {
         }
     }
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    assert!(rows.iter().all(|r| r.len() == header.len()), "ragged history.csv");
-    // history_every = 200 in quick_gas: rows at 200, 400, …, 2000 (+ the last step).
-    assert!(rows.len() >= 10, "{} rows", rows.len());
+    assert!(
+        rows.iter().all(|r| r.len() == header.len()),
+        "ragged history.csv"
+    );
+    // history_every = 200 in quick_gas: rows at 200, 400, …, 2000.
+    assert_eq!(rows.len(), 10, "{} rows", rows.len());
     assert_eq!(rows[0][0], "200");
     let ke = header.iter().position(|h| *h == "kinetic_energy").unwrap();
     let ke0: f64 = rows[0][ke].parse().unwrap();
@@ -145,29 +189,24 @@ fn run_writes_the_run_directory() {
     let last_step: u64 = rows.last().unwrap()[0].parse().unwrap();
 
     // summary.json
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json")).expect("valid JSON");
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("summary.json")).expect("summary.json"),
+    )
+    .expect("valid JSON");
     let steps = summary["steps"].as_u64().expect("`steps` is a number");
     assert_eq!(steps, last_step, "summary steps vs the last history row");
-    // Exactly 2000 is checked by the ignored test below (engine bug: 2001).
-    assert!((2000..=2001).contains(&steps), "steps = {steps}");
+    assert_eq!(steps, 2000, "--set protocol.steps=2000 must run 2000 steps");
     assert_eq!(summary["particles"].as_u64(), Some(4));
     assert_eq!(summary["scene"].as_str(), Some("quick_gas"));
     let dt = summary["dt"].as_f64().unwrap();
     let t = summary["simulated_seconds"].as_f64().unwrap();
-    assert!((t - steps as f64 * dt).abs() < 1e-9 * t, "simulated time {t} vs steps·dt");
+    assert!(
+        (t - steps as f64 * dt).abs() < 1e-9 * t,
+        "simulated time {t} vs steps·dt"
+    );
 }
 
 #[test]
-#[ignore = "engine bug: Run(steps: N) runs N+1 steps (protocol_control checks the count in Control, before the step is integrated)"]
-fn run_with_steps_override_runs_exactly_that_many_steps() {
-    let dir = run_quick_gas("run_exact");
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["steps"].as_u64(), Some(2000));
-}
-
-#[test]
-#[ignore = "engine bug: with a Run protocol the final `done` history row has axial/lateral/volumetric strain -inf and deviatoric strain NaN (biaxial::measure divides by h0 = w0 = 0 in Phase::Done)"]
 fn run_history_has_only_finite_numbers() {
     let dir = run_quick_gas("run_finite");
     let hist = std::fs::read_to_string(dir.join("history.csv")).unwrap();
@@ -178,7 +217,9 @@ fn run_history_has_only_finite_numbers() {
             if *h == "phase" {
                 continue;
             }
-            let x: f64 = v.parse().unwrap_or_else(|_| panic!("`{h}` = `{v}` is not a number"));
+            let x: f64 = v
+                .parse()
+                .unwrap_or_else(|_| panic!("`{h}` = `{v}` is not a number"));
             assert!(x.is_finite(), "`{h}` = {v} in row {l}");
         }
     }

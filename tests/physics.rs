@@ -6,7 +6,10 @@ use std::path::PathBuf;
 
 use bevy_ecs::prelude::*;
 use grainbox::law::LawParams;
-use grainbox::model::{Clock, ContactForce, ContactGeometry, ContactPair, Load, MassProps, Other, Particle, Pose, Velocity};
+use grainbox::model::{
+    Clock, ContactForce, ContactGeometry, ContactPair, Load, MassProps, Other, Particle, Pose,
+    Velocity,
+};
 use grainbox::scene::{LoadedScene, parse};
 use grainbox::schedule::SimSet;
 use grainbox::{Registry, Simulation};
@@ -15,20 +18,30 @@ use grainbox::{Registry, Simulation};
 
 fn build(text: &str, registry: &Registry) -> Simulation {
     let scene = parse(text, "test").unwrap_or_else(|e| panic!("scene does not parse: {e}\n{text}"));
-    let loaded = LoadedScene { scene, base_dir: PathBuf::from(".") };
+    let loaded = LoadedScene {
+        scene,
+        base_dir: PathBuf::from("."),
+    };
     Simulation::new(&loaded, registry).unwrap_or_else(|e| panic!("scene does not build: {e}"))
 }
 
 /// (index, pose, velocity, mass props), sorted by index.
 fn bodies(sim: &mut Simulation) -> Vec<(u32, Pose, Velocity, MassProps)> {
-    let mut q = sim.world.query::<(&Particle, &Pose, &Velocity, &MassProps)>();
-    let mut v: Vec<_> = q.iter(&sim.world).map(|(p, x, v, m)| (p.index, *x, *v, *m)).collect();
+    let mut q = sim
+        .world
+        .query::<(&Particle, &Pose, &Velocity, &MassProps)>();
+    let mut v: Vec<_> = q
+        .iter(&sim.world)
+        .map(|(p, x, v, m)| (p.index, *x, *v, *m))
+        .collect();
     v.sort_by_key(|x| x.0);
     v
 }
 
 fn contacts(sim: &mut Simulation) -> Vec<(ContactPair, ContactGeometry, ContactForce)> {
-    let mut q = sim.world.query::<(&ContactPair, &ContactGeometry, &ContactForce)>();
+    let mut q = sim
+        .world
+        .query::<(&ContactPair, &ContactGeometry, &ContactForce)>();
     q.iter(&sim.world).map(|(p, g, f)| (*p, *g, *f)).collect()
 }
 
@@ -45,7 +58,12 @@ struct AppliedTorque {
     ramp: f64,
 }
 
-fn add_torque(schedule: &mut Schedule, stage: SimSet, p: &LawParams, world: &mut World) -> Result<(), String> {
+fn add_torque(
+    schedule: &mut Schedule,
+    stage: SimSet,
+    p: &LawParams,
+    world: &mut World,
+) -> Result<(), String> {
     let tz = *p.get("tz").ok_or("system `torque` needs `tz`")?;
     let ramp = p.get("ramp").copied().unwrap_or(0.0);
     world.insert_resource(AppliedTorque { tz, ramp });
@@ -54,7 +72,11 @@ fn add_torque(schedule: &mut Schedule, stage: SimSet, p: &LawParams, world: &mut
 }
 
 fn apply_torque(t: Res<AppliedTorque>, clock: Res<Clock>, mut q: Query<&mut Load>) {
-    let f = if t.ramp > 0.0 { (clock.time / t.ramp).min(1.0) } else { 1.0 };
+    let f = if t.ramp > 0.0 {
+        (clock.time / t.ramp).min(1.0)
+    } else {
+        1.0
+    };
     for mut load in &mut q {
         load.torque += t.tz * f;
     }
@@ -98,17 +120,27 @@ fn hertz_impact(wall: bool) {
     let (v1, v2) = (0.06, -0.04);
     let v = v1 - v2;
     let (m1, m2) = (disk_mass(rho, r1), disk_mass(rho, r2));
-    let (m_star, r_star) = if wall { (m1, r1) } else { (m1 * m2 / (m1 + m2), r1 * r2 / (r1 + r2)) };
+    let (m_star, r_star) = if wall {
+        (m1, r1)
+    } else {
+        (m1 * m2 / (m1 + m2), r1 * r2 / (r1 + r2))
+    };
     let e_star = g / (1.0 - nu);
     let k = 4.0 / 3.0 * e_star * r_star.sqrt();
     let d_max = (15.0 * m_star * v * v / (16.0 * e_star * r_star.sqrt())).powf(0.4);
     let t_c = 2.0 * 1.471_64 * d_max / v;
     let f_peak = k * d_max.powf(1.5);
     // Cross-check the two forms of the closed form against each other.
-    assert!(rel(t_c, 2.8683 * (m_star * m_star / (e_star * e_star * r_star * v)).powf(0.2)) < 1e-4);
+    assert!(
+        rel(
+            t_c,
+            2.8683 * (m_star * m_star / (e_star * e_star * r_star * v)).powf(0.2)
+        ) < 1e-4
+    );
     let dt = t_c / 2000.0;
     let gap = 20.0 * dt * v;
-    let law = format!(r#"law: "hertz_mindlin", params: {{"shear_modulus": {g:?}, "poisson": {nu:?}}}"#);
+    let law =
+        format!(r#"law: "hertz_mindlin", params: {{"shear_modulus": {g:?}, "poisson": {nu:?}}}"#);
     let (particles, walls) = if wall {
         (
             format!(r#"(pos: ({x:?}, 0.5), shape: Disk(radius: {r1:?}), material: "m", velocity: ({v:?}, 0.0))"#, x = 1.0 - r1 - gap),
@@ -144,7 +176,11 @@ fn hertz_impact(wall: bool) {
     for _ in 0..10_000 {
         sim.step();
         let c = contacts(&mut sim);
-        assert!(c.iter().all(|x| matches!(x.0.b, Other::Particle(_)) != wall), "unexpected contact kind");
+        assert!(
+            c.iter()
+                .all(|x| matches!(x.0.b, Other::Particle(_)) != wall),
+            "unexpected contact kind"
+        );
         if let Some(x) = c.first() {
             touched = true;
             steps_in_contact += 1;
@@ -155,7 +191,11 @@ fn hertz_impact(wall: bool) {
     }
     let measured_tc = steps_in_contact as f64 * dt;
     let b = bodies(&mut sim);
-    let v_after = if wall { -b[0].2.lin.x } else { b[1].2.lin.x - b[0].2.lin.x };
+    let v_after = if wall {
+        -b[0].2.lin.x
+    } else {
+        b[1].2.lin.x - b[0].2.lin.x
+    };
     eprintln!(
         "hertz impact {}: t_c measured {measured_tc:.6e} s vs closed form {t_c:.6e} s ({:+.3} %); \
          peak force {peak:.5} N vs {f_peak:.5} N ({:+.3} %); relative speed after {v_after:.6} (before {v})",
@@ -164,13 +204,22 @@ fn hertz_impact(wall: bool) {
         100.0 * (peak / f_peak - 1.0)
     );
     assert!(touched, "the bodies never touched");
-    assert!(rel(measured_tc, t_c) < 0.02, "contact duration {measured_tc} vs {t_c}");
+    assert!(
+        rel(measured_tc, t_c) < 0.02,
+        "contact duration {measured_tc} vs {t_c}"
+    );
     assert!(rel(peak, f_peak) < 0.02, "peak force {peak} vs {f_peak}");
     // Undamped Hertz is elastic: e = 1 (and momentum is conserved).
-    assert!(rel(v_after, v) < 1e-3, "relative speed after impact {v_after} vs {v}");
+    assert!(
+        rel(v_after, v) < 1e-3,
+        "relative speed after impact {v_after} vs {v}"
+    );
     if !wall {
         let p_after = m1 * b[0].2.lin.x + m2 * b[1].2.lin.x;
-        assert!((p_after - (m1 * v1 + m2 * v2)).abs() < 1e-9, "momentum {p_after}");
+        assert!(
+            (p_after - (m1 * v1 + m2 * v2)).abs() < 1e-9,
+            "momentum {p_after}"
+        );
     }
 }
 
@@ -199,7 +248,8 @@ fn linear_dashpot_restitution() {
             let dt = t_c / 2000.0;
             let v = 0.1;
             let gap = 10.0 * dt * v;
-            let law = format!(r#"law: "linear", params: {{"kn": {kn:?}, "normal_damping": {beta:?}}}"#);
+            let law =
+                format!(r#"law: "linear", params: {{"kn": {kn:?}, "normal_damping": {beta:?}}}"#);
             let (particles, walls) = if wall {
                 (
                     format!(r#"(pos: (0.5, {y:?}), shape: Disk(radius: {r1:?}), material: "m", velocity: (0.0, {vy:?}))"#, y = r1 + gap, vy = -v),
@@ -242,33 +292,62 @@ fn linear_dashpot_restitution() {
             }
             assert!(touched, "no contact");
             let b = bodies(&mut sim);
-            let v_after = if wall { b[0].2.lin.y } else { b[1].2.lin.x - b[0].2.lin.x };
+            let v_after = if wall {
+                b[0].2.lin.y
+            } else {
+                b[1].2.lin.x - b[0].2.lin.x
+            };
             let e = v_after / v;
             eprintln!(
                 "restitution β={beta} {}: e measured {e:.6} vs exp(−πβ/√(1−β²)) = {e_th:.6} ({:+.3} %)",
                 if wall { "disk–wall" } else { "disk–disk" },
                 100.0 * (e / e_th - 1.0)
             );
-            assert!(rel(e, e_th) < 0.01, "β={beta} wall={wall}: e = {e}, expected {e_th}");
+            assert!(
+                rel(e, e_th) < 0.01,
+                "β={beta} wall={wall}: e = {e}, expected {e_th}"
+            );
         }
     }
 }
 
 // ------------------------------------------ 3. resting disk: no creep
 
-/// A disk resting on a floor under gravity, linear law by the deformability
+/// A disk resting on a floor under gravity. Linear law by the deformability
 /// method: ball–wall kn = A·E*/L with A = 2Rt, L = R → kn = 2E*t (PFC
-/// linear, PHYSICS.md). At rest δ = m g/kn; over 10⁵ further steps neither
-/// the position nor the angle may change (no creep from the incremental
-/// shear spring or the local-damping velocity estimate).
+/// linear, PHYSICS.md), so at rest δ = m g/kn. Hertz (PFC hertz, ball–wall
+/// R̂ = 2R): hn = 2G√(2R̂)/(3(1−ν)) = (4/3)·G/(1−ν)·√R, δ = (m g/hn)^(2/3),
+/// tangent stiffness 1.5·hn·√δ. Over 10⁵ further steps neither the position
+/// nor the angle may change (no creep from the incremental shear spring or
+/// the local-damping velocity estimate).
 #[test]
 fn resting_disk_on_floor_does_not_creep() {
-    let (rho, r, emod, g) = (2700.0, 0.01, 1e8, 9.81);
+    let (rho, r, g) = (2700.0, 0.01, 9.81);
     let m = disk_mass(rho, r);
-    let kn = 2.0 * emod * 1.0;
-    let law = format!(r#"law: "linear", params: {{"emod": {emod:?}, "kratio": 2.0, "friction": 0.5}}"#);
-    let text = format!(
-        r#"(
+    let (emod, shear, nu) = (1e8, 1e8, 0.3);
+    for hertz in [false, true] {
+        let law = if hertz {
+            format!(
+                r#"law: "hertz_mindlin", params: {{"shear_modulus": {shear:?}, "poisson": {nu:?}, "friction": 0.5}}"#
+            )
+        } else {
+            format!(
+                r#"law: "linear", params: {{"emod": {emod:?}, "kratio": 2.0, "friction": 0.5}}"#
+            )
+        };
+        let hn = 2.0 * shear * (2.0 * 2.0 * r).sqrt() / (3.0 * (1.0 - nu));
+        let expected = if hertz {
+            (m * g / hn).powf(2.0 / 3.0)
+        } else {
+            m * g / (2.0 * emod * 1.0)
+        };
+        let kn = if hertz {
+            1.5 * hn * expected.sqrt()
+        } else {
+            2.0 * emod * 1.0
+        };
+        let text = format!(
+            r#"(
     name: "resting",
     materials: [(name: "m", density: {rho:?}), (name: "wall", density: {rho:?})],
     interactions: [(materials: ("m", "m"), {law}), (materials: ("m", "wall"), {law})],
@@ -279,34 +358,50 @@ fn resting_disk_on_floor_does_not_creep() {
     protocol: Run(steps: 100000000),
     systems: [(name: "gravity", stage: "Control", params: {{"gy": {gy:?}}})],
 )"#,
-        gy = -g
-    );
-    let mut sim = build(&text, &Registry::default());
-    for _ in 0..20_000 {
-        sim.step();
+            gy = -g
+        );
+        let mut sim = build(&text, &Registry::default());
+        for _ in 0..20_000 {
+            sim.step();
+        }
+        let before = bodies(&mut sim)[0];
+        for _ in 0..100_000 {
+            sim.step();
+        }
+        let after = bodies(&mut sim)[0];
+        let c = contacts(&mut sim);
+        assert_eq!(c.len(), 1, "expected one wall contact");
+        let overlap = r - after.1.pos.y;
+        let (dx, dy, da) = (
+            (after.1.pos.x - before.1.pos.x).abs(),
+            (after.1.pos.y - before.1.pos.y).abs(),
+            (after.1.angle - before.1.angle).abs(),
+        );
+        eprintln!(
+            "resting disk ({}): overlap {overlap:.6e} m vs {expected:.6e} m ({:+.4} %); contact stiffness {:.6e} vs {kn:.6e} N/m; \
+             drift over 1e5 steps dx {dx:.3e} m, dy {dy:.3e} m, dθ {da:.3e} rad",
+            if hertz { "hertz" } else { "linear" },
+            100.0 * (overlap / expected - 1.0),
+            c[0].2.stiffness
+        );
+        assert!(
+            rel(overlap, expected) < 0.01,
+            "overlap {overlap} vs {expected}"
+        );
+        assert!(
+            rel(c[0].2.stiffness, kn) < 0.01,
+            "contact stiffness {} vs {kn}",
+            c[0].2.stiffness
+        );
+        assert!(
+            rel(c[0].2.normal, m * g) < 1e-6,
+            "normal force {} vs mg = {}",
+            c[0].2.normal,
+            m * g
+        );
+        assert!(dx < 1e-9 && dy < 1e-9, "the disk moved by ({dx}, {dy}) m");
+        assert!(da < 1e-9, "the disk turned by {da} rad");
     }
-    let before = bodies(&mut sim)[0];
-    let c = contacts(&mut sim);
-    assert_eq!(c.len(), 1, "expected one wall contact");
-    assert!(rel(c[0].2.stiffness, kn) < 1e-12, "ball–wall kn {} vs 2E*t = {kn}", c[0].2.stiffness);
-    for _ in 0..100_000 {
-        sim.step();
-    }
-    let after = bodies(&mut sim)[0];
-    let overlap = r - after.1.pos.y;
-    let expected = m * g / kn;
-    let (dx, dy, da) = (
-        (after.1.pos.x - before.1.pos.x).abs(),
-        (after.1.pos.y - before.1.pos.y).abs(),
-        (after.1.angle - before.1.angle).abs(),
-    );
-    eprintln!(
-        "resting disk: overlap {overlap:.6e} m vs m g/kn = {expected:.6e} m ({:+.4} %); drift over 1e5 steps dx {dx:.3e} m, dy {dy:.3e} m, dθ {da:.3e} rad",
-        100.0 * (overlap / expected - 1.0)
-    );
-    assert!(rel(overlap, expected) < 0.01, "overlap {overlap} vs {expected}");
-    assert!(dx < 1e-9 && dy < 1e-9, "the disk moved by ({dx}, {dy}) m");
-    assert!(da < 1e-9, "the disk turned by {da} rad");
 }
 
 /// The harder creep case: a disk at rest on a 5° incline held by friction
@@ -320,7 +415,9 @@ fn disk_on_incline_with_rolling_resistance_does_not_creep() {
     let (rho, r, kn, g) = (2700.0, 0.01, 1e6, 9.81);
     let th = 5.0f64.to_radians();
     let m = disk_mass(rho, r);
-    let law = format!(r#"law: "rolling_linear", params: {{"kn": {kn:?}, "kratio": 2.0, "friction": 0.5, "rolling_friction": 0.3}}"#);
+    let law = format!(
+        r#"law: "rolling_linear", params: {{"kn": {kn:?}, "kratio": 2.0, "friction": 0.5, "rolling_friction": 0.3}}"#
+    );
     // Incline through the origin, inward normal (−sinθ, cosθ); the disk
     // touches it at the origin.
     let (nx, ny) = (-th.sin(), th.cos());
@@ -423,33 +520,74 @@ fn sliding_disk_starts_rolling_at_v0_over_3_mu_g() {
         100.0 * (v_end / (2.0 * v0 / 3.0) - 1.0),
         -b.2.ang * r / v_end
     );
-    assert!(rel(t_roll, t_star) < 0.02, "rolling starts at {t_roll}, expected {t_star}");
+    assert!(
+        rel(t_roll, t_star) < 0.02,
+        "rolling starts at {t_roll}, expected {t_star}"
+    );
     assert!(rel(v_end, 2.0 * v0 / 3.0) < 0.02, "final speed {v_end}");
-    assert!(rel(-b.2.ang * r, v_end) < 0.01, "not rolling without slip: ωR = {}, v = {v_end}", -b.2.ang * r);
+    assert!(
+        rel(-b.2.ang * r, v_end) < 0.01,
+        "not rolling without slip: ωR = {}, v = {v_end}",
+        -b.2.ang * r
+    );
 }
 
 // ------------------------------------------------ 5. rolling resistance
 
-/// rolling_linear (PFC rrlinear, Iwashita & Oda 1998): kr = ks·R̄²,
+/// Rolling resistance (PFC rrlinear, Iwashita & Oda 1998): kr = ks·R̄²,
 /// |Mr| ≤ μr·R̄·Fn with R̄ = R for a wall and Fn = mg on a floor.
 /// Below the cap (τ = 0.8·μr·R·mg, ramped in) the disk stays: the rolling
 /// spring alone balances τ, so it turns by exactly θ = τ/kr and then stops
 /// (pure rolling by θ keeps the shear spring unloaded).
 /// Above the cap (τ = 1.5·μr·R·mg) the disk rolls without slipping with
 /// α = (τ − μr R mg)/(I + mR²) = (τ − μr R mg)/(1.5 m R²).
+/// Checked with `rolling_linear` (ks = kn/kratio) and with `hertz_mindlin`,
+/// whose ks = 2(G²·3(1−ν)R̂)^(1/3)/(2−ν)·Fn^(1/3) (PFC hertz; = 8G*a,
+/// Mindlin 1949) with R̂ = 2R on a wall; so θ = τ/kr also checks the
+/// Mindlin shear stiffness.
 #[test]
 fn rolling_resistance_threshold() {
+    for hertz in [false, true] {
+        rolling_resistance(hertz);
+    }
+}
+
+fn rolling_resistance(hertz: bool) {
     let (rho, r, kn, kratio, g, mu_r) = (2700.0, 0.01, 1e6, 2.0, 9.81, 0.2);
+    let (shear, nu) = (1e8, 0.3);
     let m = disk_mass(rho, r);
     let fn_ = m * g;
     let cap = mu_r * r * fn_;
-    let kr = kn / kratio * r * r;
+    let r_hat = 2.0 * r;
+    let hn = 2.0 * shear * (2.0 * r_hat).sqrt() / (3.0 * (1.0 - nu));
+    let delta = if hertz {
+        (fn_ / hn).powf(2.0 / 3.0)
+    } else {
+        fn_ / kn
+    };
+    let ks = if hertz {
+        2.0 * (shear * shear * 3.0 * (1.0 - nu) * r_hat).cbrt() / (2.0 - nu) * fn_.cbrt()
+    } else {
+        kn / kratio
+    };
+    let kr = ks * r * r;
     let dt = 2e-5;
     let (ramp, hold) = (0.1, 0.1);
+    let name = if hertz {
+        "hertz_mindlin"
+    } else {
+        "rolling_linear"
+    };
     let run = |tz: f64| {
-        let law = format!(
-            r#"law: "rolling_linear", params: {{"kn": {kn:?}, "kratio": {kratio:?}, "friction": 1.0, "rolling_friction": {mu_r:?}, "normal_damping": 0.5, "shear_damping": 0.3}}"#
-        );
+        let law = if hertz {
+            format!(
+                r#"law: "hertz_mindlin", params: {{"shear_modulus": {shear:?}, "poisson": {nu:?}, "friction": 1.0, "rolling_friction": {mu_r:?}, "normal_damping": 0.5, "shear_damping": 0.3}}"#
+            )
+        } else {
+            format!(
+                r#"law: "rolling_linear", params: {{"kn": {kn:?}, "kratio": {kratio:?}, "friction": 1.0, "rolling_friction": {mu_r:?}, "normal_damping": 0.5, "shear_damping": 0.3}}"#
+            )
+        };
         let text = format!(
             r#"(
     name: "rolling_resistance",
@@ -465,7 +603,7 @@ fn rolling_resistance_threshold() {
         (name: "torque", stage: "Control", params: {{"tz": {tz:?}, "ramp": {ramp:?}}}),
     ],
 )"#,
-            y = r - fn_ / kn,
+            y = r - delta,
             gy = -g
         );
         let mut sim = build(&text, &registry_with_torque());
@@ -474,7 +612,6 @@ fn rolling_resistance_threshold() {
         for _ in 0..n_ramp {
             sim.step();
         }
-        let mid = bodies(&mut sim)[0];
         for _ in 0..n_hold / 2 {
             sim.step();
         }
@@ -483,40 +620,58 @@ fn rolling_resistance_threshold() {
             sim.step();
         }
         let end = bodies(&mut sim)[0];
-        (mid, half, end, n_hold as f64 * dt)
+        (half, end, n_hold as f64 * dt)
     };
 
     // Below the threshold.
     let tz = 0.8 * cap;
-    let (_, half, end, _) = run(tz);
+    let (half, end, _) = run(tz);
     let theta = end.1.angle;
     let creep = (end.1.angle - half.1.angle).abs();
     eprintln!(
-        "rolling resistance below cap (τ = {tz:.4e} N·m): θ {theta:.6e} rad vs τ/kr = {:.6e} ({:+.3} %); θ change over last {} s {creep:.3e} rad; ω {:.3e} rad/s",
+        "rolling resistance ({name}) below cap (τ = {tz:.4e} N·m): θ {theta:.6e} rad vs τ/kr = {:.6e} ({:+.3} %); θ change over last {} s {creep:.3e} rad; ω {:.3e} rad/s",
         tz / kr,
         100.0 * (theta / (tz / kr) - 1.0),
         0.5 * hold,
         end.2.ang
     );
-    assert!(rel(theta, tz / kr) < 0.05, "elastic rolling rotation {theta} vs τ/kr = {}", tz / kr);
+    assert!(
+        rel(theta, tz / kr) < 0.02,
+        "{name}: elastic rolling rotation {theta} vs τ/kr = {}",
+        tz / kr
+    );
     // The undamped rolling spring keeps a small oscillation (≈0.1 % of θ);
     // rolling would turn the disk by ≥ 0.1 rad in this time (case below).
-    assert!(creep < 1e-2 * tz / kr, "still turning below the cap: {creep} rad");
-    assert!(end.2.ang.abs() < 1e-3, "still spinning below the cap: ω = {}", end.2.ang);
+    assert!(
+        creep < 1e-2 * tz / kr,
+        "{name}: still turning below the cap: {creep} rad"
+    );
+    assert!(
+        end.2.ang.abs() < 1e-3,
+        "{name}: still spinning below the cap: ω = {}",
+        end.2.ang
+    );
 
     // Above the threshold.
     let tz = 1.5 * cap;
-    let (_, half, end, t_hold) = run(tz);
+    let (half, end, t_hold) = run(tz);
     let alpha = (end.2.ang - half.2.ang) / (0.5 * t_hold);
     let alpha_th = (tz - cap) / (1.5 * m * r * r);
     eprintln!(
-        "rolling resistance above cap (τ = {tz:.4e} N·m): α {alpha:.5} rad/s² vs (τ−μr R mg)/(1.5 m R²) = {alpha_th:.5} ({:+.3} %); θ {:.4} rad; v/(ωR) {:.5}",
+        "rolling resistance ({name}) above cap (τ = {tz:.4e} N·m): α {alpha:.5} rad/s² vs (τ−μr R mg)/(1.5 m R²) = {alpha_th:.5} ({:+.3} %); θ {:.4} rad; v/(ωR) {:.5}",
         100.0 * (alpha / alpha_th - 1.0),
         end.1.angle,
         end.2.lin.x / (-end.2.ang * r)
     );
-    assert!(end.1.angle > 0.1, "the disk did not roll: θ = {}", end.1.angle);
-    assert!(rel(alpha, alpha_th) < 0.02, "angular acceleration {alpha} vs {alpha_th}");
+    assert!(
+        end.1.angle > 0.1,
+        "{name}: the disk did not roll: θ = {}",
+        end.1.angle
+    );
+    assert!(
+        rel(alpha, alpha_th) < 0.02,
+        "{name}: angular acceleration {alpha} vs {alpha_th}"
+    );
 }
 
 // -------------------------------------------- 6. elastic gas energy
@@ -573,13 +728,21 @@ fn elastic_gas_conserves_energy() {
     );
     let mut sim = build(&text, &Registry::default());
     let ke = |sim: &mut Simulation| -> f64 {
-        bodies(sim).iter().map(|b| 0.5 * b.3.mass * b.2.lin.length_squared() + 0.5 * b.3.inertia * b.2.ang * b.2.ang).sum()
+        bodies(sim)
+            .iter()
+            .map(|b| {
+                0.5 * b.3.mass * b.2.lin.length_squared() + 0.5 * b.3.inertia * b.2.ang * b.2.ang
+            })
+            .sum()
     };
     let ke0 = ke(&mut sim);
     let mut ke_prev = ke0;
     let mut drift = Vec::new();
-    let (mut max_free, mut max_total, mut free_samples, mut contact_steps, mut wall_hits) = (0.0f64, 0.0f64, 0u64, 0u64, 0u64);
-    let mut q = sim.world.query::<(&ContactPair, &ContactGeometry, &ContactForce)>();
+    let (mut max_free, mut max_total, mut free_samples, mut contact_steps, mut wall_hits) =
+        (0.0f64, 0.0f64, 0u64, 0u64, 0u64);
+    let mut q = sim
+        .world
+        .query::<(&ContactPair, &ContactGeometry, &ContactForce)>();
     for step in 0..100_000u64 {
         sim.step();
         let (mut elastic, mut n) = (0.0, 0usize);
@@ -594,7 +757,9 @@ fn elastic_gas_conserves_energy() {
         if n == 0 {
             free_samples += 1;
             max_free = max_free.max(rel(k, ke0));
-            if drift.len() < (step / 10000 + 1) as usize { drift.push(format!("{:.2e}", k / ke0 - 1.0)); }
+            if drift.len() < (step / 10000 + 1) as usize {
+                drift.push(format!("{:.2e}", k / ke0 - 1.0));
+            }
         } else {
             contact_steps += 1;
         }
@@ -606,8 +771,14 @@ fn elastic_gas_conserves_energy() {
     eprintln!(
         "elastic gas: max |ΔKE|/KE0 at contact-free steps {max_free:.3e} ({free_samples} samples); max |Δ(KE+½kδ²)|/KE0 {max_total:.3e}; {contact_steps} sampled steps with contacts, {wall_hits} sampled wall contacts; KE at contact-free steps every 10⁴ steps, relative {drift:?}"
     );
-    assert!(free_samples > 1000 && contact_steps > 100 && wall_hits > 10, "too few collisions to test anything");
-    assert!(max_free < 1e-3, "kinetic energy changed by {max_free} between contact-free instants");
+    assert!(
+        free_samples > 1000 && contact_steps > 100 && wall_hits > 10,
+        "too few collisions to test anything"
+    );
+    assert!(
+        max_free < 1e-3,
+        "kinetic energy changed by {max_free} between contact-free instants"
+    );
     assert!(max_total < 1e-3, "total energy changed by {max_total}");
 }
 
@@ -642,23 +813,44 @@ fn packed_scene(threads: usize, executor: &str) -> String {
     )
 }
 
-fn run_history(threads: usize, executor: &str) -> (Vec<(u64, u64, String, Vec<u64>)>, Vec<u64>, usize) {
+/// History rows as bits: (step, time, phase, values).
+type RowBits = (u64, u64, String, Vec<u64>);
+
+fn run_history(threads: usize, executor: &str) -> (Vec<RowBits>, Vec<u64>, usize) {
     let mut sim = build(&packed_scene(threads, executor), &Registry::default());
     let mut max_contacts = 0;
     for _ in 0..2500 {
         sim.step();
-        max_contacts = max_contacts.max(sim.world.resource::<grainbox::measure::Observables>().contacts);
+        max_contacts = max_contacts.max(
+            sim.world
+                .resource::<grainbox::measure::Observables>()
+                .contacts,
+        );
     }
     let rows = sim
         .world
         .resource::<grainbox::measure::HistoryWriter>()
         .rows
         .iter()
-        .map(|r| (r.step, r.time.to_bits(), r.phase.clone(), r.values.iter().map(|v| v.to_bits()).collect()))
+        .map(|r| {
+            (
+                r.step,
+                r.time.to_bits(),
+                r.phase.clone(),
+                r.values.iter().map(|v| v.to_bits()).collect(),
+            )
+        })
         .collect();
     let state = bodies(&mut sim)
         .iter()
-        .flat_map(|b| [b.1.pos.x.to_bits(), b.1.pos.y.to_bits(), b.1.angle.to_bits(), b.2.ang.to_bits()])
+        .flat_map(|b| {
+            [
+                b.1.pos.x.to_bits(),
+                b.1.pos.y.to_bits(),
+                b.1.angle.to_bits(),
+                b.2.ang.to_bits(),
+            ]
+        })
         .collect();
     (rows, state, max_contacts)
 }
@@ -668,15 +860,33 @@ fn run_history(threads: usize, executor: &str) -> (Vec<(u64, u64, String, Vec<u6
 #[test]
 fn determinism_across_runs_threads_and_executors() {
     let (a, sa, contacts) = run_history(1, "SingleThreaded");
-    eprintln!("determinism: {} rows, {} particles, up to {contacts} contacts", a.len(), sa.len() / 4);
-    assert!(contacts >= 200, "too few contacts ({contacts}) for a meaningful test");
+    eprintln!(
+        "determinism: {} rows, {} particles, up to {contacts} contacts",
+        a.len(),
+        sa.len() / 4
+    );
+    assert!(
+        contacts >= 200,
+        "too few contacts ({contacts}) for a meaningful test"
+    );
     assert!(a.len() >= 40);
-    for (threads, exec) in [(1, "SingleThreaded"), (2, "SingleThreaded"), (2, "MultiThreaded")] {
+    for (threads, exec) in [
+        (1, "SingleThreaded"),
+        (2, "SingleThreaded"),
+        (2, "MultiThreaded"),
+    ] {
         let (b, sb, _) = run_history(threads, exec);
-        assert_eq!(a.len(), b.len(), "row count differs with threads={threads} {exec}");
+        assert_eq!(
+            a.len(),
+            b.len(),
+            "row count differs with threads={threads} {exec}"
+        );
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(x, y, "history row differs with threads={threads} {exec}");
         }
-        assert!(sa == sb, "final state differs with threads={threads} {exec}");
+        assert!(
+            sa == sb,
+            "final state differs with threads={threads} {exec}"
+        );
     }
 }

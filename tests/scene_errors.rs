@@ -32,13 +32,19 @@ fn outcome(text: &str) -> Result<(), String> {
     let text = text.to_string();
     let res = catch_unwind(AssertUnwindSafe(move || {
         let scene = parse(&text, "test")?;
-        let loaded = LoadedScene { scene, base_dir: PathBuf::from(".") };
+        let loaded = LoadedScene {
+            scene,
+            base_dir: PathBuf::from("."),
+        };
         Simulation::new(&loaded, &Registry::default()).map(|_| ())
     }));
     match res {
         Ok(r) => r,
         Err(p) => {
-            let msg = p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
+            let msg = p
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
             panic!("the engine panicked on a bad scene: {msg:?}");
         }
     }
@@ -91,20 +97,29 @@ fn unclosed_scene_reports_position() {
     let mut it = e.split(':').skip(1);
     let line: usize = it.next().unwrap().parse().expect("line number");
     // The text ends on line 16 (the closing paren was cut off).
-    assert!(line >= 16, "an unclosed paren is found at the end, got line {line}: {e}");
+    assert!(
+        line >= 16,
+        "an unclosed paren is found at the end, got line {line}: {e}"
+    );
     assert_contains(&e, &["end"]);
 }
 
 #[test]
 fn unknown_field_is_named_with_line_and_column() {
     // `densty` on line 3, column 32 (1-based) where the field name starts.
-    let text = broken(r#"(name: "grain", density: 2700.0)"#, r#"(name: "grain", densty: 2700.0)"#);
+    let text = broken(
+        r#"(name: "grain", density: 2700.0)"#,
+        r#"(name: "grain", densty: 2700.0)"#,
+    );
     let e = error_of(&text);
     eprintln!("{e}");
     assert_contains(&e, &["densty", "test:3:"]);
     let col: usize = e.split(':').nth(2).unwrap().parse().unwrap();
     let expected_col = text.lines().nth(2).unwrap().find("densty").unwrap() + 1;
-    assert!(col.abs_diff(expected_col) <= 8, "column {col}, field at {expected_col}: {e}");
+    assert!(
+        col.abs_diff(expected_col) <= 8,
+        "column {col}, field at {expected_col}: {e}"
+    );
 }
 
 #[test]
@@ -117,29 +132,57 @@ fn unknown_top_level_field_is_named() {
 
 #[test]
 fn unknown_law_lists_known_laws() {
-    let text = broken(r#"law: "linear", params: {"emod": 2e7, "kratio": 2.0, "friction": 0.2}),
-    ]"#, r#"law: "hooke", params: {"emod": 2e7, "kratio": 2.0, "friction": 0.2}),
-    ]"#);
+    let text = broken(
+        r#"law: "linear", params: {"emod": 2e7, "kratio": 2.0, "friction": 0.2}),
+    ]"#,
+        r#"law: "hooke", params: {"emod": 2e7, "kratio": 2.0, "friction": 0.2}),
+    ]"#,
+    );
     let e = error_of(&text);
     eprintln!("{e}");
-    assert_contains(&e, &["interactions[1].law", "hooke", "linear", "hertz_mindlin", "rolling_linear"]);
+    assert_contains(
+        &e,
+        &[
+            "interactions[1].law",
+            "hooke",
+            "linear",
+            "hertz_mindlin",
+            "rolling_linear",
+        ],
+    );
 }
 
 #[test]
 fn unknown_law_parameter_lists_known_parameters() {
-    let text = broken(r#""friction": 0.2}),
-        (materials: ("grain", "wall")"#, r#""frictin": 0.2}),
-        (materials: ("grain", "wall")"#);
+    let text = broken(
+        r#""friction": 0.2}),
+        (materials: ("grain", "wall")"#,
+        r#""frictin": 0.2}),
+        (materials: ("grain", "wall")"#,
+    );
     let e = error_of(&text);
     eprintln!("{e}");
-    assert_contains(&e, &["interactions[0]", "frictin", "friction", "emod", "kratio", "normal_damping"]);
+    assert_contains(
+        &e,
+        &[
+            "interactions[0]",
+            "frictin",
+            "friction",
+            "emod",
+            "kratio",
+            "normal_damping",
+        ],
+    );
 }
 
 #[test]
 fn missing_required_law_parameter_is_named() {
-    let text = broken(r#"law: "linear", params: {"emod": 2e7, "kratio": 2.0, "friction": 0.2}),
-    ]"#, r#"law: "hertz_mindlin", params: {"shear_modulus": 1e9}),
-    ]"#);
+    let text = broken(
+        r#"law: "linear", params: {"emod": 2e7, "kratio": 2.0, "friction": 0.2}),
+    ]"#,
+        r#"law: "hertz_mindlin", params: {"shear_modulus": 1e9}),
+    ]"#,
+    );
     let e = error_of(&text);
     eprintln!("{e}");
     assert_contains(&e, &["interactions[1]", "poisson"]);
@@ -147,7 +190,10 @@ fn missing_required_law_parameter_is_named() {
 
 #[test]
 fn unknown_material_lists_known_materials() {
-    let text = broken(r#"shape: Disk(radius: 0.003), material: "grain""#, r#"shape: Disk(radius: 0.003), material: "steel""#);
+    let text = broken(
+        r#"shape: Disk(radius: 0.003), material: "grain""#,
+        r#"shape: Disk(radius: 0.003), material: "steel""#,
+    );
     let e = error_of(&text);
     eprintln!("{e}");
     assert_contains(&e, &["particles[1].material", "steel", "grain", "wall"]);
@@ -164,7 +210,10 @@ fn negative_radius_is_rejected() {
 #[test]
 fn zero_and_negative_density_are_rejected() {
     for d in ["0.0", "-5.0"] {
-        let text = broken(r#"(name: "wall", density: 2700.0)"#, &format!(r#"(name: "wall", density: {d})"#));
+        let text = broken(
+            r#"(name: "wall", density: 2700.0)"#,
+            &format!(r#"(name: "wall", density: {d})"#),
+        );
         let e = error_of(&text);
         eprintln!("{e}");
         assert_contains(&e, &["materials[1].density", "> 0"]);
@@ -185,8 +234,10 @@ fn poisson_outside_range_is_rejected() {
         let text = broken(
             r#"law: "linear", params: {"emod": 2e7, "kratio": 2.0, "friction": 0.2}),
     ]"#,
-            &format!(r#"law: "hertz_mindlin", params: {{"shear_modulus": 1e9, "poisson": {nu}}}),
-    ]"#),
+            &format!(
+                r#"law: "hertz_mindlin", params: {{"shear_modulus": 1e9, "poisson": {nu}}}),
+    ]"#
+            ),
         );
         let e = error_of(&text);
         eprintln!("{e}");
@@ -197,8 +248,10 @@ fn poisson_outside_range_is_rejected() {
         let text = broken(
             r#"law: "linear", params: {"emod": 2e7, "kratio": 2.0, "friction": 0.2}),
     ]"#,
-            &format!(r#"law: "hertz_mindlin", params: {{"shear_modulus": 1e9, "poisson": {nu}}}),
-    ]"#),
+            &format!(
+                r#"law: "hertz_mindlin", params: {{"shear_modulus": 1e9, "poisson": {nu}}}),
+    ]"#
+            ),
         );
         outcome(&text).unwrap_or_else(|e| panic!("poisson {nu} must be accepted: {e}"));
     }
@@ -225,12 +278,18 @@ fn fixed_time_step_above_critical_names_the_critical_step() {
     // √(I/(ks r²)) = √(m/(2ks)) = √(m/kn) as well): m = ρπr²t.
     let m = 2700.0 * std::f64::consts::PI * 0.003f64.powi(2);
     let crit = (m / 4e7).sqrt();
-    let text = broken("time_step: Auto(safety: 0.2)", &format!("time_step: Fixed({:?})", 2.0 * crit));
+    let text = broken(
+        "time_step: Auto(safety: 0.2)",
+        &format!("time_step: Fixed({:?})", 2.0 * crit),
+    );
     let e = error_of(&text);
     eprintln!("{e} (expected critical {crit:.3e})");
     assert_contains(&e, &["time_step", "critical step", &format!("{crit:.3e}")]);
     // Just below the critical step is accepted.
-    let text = broken("time_step: Auto(safety: 0.2)", &format!("time_step: Fixed({:?})", 0.99 * crit));
+    let text = broken(
+        "time_step: Auto(safety: 0.2)",
+        &format!("time_step: Fixed({:?})", 0.99 * crit),
+    );
     outcome(&text).unwrap_or_else(|e| panic!("dt below critical must be accepted: {e}"));
 }
 
@@ -239,7 +298,20 @@ fn unknown_stage_lists_stages() {
     let text = broken(r#"stage: "Control""#, r#"stage: "Forces""#);
     let e = error_of(&text);
     eprintln!("{e}");
-    assert_contains(&e, &["systems[0].stage", "Forces", "Control", "Detect", "ContactLaw", "Walls", "Damping", "Integrate", "Measure"]);
+    assert_contains(
+        &e,
+        &[
+            "systems[0].stage",
+            "Forces",
+            "Control",
+            "Detect",
+            "ContactLaw",
+            "Walls",
+            "Damping",
+            "Integrate",
+            "Measure",
+        ],
+    );
 }
 
 #[test]
@@ -286,7 +358,10 @@ fn missing_law_for_a_material_pair_is_reported() {
 
 #[test]
 fn duplicate_material_is_reported() {
-    let text = broken(r#"(name: "wall", density: 2700.0)"#, r#"(name: "wall", density: 2700.0), (name: "grain", density: 1.0)"#);
+    let text = broken(
+        r#"(name: "wall", density: 2700.0)"#,
+        r#"(name: "wall", density: 2700.0), (name: "grain", density: 1.0)"#,
+    );
     let e = error_of(&text);
     eprintln!("{e}");
     assert_contains(&e, &["materials[", "grain", "twice"]);
@@ -294,7 +369,11 @@ fn duplicate_material_is_reported() {
 
 #[test]
 fn several_problems_are_all_reported() {
-    let text = broken("Disk(radius: 0.003)", "Disk(radius: -0.003)").replacen("damping: (local: 0.2)", "damping: (local: 1.5)", 1);
+    let text = broken("Disk(radius: 0.003)", "Disk(radius: -0.003)").replacen(
+        "damping: (local: 0.2)",
+        "damping: (local: 1.5)",
+        1,
+    );
     let e = error_of(&text);
     eprintln!("{e}");
     assert_contains(&e, &["particles[1].shape", "damping.local"]);
@@ -311,9 +390,18 @@ fn set_override_changes_values() {
     let s = base_scene();
     let t = overrides::apply(&s, "interactions.0.params.friction=0.3").unwrap();
     assert_eq!(t.interactions[0].params["friction"], 0.3);
-    assert_eq!(t.interactions[1].params["friction"], 0.2, "only item 0 changes");
+    assert_eq!(
+        t.interactions[1].params["friction"], 0.2,
+        "only item 0 changes"
+    );
     let t = overrides::apply(&t, "protocol.steps=10").unwrap();
-    assert_eq!(t.protocol, Protocol::Run { steps: Some(10), duration: None });
+    assert_eq!(
+        t.protocol,
+        Protocol::Run {
+            steps: Some(10),
+            duration: None
+        }
+    );
     let t = overrides::apply(&t, "time_step={\"Fixed\": 1e-6}").unwrap();
     assert_eq!(t.time_step, grainbox::scene::TimeStep::Fixed(1e-6));
     let t = overrides::apply(&t, "name=renamed").unwrap();
@@ -326,17 +414,22 @@ fn set_override_changes_values() {
     back.time_step = s.time_step.clone();
     assert_eq!(back, s);
     // The overridden scene still builds.
-    let loaded = LoadedScene { scene: t, base_dir: PathBuf::from(".") };
+    let loaded = LoadedScene {
+        scene: t,
+        base_dir: PathBuf::from("."),
+    };
     let sim = Simulation::new(&loaded, &Registry::default()).unwrap();
     assert_eq!(sim.clock().dt, 1e-6);
 }
 
 /// `protocol: Run(steps: N)` must run N steps (here set through `--set`).
 #[test]
-#[ignore = "engine bug: Run(steps: N) runs N+1 steps (the Run phase checks the step count in Control, before the step it stops in is integrated)"]
 fn set_protocol_steps_runs_exactly_that_many_steps() {
     let t = overrides::apply(&base_scene(), "protocol.steps=10").unwrap();
-    let loaded = LoadedScene { scene: t, base_dir: PathBuf::from(".") };
+    let loaded = LoadedScene {
+        scene: t,
+        base_dir: PathBuf::from("."),
+    };
     let mut sim = Simulation::new(&loaded, &Registry::default()).unwrap();
     let r = sim.run(Some(1000), |_| {});
     assert_eq!(r.steps, 10, "stop: {}", r.stop);
@@ -373,11 +466,19 @@ fn set_override_bad_path_names_the_path() {
 /// `Disk(...)`) must be errors too, as for every struct; otherwise
 /// `Servo(stress: 1e5, gian: 0.3)` silently runs with the default gain.
 #[test]
-#[ignore = "engine bug: enums of the scene schema lack #[serde(deny_unknown_fields)], so unknown fields in struct variants are silently ignored"]
 fn unknown_fields_in_enum_variants_are_errors() {
     let cases = [
-        (broken("protocol: Run(steps: 100)", "protocol: Run(steps: 100, duraton: 1.0)"), "duraton"),
-        (broken("Disk(radius: 0.003)", "Disk(radius: 0.003, radus: 0.004)"), "radus"),
+        (
+            broken(
+                "protocol: Run(steps: 100)",
+                "protocol: Run(steps: 100, duraton: 1.0)",
+            ),
+            "duraton",
+        ),
+        (
+            broken("Disk(radius: 0.003)", "Disk(radius: 0.003, radus: 0.004)"),
+            "radus",
+        ),
         (
             broken(
                 r#"walls: Box((width: 0.1, height: 0.1, material: "wall")),"#,
@@ -385,13 +486,20 @@ fn unknown_fields_in_enum_variants_are_errors() {
             ),
             "gian",
         ),
-        (broken("time_step: Auto(safety: 0.2)", "time_step: Auto(safety: 0.2, safty: 0.1)"), "safty"),
+        (
+            broken(
+                "time_step: Auto(safety: 0.2)",
+                "time_step: Auto(safety: 0.2, safty: 0.1)",
+            ),
+            "safty",
+        ),
     ];
     for (text, field) in cases {
         let e = error_of(&text);
         eprintln!("{e}");
         assert_contains(&e, &[field, "test:"]);
     }
-    let e = overrides::apply(&base_scene(), "protocol.stepz=10").expect_err("`protocol.stepz` was accepted");
+    let e = overrides::apply(&base_scene(), "protocol.stepz=10")
+        .expect_err("`protocol.stepz` was accepted");
     assert_contains(&e, &["protocol.stepz"]);
 }

@@ -271,7 +271,7 @@ pub fn measure(world: &mut World) {
     obs.sigma1 = axial;
     obs.sigma3 = lateral;
     obs.porosity = 1.0 - area / (w * h);
-    if phase == Phase::Shear || phase == Phase::Done {
+    if (phase == Phase::Shear || phase == Phase::Done) && bx.h0 > 0.0 && bx.w0 > 0.0 {
         obs.axial_strain = (bx.h0 - h) / bx.h0;
         obs.lateral_strain = (bx.w0 - w) / bx.w0;
         obs.rm_deg = (rot / n.max(1) as f64).to_degrees();

@@ -67,6 +67,7 @@ pub struct InteractionSpec {
 
 /// A particle shape as a scene gives it.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub enum ShapeSpec {
     Disk {
         radius: f64,
@@ -98,6 +99,7 @@ pub struct ParticleSpec {
 
 /// Where the particles come from.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub enum ParticleSource {
     List(Vec<ParticleSpec>),
     /// A CSV file `id,x,y,radius` (path relative to the scene file); disks.
@@ -157,6 +159,7 @@ fn yes() -> bool {
 
 /// How a wall moves.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
 pub enum DriveSpec {
     #[default]
     Fixed,
@@ -232,6 +235,7 @@ impl Default for DampingSpec {
 /// The time step: estimated from the stiffest contact with a safety factor
 /// on √(m/k), or fixed (checked against that estimate).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub enum TimeStep {
     Auto { safety: f64 },
     Fixed(f64),
@@ -245,6 +249,7 @@ impl Default for TimeStep {
 
 /// What the run does.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub enum Protocol {
     /// Run a fixed number of steps, or for a duration (s).
     Run {
