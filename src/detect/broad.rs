@@ -2,12 +2,16 @@
 //! bounding circles are within `skin`; the list is kept until some body has
 //! moved more than half the skin (or shapes/walls changed), so it is not
 //! rebuilt every step.
-use std::collections::HashMap;
-
+//!
+//! Next to the list, [`ContactTable`] holds the hot per-contact state
+//! (geometry, history, force) in arrays parallel to
+//! [`BroadPhase::candidates`]; `Detect` and `ContactLaw` run over these
+//! arrays and mirror them into the contact components.
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
-use crate::model::{Bodies, Other, WallBodies};
+use crate::model::{Bodies, ContactForce, ContactHistory, Other, WallBodies};
+use crate::shape::ContactPoint;
 
 /// A pair that may touch, with the contact entity while they do.
 #[derive(Clone, Copy, Debug)]
@@ -19,12 +23,72 @@ pub struct Candidate {
     pub prev_normal: Option<DVec2>,
 }
 
+/// An empty contact point (the value of non-touching table rows).
+pub const NO_CONTACT: ContactPoint = ContactPoint {
+    normal: DVec2::X,
+    overlap: 0.0,
+    point: DVec2::ZERO,
+    curvature_a: 1.0,
+    curvature_b: 1.0,
+};
+
+/// Per-candidate contact state, row `i` belonging to `candidates[i]`
+/// (structure of arrays for the hot loops). Rows of pairs that do not
+/// touch hold stale values; only `touching` rows mean anything.
+///
+/// This table is the working copy: `detect_contacts` fills `geom` and
+/// `touching`, `compute_contact_forces` updates `hist`, `force`, `torque`
+/// and then writes geometry, history and force into the contact entities'
+/// components (`ContactGeometry`, `ContactHistory`, `ContactForce`).
+#[derive(Debug, Default)]
+pub struct ContactTable {
+    /// Narrow-phase result of this step.
+    pub geom: Vec<ContactPoint>,
+    /// Whether the pair overlaps this step (= has a contact entity after `Detect`).
+    pub touching: Vec<bool>,
+    /// Interaction law index (as `ContactPair::law`), set when the contact starts.
+    pub law: Vec<u16>,
+    /// Contact history (shear and rolling springs, user slots).
+    pub hist: Vec<ContactHistory>,
+    /// This step's force (as `ContactForce`).
+    pub force: Vec<ContactForce>,
+    /// This step's torque on body a and on body b (unused for a wall).
+    pub torque: Vec<[f64; 2]>,
+}
+
+impl ContactTable {
+    pub fn len(&self) -> usize {
+        self.geom.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.geom.is_empty()
+    }
+    /// Clear and size to `n` empty rows (keeps the allocations).
+    fn reset(&mut self, n: usize) {
+        self.geom.clear();
+        self.geom.resize(n, NO_CONTACT);
+        self.touching.clear();
+        self.touching.resize(n, false);
+        self.law.clear();
+        self.law.resize(n, 0);
+        self.hist.clear();
+        self.hist.resize(n, ContactHistory::default());
+        self.force.clear();
+        self.force.resize(n, ContactForce::default());
+        self.torque.clear();
+        self.torque.resize(n, [0.0; 2]);
+    }
+}
+
 /// The Verlet list and what it was built from.
 #[derive(Resource, Debug, Default)]
 pub struct BroadPhase {
     /// Extra distance (m) beyond touching at which pairs are listed.
     pub skin: f64,
+    /// Candidate pairs, sorted by (a, b) (particle pairs of `a` before its wall pairs).
     pub candidates: Vec<Candidate>,
+    /// Contact state parallel to `candidates`.
+    pub table: ContactTable,
     /// Positions and wall centres when the list was built.
     built_pos: Vec<DVec2>,
     built_walls: Vec<DVec2>,
@@ -34,7 +98,11 @@ pub struct BroadPhase {
     pub rebuilds: u64,
     cells: Vec<u32>,
     cell_start: Vec<u32>,
+    fill: Vec<u32>,
     order: Vec<u32>,
+    /// Double buffers of the rebuild (reused, so rebuilds do not allocate).
+    spare: Vec<Candidate>,
+    spare_table: ContactTable,
 }
 
 impl BroadPhase {
@@ -63,55 +131,65 @@ impl BroadPhase {
         for (p, q) in walls.center.iter().zip(&self.built_walls) {
             max_w = max_w.max(p.distance_squared(*q));
         }
-        for (b, q) in bodies.bound.iter().zip(&self.built_bound) {
-            if b > q {
-                return true;
-            }
+        let grew = bodies
+            .bound
+            .iter()
+            .zip(&self.built_bound)
+            .fold(false, |g, (b, q)| g | (b > q));
+        if grew {
+            return true;
         }
         let (dp, dw) = (max_p.sqrt(), max_w.sqrt());
         2.0 * dp >= self.skin || dp + dw >= self.skin
     }
 
-    /// Rebuild the list; existing contacts are carried over by pair.
-    pub fn rebuild(&mut self, bodies: &Bodies, walls: &WallBodies) -> Vec<Entity> {
+    /// Rebuild the list. Existing contacts (entity, normal, law, history)
+    /// are carried over by pair with a linear merge of the old and new
+    /// sorted lists; the entities of contacts whose pair is no longer
+    /// listed are appended to `orphans` (in pair order) and must be removed.
+    pub fn rebuild(&mut self, bodies: &Bodies, walls: &WallBodies, orphans: &mut Vec<Entity>) {
         self.rebuilds += 1;
-        let old: HashMap<(u32, Other), (Entity, Option<DVec2>)> = self
-            .candidates
-            .iter()
-            .filter_map(|c| c.contact.map(|e| ((c.a, c.b), (e, c.prev_normal))))
-            .collect();
-        let mut out = Vec::with_capacity(self.candidates.len().max(bodies.len() * 4));
-        self.grid_pairs(bodies, &mut out);
-        self.wall_pairs(bodies, walls, &mut out);
-        let mut kept = 0usize;
-        for c in out.iter_mut() {
-            if let Some((e, n)) = old.get(&(c.a, c.b)) {
-                c.contact = Some(*e);
-                c.prev_normal = *n;
-                kept += 1;
+        let mut out = std::mem::take(&mut self.spare);
+        out.clear();
+        self.build_pairs(bodies, walls, &mut out);
+        let mut table = std::mem::take(&mut self.spare_table);
+        table.reset(out.len());
+        let old = &self.candidates;
+        let old_t = &self.table;
+        let mut k = 0usize;
+        for (i, c) in out.iter_mut().enumerate() {
+            let key = (c.a, c.b);
+            while k < old.len() && (old[k].a, old[k].b) < key {
+                orphans.extend(old[k].contact);
+                k += 1;
             }
-        }
-        // Contacts whose pair is no longer listed must be removed.
-        let mut orphans = Vec::new();
-        if kept != old.len() {
-            let listed: std::collections::HashSet<(u32, Other)> =
-                out.iter().map(|c| (c.a, c.b)).collect();
-            for (k, (e, _)) in &old {
-                if !listed.contains(k) {
-                    orphans.push(*e);
+            if k < old.len() && (old[k].a, old[k].b) == key {
+                let o = &old[k];
+                c.contact = o.contact;
+                c.prev_normal = o.prev_normal;
+                if o.contact.is_some() {
+                    table.law[i] = old_t.law[k];
+                    table.hist[i] = old_t.hist[k];
+                    table.geom[i] = old_t.geom[k];
+                    table.touching[i] = old_t.touching[k];
                 }
+                k += 1;
             }
-            orphans.sort();
         }
-        self.candidates = out;
+        for o in &old[k..] {
+            orphans.extend(o.contact);
+        }
+        self.spare = std::mem::replace(&mut self.candidates, out);
+        self.spare_table = std::mem::replace(&mut self.table, table);
         self.built_pos.clone_from(&bodies.pos);
         self.built_walls.clone_from(&walls.center);
         self.built_bound.clone_from(&bodies.bound);
         self.dirty = false;
-        orphans
     }
 
-    fn grid_pairs(&mut self, bodies: &Bodies, out: &mut Vec<Candidate>) {
+    /// All candidate pairs, in (a, b) order: for each particle a, its
+    /// particle partners j > a (ascending), then its walls (ascending).
+    fn build_pairs(&mut self, bodies: &Bodies, walls: &WallBodies, out: &mut Vec<Candidate>) {
         let n = bodies.len();
         if n == 0 {
             return;
@@ -123,11 +201,12 @@ impl BroadPhase {
             lo = lo.min(*p);
             hi = hi.max(*p);
         }
-        let nx = (((hi.x - lo.x) / cell).floor() as usize + 1).min(1 << 15);
-        let ny = (((hi.y - lo.y) / cell).floor() as usize + 1).min(1 << 15);
+        let nx = ((hi.x - lo.x) / cell).floor().clamp(0.0, 32767.0) as usize + 1;
+        let ny = ((hi.y - lo.y) / cell).floor().clamp(0.0, 32767.0) as usize + 1;
+        let inv_cell = 1.0 / cell;
         let cell_of = |p: DVec2| -> (usize, usize) {
-            let ix = (((p.x - lo.x) / cell) as usize).min(nx - 1);
-            let iy = (((p.y - lo.y) / cell) as usize).min(ny - 1);
+            let ix = (((p.x - lo.x) * inv_cell) as usize).min(nx - 1);
+            let iy = (((p.y - lo.y) * inv_cell) as usize).min(ny - 1);
             (ix, iy)
         };
         // Counting sort of bodies by cell.
@@ -146,53 +225,49 @@ impl BroadPhase {
         }
         self.order.clear();
         self.order.resize(n, 0);
-        let mut fill = self.cell_start.clone();
+        self.fill.clone_from(&self.cell_start);
         for (i, &c) in self.cells.iter().enumerate() {
-            self.order[fill[c as usize] as usize] = i as u32;
-            fill[c as usize] += 1;
+            self.order[self.fill[c as usize] as usize] = i as u32;
+            self.fill[c as usize] += 1;
         }
         let skin = self.skin;
+        let nw = walls.len();
         for i in 0..n {
-            let (ix, iy) = cell_of(bodies.pos[i]);
+            let c0 = self.cells[i] as usize;
+            let (ix, iy) = (c0 % nx, c0 / nx);
             let pi = bodies.pos[i];
             let bi = bodies.bound[i];
+            let start = out.len();
             for jy in iy.saturating_sub(1)..=(iy + 1).min(ny - 1) {
-                for jx in ix.saturating_sub(1)..=(ix + 1).min(nx - 1) {
-                    let c = jy * nx + jx;
-                    for k in self.cell_start[c]..self.cell_start[c + 1] {
-                        let j = self.order[k as usize] as usize;
-                        if j <= i {
-                            continue;
-                        }
-                        let reach = bi + bodies.bound[j] + skin;
-                        if pi.distance_squared(bodies.pos[j]) < reach * reach {
-                            out.push(Candidate {
-                                a: i as u32,
-                                b: Other::Particle(j as u32),
-                                contact: None,
-                                prev_normal: None,
-                            });
-                        }
+                let row = jy * nx;
+                let c_lo = row + ix.saturating_sub(1);
+                let c_hi = row + (ix + 1).min(nx - 1);
+                // The cells of one row are contiguous in `order`.
+                let (k0, k1) = (self.cell_start[c_lo], self.cell_start[c_hi + 1]);
+                for &j in &self.order[k0 as usize..k1 as usize] {
+                    let j = j as usize;
+                    if j <= i {
+                        continue;
+                    }
+                    let reach = bi + bodies.bound[j] + skin;
+                    if pi.distance_squared(bodies.pos[j]) < reach * reach {
+                        out.push(Candidate {
+                            a: i as u32,
+                            b: Other::Particle(j as u32),
+                            contact: None,
+                            prev_normal: None,
+                        });
                     }
                 }
             }
-        }
-        // Deterministic order, independent of the grid: by (a, b).
-        out.sort_unstable_by_key(|c| (c.a, c.b));
-    }
-
-    fn wall_pairs(&self, bodies: &Bodies, walls: &WallBodies, out: &mut Vec<Candidate>) {
-        for w in 0..walls.len() {
-            let c = walls.center[w];
-            let nrm = walls.normal[w];
-            let t = walls.tangent(w);
-            let h = walls.half_length[w];
-            for i in 0..bodies.len() {
-                let rel = bodies.pos[i] - c;
-                let reach = bodies.bound[i] + self.skin;
-                let d = rel.dot(nrm);
-                let s = rel.dot(t).abs();
-                if d < reach && d > -reach && s < h + reach {
+            // Deterministic order, independent of the grid: by b (few entries).
+            out[start..].sort_unstable_by_key(|c| c.b);
+            let reach = bi + skin;
+            for w in 0..nw {
+                let rel = pi - walls.center[w];
+                let d = rel.dot(walls.normal[w]);
+                let s = rel.dot(walls.tangent(w)).abs();
+                if d < reach && d > -reach && s < walls.half_length[w] + reach {
                     out.push(Candidate {
                         a: i as u32,
                         b: Other::Wall(w as u32),

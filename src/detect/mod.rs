@@ -9,7 +9,7 @@ pub mod narrow;
 use bevy_ecs::prelude::*;
 use rayon::prelude::*;
 
-pub use broad::{BroadPhase, Candidate};
+pub use broad::{BroadPhase, Candidate, ContactTable};
 
 use crate::model::*;
 use crate::schedule::{SimSet, Workers};
@@ -75,9 +75,21 @@ pub fn pack_bodies(
     }
 }
 
-/// Reads [`Bodies`], [`WallBodies`], [`Interactions`]; writes
-/// [`BroadPhase`] and the contact entities (`ContactPair`,
-/// `ContactGeometry`, `ContactHistory`, `ContactForce`).
+/// Index of a contact entity's row in [`BroadPhase::candidates`] and
+/// [`BroadPhase::table`] (kept up to date across Verlet rebuilds).
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ContactSlot(pub u32);
+
+/// Candidates per parallel task of the narrow phase and the contact laws.
+pub const CHUNK: usize = 512;
+
+/// Reads [`Bodies`], [`WallBodies`], [`Interactions`], `ContactHistory`
+/// (only where another system changed it since the last step); writes
+/// [`BroadPhase`] (candidates and contact table) and spawns/despawns the
+/// contact entities (`ContactPair`, `ContactGeometry`, `ContactHistory`,
+/// `ContactForce`, [`ContactSlot`]). The components of continuing contacts
+/// are refreshed at the end of `ContactLaw` (`compute_contact_forces`).
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn detect_contacts(
     mut commands: Commands,
     mut broad: ResMut<BroadPhase>,
@@ -85,43 +97,81 @@ pub fn detect_contacts(
     walls: Res<WallBodies>,
     interactions: Res<Interactions>,
     workers: Res<Workers>,
-    mut geometry: Query<&mut ContactGeometry>,
+    mut contacts: ParamSet<(
+        Query<(&ContactSlot, &ContactHistory), Changed<ContactHistory>>,
+        Query<&mut ContactSlot>,
+    )>,
+    mut orphans: Local<Vec<Entity>>,
 ) {
-    if broad.needs_rebuild(&bodies, &walls) {
-        for e in broad.rebuild(&bodies, &walls) {
-            commands.entity(e).despawn();
+    let bp = &mut *broad;
+    // A user system may have edited a contact's history: take it over
+    // (`compute_contact_forces` writes the components without marking them
+    // changed, so only such edits, and fresh spawns, show up here).
+    for (slot, h) in &contacts.p0() {
+        if let Some(x) = bp.table.hist.get_mut(slot.0 as usize) {
+            *x = *h;
         }
     }
-    let found: Vec<Option<ContactPoint>> = if workers.threads() > 1 {
-        workers.install(|| {
-            broad
-                .candidates
-                .par_iter()
-                .with_min_len(256)
-                .map(|c| narrow_phase(c, &bodies, &walls))
-                .collect()
-        })
-    } else {
-        broad
-            .candidates
-            .iter()
-            .map(|c| narrow_phase(c, &bodies, &walls))
-            .collect()
-    };
-    for (c, hit) in broad.candidates.iter_mut().zip(found) {
-        match (hit, c.contact) {
-            (Some(cp), Some(e)) => {
-                if let Ok(mut g) = geometry.get_mut(e) {
-                    g.0 = cp;
-                }
-                c.prev_normal = Some(cp.normal);
+    if bp.needs_rebuild(&bodies, &walls) {
+        orphans.clear();
+        bp.rebuild(&bodies, &walls, &mut orphans);
+        for &e in orphans.iter() {
+            commands.entity(e).despawn();
+        }
+        let mut slots = contacts.p1();
+        for (i, c) in bp.candidates.iter().enumerate() {
+            if let Some(e) = c.contact
+                && let Ok(mut s) = slots.get_mut(e)
+            {
+                s.0 = i as u32;
             }
-            (Some(cp), None) => {
+        }
+    }
+    let BroadPhase {
+        candidates, table, ..
+    } = bp;
+    let (b, w) = (&*bodies, &*walls);
+    let task = |((cands, geom), touching): ((&mut [Candidate], &mut [ContactPoint]), &mut [bool])| {
+        for ((c, g), t) in cands.iter_mut().zip(geom).zip(touching) {
+            match narrow_phase(c, b, w) {
+                Some(cp) => {
+                    *g = cp;
+                    *t = true;
+                    c.prev_normal = Some(cp.normal);
+                }
+                None => {
+                    *t = false;
+                    c.prev_normal = None;
+                }
+            }
+        }
+    };
+    if workers.threads() > 1 {
+        workers.install(|| {
+            candidates
+                .par_chunks_mut(CHUNK)
+                .zip(table.geom.par_chunks_mut(CHUNK))
+                .zip(table.touching.par_chunks_mut(CHUNK))
+                .for_each(task)
+        });
+    } else {
+        candidates
+            .chunks_mut(CHUNK)
+            .zip(table.geom.chunks_mut(CHUNK))
+            .zip(table.touching.chunks_mut(CHUNK))
+            .for_each(task);
+    }
+    // Contacts that start or end (serial, in candidate order).
+    for (i, c) in candidates.iter_mut().enumerate() {
+        match (table.touching[i], c.contact) {
+            (true, None) => {
                 let mat_b = match c.b {
-                    Other::Particle(j) => bodies.material[j as usize],
-                    Other::Wall(w) => walls.material[w as usize],
+                    Other::Particle(j) => b.material[j as usize],
+                    Other::Wall(k) => w.material[k as usize],
                 };
-                let law = interactions.law_index(bodies.material[c.a as usize], mat_b);
+                let law = interactions.law_index(b.material[c.a as usize], mat_b);
+                table.law[i] = law;
+                table.hist[i] = ContactHistory::default();
                 let e = commands
                     .spawn((
                         ContactPair {
@@ -129,20 +179,19 @@ pub fn detect_contacts(
                             b: c.b,
                             law,
                         },
-                        ContactGeometry(cp),
+                        ContactGeometry(table.geom[i]),
                         ContactHistory::default(),
                         ContactForce::default(),
+                        ContactSlot(i as u32),
                     ))
                     .id();
                 c.contact = Some(e);
-                c.prev_normal = Some(cp.normal);
             }
-            (None, Some(e)) => {
+            (false, Some(e)) => {
                 commands.entity(e).despawn();
                 c.contact = None;
-                c.prev_normal = None;
             }
-            (None, None) => {}
+            _ => {}
         }
     }
 }

@@ -86,6 +86,22 @@ pub trait ContactLaw: Send + Sync + 'static {
     fn name(&self) -> &str;
     /// Forces for one contact; updates the history in place.
     fn compute(&self, input: &ContactInput, history: &mut ContactHistory) -> ContactOutput;
+    /// Forces for a run of contacts of this law: `out[k]` and `histories[k]`
+    /// for `inputs[k]` (the three slices have the same length). The default
+    /// calls [`ContactLaw::compute`] for each (statically dispatched, so it
+    /// inlines); a law may override it to hoist its constants, but each
+    /// contact's result must not depend on the others in the batch (the
+    /// batches depend on the thread count).
+    fn compute_batch(
+        &self,
+        inputs: &[ContactInput],
+        histories: &mut [ContactHistory],
+        out: &mut [ContactOutput],
+    ) {
+        for ((input, history), o) in inputs.iter().zip(histories).zip(out) {
+            *o = self.compute(input, history);
+        }
+    }
     /// Upper estimate of the normal and tangential stiffness (N/m) of a
     /// contact between surfaces of radii `r_a`, `r_b` (INFINITY for a wall),
     /// used for the critical time step.

@@ -342,6 +342,22 @@ pub fn build_world(scene: &Scene, base_dir: &Path, registry: &Registry) -> Resul
             spawn_particles(&mut world, placed, scene.thickness);
         }
     }
+    // Every particle must start inside the walls.
+    {
+        let walls: Vec<Wall> = world.query::<&Wall>().iter(&world).cloned().collect();
+        let mut q = world.query::<(&Particle, &Pose, &ShapeComp)>();
+        for (p, pose, shape) in q.iter(&world) {
+            for w in &walls {
+                let along = (pose.pos - w.center).dot(w.tangent()).abs();
+                if along <= w.half_length && w.distance(pose.pos) < -shape.0.bounding_radius() {
+                    return Err(format!(
+                        "particles: particle {} at ({:.4}, {:.4}) lies outside wall `{}`",
+                        p.index, pose.pos.x, pose.pos.y, w.name
+                    ));
+                }
+            }
+        }
+    }
     // Every pair of materials that can meet (particle–particle,
     // particle–wall) needs a law.
     let particle_mats: std::collections::BTreeSet<u16> = world

@@ -1,0 +1,431 @@
+//! Measured datasets: `dataset.ron` (metadata, tests, reported scalars, uncertainties),
+//! `history.csv` with whichever curve columns the data has, optional `tracks.csv`.
+//!
+//! Any run directory is a valid dataset: without `dataset.ron`, a directory with `scene.ron`
+//! and `history.csv` is read as one test at the scene's confining stress, and the headline
+//! numbers of `summary.json` / `analysis.json` become reported scalars.
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::{Frame, History, load_history, load_tracks};
+
+/// A reported scalar with its uncertainty and where it comes from.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scalar {
+    pub value: f64,
+    /// One standard uncertainty in the unit of `value`; default from the observable.
+    #[serde(default)]
+    pub uncertainty: Option<f64>,
+    /// Where the number comes from (table, figure, file).
+    #[serde(default)]
+    pub source: String,
+    /// Deviatoric strain the value refers to (rotations: the frame it is read at).
+    #[serde(default)]
+    pub at_deviatoric_strain: Option<f64>,
+}
+
+/// One test of a dataset as `dataset.ron` lists it.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TestSpec {
+    pub name: String,
+    /// σ3 (Pa) of the test; the model is run at it.
+    pub confining_stress: f64,
+    /// Curve file relative to the dataset folder (default `history.csv` when the dataset has
+    /// one test and the file exists).
+    #[serde(default)]
+    pub history: Option<String>,
+    /// Particle track file (default `tracks.csv` as for `history`).
+    #[serde(default)]
+    pub tracks: Option<String>,
+    /// Scalars reported for this test alone.
+    #[serde(default)]
+    pub scalars: BTreeMap<String, Scalar>,
+}
+
+/// `dataset.ron`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetSpec {
+    pub name: String,
+    /// Citation or provenance of the data.
+    #[serde(default)]
+    pub source: String,
+    #[serde(default)]
+    pub description: String,
+    pub tests: Vec<TestSpec>,
+    /// Scalars reported over all tests (compared with the mean of the model over its tests).
+    #[serde(default)]
+    pub scalars: BTreeMap<String, Scalar>,
+    /// Uncertainty per observable overriding the defaults (same unit as the observable;
+    /// `initial_stiffness` as a fraction of the value).
+    #[serde(default)]
+    pub uncertainties: BTreeMap<String, f64>,
+}
+
+/// Shear-phase curves, sorted by deviatoric strain.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Curves {
+    pub deviatoric_strain: Vec<f64>,
+    pub stress_ratio: Option<Vec<f64>>,
+    pub volumetric_strain: Option<Vec<f64>>,
+    pub coordination: Option<Vec<f64>>,
+}
+
+impl Curves {
+    /// Largest deviatoric strain of the curves.
+    pub fn max_strain(&self) -> f64 {
+        self.deviatoric_strain
+            .iter()
+            .copied()
+            .fold(f64::NAN, f64::max)
+    }
+}
+
+/// One loaded test.
+#[derive(Clone, Debug, Default)]
+pub struct TestData {
+    pub name: String,
+    pub confining_stress: Option<f64>,
+    pub curves: Option<Curves>,
+    pub frames: Option<Vec<Frame>>,
+    pub scalars: BTreeMap<String, Scalar>,
+    /// Where the files came from (for messages and plots).
+    pub history_path: Option<PathBuf>,
+}
+
+/// A loaded dataset.
+#[derive(Clone, Debug, Default)]
+pub struct Dataset {
+    pub name: String,
+    pub source: String,
+    pub dir: PathBuf,
+    pub tests: Vec<TestData>,
+    pub scalars: BTreeMap<String, Scalar>,
+    pub uncertainties: BTreeMap<String, f64>,
+    /// True when read from a run directory (no `dataset.ron`).
+    pub from_run: bool,
+}
+
+/// `summary.json` / `analysis.json` keys taken as scalars from a run directory.
+pub const RUN_SCALAR_KEYS: &[&str] = &[
+    "critical_stress_ratio",
+    "peak_stress_ratio",
+    "rm_total_deg",
+    "rm_inside_band_deg",
+    "rm_outside_band_deg",
+    "rm_small_deg",
+    "rm_big_deg",
+    "rotation_ratio_small_big",
+    "final_porosity",
+    "band_fraction",
+];
+
+/// Largest decrease of εs between successive rows still accepted as monotone (servo jitter).
+pub const STRAIN_JITTER: f64 = 1e-3;
+
+/// Load a dataset folder (with `dataset.ron`) or a run directory.
+pub fn load_dataset(dir: &Path) -> Result<Dataset, String> {
+    if !dir.is_dir() {
+        return Err(format!(
+            "dataset {}: not a directory (expected dataset.ron or a run directory)",
+            dir.display()
+        ));
+    }
+    let ron_path = dir.join("dataset.ron");
+    if ron_path.is_file() {
+        let text = std::fs::read_to_string(&ron_path)
+            .map_err(|e| format!("{}: {e}", ron_path.display()))?;
+        let spec = parse_spec(&text, &ron_path.display().to_string())?;
+        return from_spec(dir, spec);
+    }
+    if dir.join("history.csv").is_file() {
+        return from_run_dir(dir);
+    }
+    Err(format!(
+        "dataset {}: has neither dataset.ron nor history.csv",
+        dir.display()
+    ))
+}
+
+/// Parse `dataset.ron` text (errors carry line:column).
+pub fn parse_spec(text: &str, origin: &str) -> Result<DatasetSpec, String> {
+    ron::Options::default()
+        .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+        .from_str::<DatasetSpec>(text)
+        .map_err(|e| {
+            format!(
+                "{origin}:{}:{}: {}",
+                e.span.start.line, e.span.start.col, e.code
+            )
+        })
+}
+
+fn check_scalars(origin: &str, m: &BTreeMap<String, Scalar>) -> Result<(), String> {
+    for (k, s) in m {
+        if !s.value.is_finite() {
+            return Err(format!("{origin}: scalar `{k}` is not a finite number"));
+        }
+        if let Some(u) = s.uncertainty
+            && !(u > 0.0 && u.is_finite())
+        {
+            return Err(format!(
+                "{origin}: scalar `{k}` has uncertainty {u}; it must be > 0"
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, String> {
+    let origin = dir.join("dataset.ron").display().to_string();
+    if spec.tests.is_empty() {
+        return Err(format!("{origin}: `tests` is empty; list at least one test"));
+    }
+    check_scalars(&origin, &spec.scalars)?;
+    for (k, u) in &spec.uncertainties {
+        if !(*u > 0.0 && u.is_finite()) {
+            return Err(format!("{origin}: uncertainty of `{k}` is {u}; it must be > 0"));
+        }
+    }
+    let single = spec.tests.len() == 1;
+    let mut tests = Vec::new();
+    for t in &spec.tests {
+        if !(t.confining_stress > 0.0 && t.confining_stress.is_finite()) {
+            return Err(format!(
+                "{origin}: test `{}` has confining_stress {}; it must be > 0 (Pa)",
+                t.name, t.confining_stress
+            ));
+        }
+        check_scalars(&format!("{origin}: test `{}`", t.name), &t.scalars)?;
+        let pick = |given: &Option<String>, default: &str| -> Result<Option<PathBuf>, String> {
+            match given {
+                Some(f) => {
+                    let p = dir.join(f);
+                    if p.is_file() {
+                        Ok(Some(p))
+                    } else {
+                        Err(format!(
+                            "{origin}: test `{}` names {} which does not exist",
+                            t.name,
+                            p.display()
+                        ))
+                    }
+                }
+                None if single && dir.join(default).is_file() => Ok(Some(dir.join(default))),
+                None => Ok(None),
+            }
+        };
+        let hp = pick(&t.history, "history.csv")?;
+        let tp = pick(&t.tracks, "tracks.csv")?;
+        let curves = match &hp {
+            Some(p) => Some(load_curves(p)?),
+            None => None,
+        };
+        let frames = match &tp {
+            Some(p) => Some(load_tracks(p)?),
+            None => None,
+        };
+        if curves.is_none() && frames.is_none() && t.scalars.is_empty() && spec.scalars.is_empty()
+        {
+            return Err(format!(
+                "{origin}: test `{}` has no history, no tracks and no scalars: nothing to compare",
+                t.name
+            ));
+        }
+        tests.push(TestData {
+            name: t.name.clone(),
+            confining_stress: Some(t.confining_stress),
+            curves,
+            frames,
+            scalars: t.scalars.clone(),
+            history_path: hp,
+        });
+    }
+    Ok(Dataset {
+        name: spec.name,
+        source: spec.source,
+        dir: dir.to_path_buf(),
+        tests,
+        scalars: spec.scalars,
+        uncertainties: spec.uncertainties,
+        from_run: false,
+    })
+}
+
+fn from_run_dir(dir: &Path) -> Result<Dataset, String> {
+    let test = load_run_test(dir)?;
+    let name = dir
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| dir.display().to_string());
+    Ok(Dataset {
+        name,
+        source: format!("run directory {}", dir.display()),
+        dir: dir.to_path_buf(),
+        tests: vec![test],
+        scalars: BTreeMap::new(),
+        uncertainties: BTreeMap::new(),
+        from_run: true,
+    })
+}
+
+/// Read one run directory as a test: curves from `history.csv`, frames from `tracks.csv`,
+/// the confining stress from `scene.ron`, scalars from `summary.json` and `analysis.json`.
+/// Model runs of the diagnosis are read with this same function.
+pub fn load_run_test(dir: &Path) -> Result<TestData, String> {
+    let hp = dir.join("history.csv");
+    let curves = load_curves(&hp)?;
+    let tp = dir.join("tracks.csv");
+    let frames = if tp.is_file() && std::fs::metadata(&tp).is_ok_and(|m| m.len() > 0) {
+        match load_tracks(&tp) {
+            Ok(f) => Some(f),
+            Err(e) if e.contains("no data rows") => None,
+            Err(e) => return Err(e),
+        }
+    } else {
+        None
+    };
+    let mut confining = None;
+    let sp = dir.join("scene.ron");
+    if sp.is_file() {
+        let text = std::fs::read_to_string(&sp).map_err(|e| format!("{}: {e}", sp.display()))?;
+        let scene = crate::scene::parse(&text, &sp.display().to_string())?;
+        if let crate::scene::Protocol::Biaxial(b) = &scene.protocol {
+            confining = Some(b.confining_stress);
+        }
+    }
+    let mut scalars = BTreeMap::new();
+    for (file, nested) in [("summary.json", None), ("analysis.json", Some("summary"))] {
+        let p = dir.join(file);
+        if !p.is_file() {
+            continue;
+        }
+        let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        let v: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| format!("{}:{}:{}: {e}", p.display(), e.line(), e.column()))?;
+        let obj = match nested {
+            Some(k) => v.get(k).cloned().unwrap_or_default(),
+            None => v,
+        };
+        for k in RUN_SCALAR_KEYS {
+            if let Some(x) = obj.get(*k).and_then(|x| x.as_f64())
+                && x.is_finite()
+            {
+                scalars.insert(
+                    k.to_string(),
+                    Scalar {
+                        value: x,
+                        uncertainty: None,
+                        source: format!("{file} of {}", dir.display()),
+                        at_deviatoric_strain: None,
+                    },
+                );
+            }
+        }
+    }
+    Ok(TestData {
+        name: dir
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        confining_stress: confining,
+        curves: Some(curves),
+        frames,
+        scalars,
+        history_path: Some(hp),
+    })
+}
+
+/// Load and check the shear curves of a `history.csv`: a `deviatoric_strain` column and at
+/// least one of `stress_ratio` (or `sigma1` and `sigma3`) and `volumetric_strain`; strain
+/// monotone over the shear rows (decreases up to [`STRAIN_JITTER`] tolerated), no NaN in the
+/// columns used.
+pub fn load_curves(path: &Path) -> Result<Curves, String> {
+    let h = load_history(path)?;
+    curves_from_history(&h, &path.display().to_string())
+}
+
+/// Line number (1-based, header = line 1) of data row `r`.
+fn line(r: usize) -> usize {
+    r + 2
+}
+
+pub fn curves_from_history(h: &History, origin: &str) -> Result<Curves, String> {
+    let Some(es) = h.col("deviatoric_strain") else {
+        return Err(format!(
+            "{origin}: missing column `deviatoric_strain` (εs = ε1 − ε3 as a fraction); columns present: {}",
+            h.columns.join(", ")
+        ));
+    };
+    let ratio = h.stress_ratio();
+    let has_ratio = h.col("stress_ratio").is_some()
+        || (h.col("sigma1").is_some() && h.col("sigma3").is_some());
+    let ev = h.col("volumetric_strain");
+    if !has_ratio && ev.is_none() {
+        return Err(format!(
+            "{origin}: no curve column: need `stress_ratio` (or `sigma1` and `sigma3`) or `volumetric_strain`; columns present: {}",
+            h.columns.join(", ")
+        ));
+    }
+    let rows = h.shear_rows();
+    if rows.len() < 3 {
+        return Err(format!(
+            "{origin}: {} shear rows; need at least 3",
+            rows.len()
+        ));
+    }
+    let check = |name: &str, col: &[f64]| -> Result<(), String> {
+        for &r in &rows {
+            if !col[r].is_finite() {
+                return Err(format!(
+                    "{origin}:{}: `{name}` is NaN or not a number",
+                    line(r)
+                ));
+            }
+        }
+        Ok(())
+    };
+    check("deviatoric_strain", es)?;
+    let ratio = if has_ratio {
+        let name = if h.col("stress_ratio").is_some() {
+            "stress_ratio"
+        } else {
+            "sigma1/sigma3"
+        };
+        let v = ratio.unwrap_or_default();
+        check(name, &v)?;
+        Some(v)
+    } else {
+        None
+    };
+    if let Some(ev) = ev {
+        check("volumetric_strain", ev)?;
+    }
+    let coordination = h.col("coordination").filter(|c| rows.iter().all(|&r| c[r].is_finite()));
+    let mut run_max = f64::NEG_INFINITY;
+    for &r in &rows {
+        if es[r] < run_max - STRAIN_JITTER {
+            return Err(format!(
+                "{origin}:{}: deviatoric_strain decreases from {:.6} to {:.6}; the shear rows must be ordered by increasing strain",
+                line(r),
+                run_max,
+                es[r]
+            ));
+        }
+        run_max = run_max.max(es[r]);
+    }
+    // Stable sort by strain (jitter only reorders neighbours).
+    let mut order = rows.clone();
+    order.sort_by(|a, b| es[*a].total_cmp(&es[*b]));
+    let pick = |c: &[f64]| order.iter().map(|&r| c[r]).collect::<Vec<f64>>();
+    Ok(Curves {
+        deviatoric_strain: pick(es),
+        stress_ratio: ratio.as_deref().map(pick),
+        volumetric_strain: ev.map(pick),
+        coordination: coordination.map(pick),
+    })
+}

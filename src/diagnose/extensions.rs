@@ -1,0 +1,504 @@
+//! Candidate model extensions: named scene transformations with bounded parameters.
+//!
+//! Built in: `rolling_resistance`, `particle_shape` (slow, excluded unless asked for),
+//! `contact_law`, `contact_stiffness`, `interparticle_friction`, `wall_friction`, `damping`,
+//! `initial_density`. Users register their own:
+//!
+//! ```
+//! use grainbox::diagnose::{DiagnoseOptions, Extension, Param};
+//!
+//! let mut opts = DiagnoseOptions::default();
+//! opts.extensions.register(Extension::new(
+//!     "servo_gain",
+//!     "gain of the lateral stress servo",
+//!     vec![Param::linear("gain", 0.2, 0.9)],
+//!     |scene, p| grainbox::scene::overrides::apply(scene, &format!("protocol.servo_gain={}", p[0])),
+//! ));
+//! assert!(opts.extensions.get("servo_gain").is_some());
+//! ```
+use std::collections::BTreeSet;
+use std::sync::Arc;
+
+use serde::Serialize;
+
+use crate::scene::{ParticleSource, Protocol, Scene, ShapeSpec, WallsSpec};
+
+/// A bounded parameter of an extension.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Param {
+    pub name: String,
+    pub lo: f64,
+    pub hi: f64,
+    /// Search in log space (multipliers, stiffnesses).
+    pub log: bool,
+    /// Integer values only (polygon sides).
+    pub integer: bool,
+}
+
+impl Param {
+    pub fn linear(name: &str, lo: f64, hi: f64) -> Self {
+        Param {
+            name: name.into(),
+            lo,
+            hi,
+            log: false,
+            integer: false,
+        }
+    }
+    pub fn log(name: &str, lo: f64, hi: f64) -> Self {
+        Param {
+            log: true,
+            ..Param::linear(name, lo, hi)
+        }
+    }
+    pub fn integer(name: &str, lo: f64, hi: f64) -> Self {
+        Param {
+            integer: true,
+            ..Param::linear(name, lo, hi)
+        }
+    }
+    /// Value at the unit coordinate u ∈ [0, 1].
+    pub fn at(&self, u: f64) -> f64 {
+        let u = u.clamp(0.0, 1.0);
+        let v = if self.log {
+            (self.lo.ln() + u * (self.hi.ln() - self.lo.ln())).exp()
+        } else {
+            self.lo + u * (self.hi - self.lo)
+        };
+        if self.integer { v.round() } else { v }
+    }
+    /// Unit coordinate of a value.
+    pub fn unit(&self, v: f64) -> f64 {
+        let u = if self.log {
+            (v.ln() - self.lo.ln()) / (self.hi.ln() - self.lo.ln())
+        } else {
+            (v - self.lo) / (self.hi - self.lo)
+        };
+        u.clamp(0.0, 1.0)
+    }
+}
+
+type ApplyFn = dyn Fn(&Scene, &[f64]) -> Result<Scene, String> + Send + Sync;
+
+/// A candidate extension: a transformation of the model scene with bounded parameters.
+#[derive(Clone)]
+pub struct Extension {
+    pub name: String,
+    pub description: String,
+    pub params: Vec<Param>,
+    /// Slow to run (excluded from the default candidates).
+    pub slow: bool,
+    apply: Arc<ApplyFn>,
+}
+
+impl std::fmt::Debug for Extension {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Extension")
+            .field("name", &self.name)
+            .field("params", &self.params)
+            .field("slow", &self.slow)
+            .finish()
+    }
+}
+
+impl Extension {
+    pub fn new(
+        name: &str,
+        description: &str,
+        params: Vec<Param>,
+        apply: impl Fn(&Scene, &[f64]) -> Result<Scene, String> + Send + Sync + 'static,
+    ) -> Self {
+        Extension {
+            name: name.into(),
+            description: description.into(),
+            params,
+            slow: false,
+            apply: Arc::new(apply),
+        }
+    }
+    /// Mark as slow (left out of the default candidate list).
+    pub fn slow(mut self) -> Self {
+        self.slow = true;
+        self
+    }
+    /// The scene with this extension at parameter values `p`.
+    pub fn apply(&self, scene: &Scene, p: &[f64]) -> Result<Scene, String> {
+        if p.len() != self.params.len() {
+            return Err(format!(
+                "extension `{}` takes {} parameters, got {}",
+                self.name,
+                self.params.len(),
+                p.len()
+            ));
+        }
+        (self.apply)(scene, p).map_err(|e| format!("extension `{}`: {e}", self.name))
+    }
+}
+
+/// The registered extensions, in registration order.
+#[derive(Clone, Debug)]
+pub struct ExtensionRegistry {
+    list: Vec<Extension>,
+}
+
+impl Default for ExtensionRegistry {
+    fn default() -> Self {
+        let mut r = ExtensionRegistry { list: Vec::new() };
+        for e in builtins() {
+            r.register(e);
+        }
+        r
+    }
+}
+
+impl ExtensionRegistry {
+    /// An empty registry.
+    pub fn empty() -> Self {
+        ExtensionRegistry { list: Vec::new() }
+    }
+    /// Add (or replace by name) an extension.
+    pub fn register(&mut self, e: Extension) {
+        if let Some(old) = self.list.iter_mut().find(|x| x.name == e.name) {
+            *old = e;
+        } else {
+            self.list.push(e);
+        }
+    }
+    pub fn get(&self, name: &str) -> Option<&Extension> {
+        self.list.iter().find(|e| e.name == name)
+    }
+    pub fn names(&self) -> Vec<String> {
+        self.list.iter().map(|e| e.name.clone()).collect()
+    }
+    pub fn all(&self) -> &[Extension] {
+        &self.list
+    }
+    /// The extensions named (error listing the known ones on an unknown name), or every
+    /// non-slow one (and the slow ones too with `include_slow`).
+    pub fn select(
+        &self,
+        names: Option<&[String]>,
+        include_slow: bool,
+    ) -> Result<Vec<Extension>, String> {
+        match names {
+            Some(ns) => ns
+                .iter()
+                .map(|n| {
+                    self.get(n).cloned().ok_or_else(|| {
+                        format!(
+                            "unknown extension `{n}`; known extensions: {}",
+                            self.names().join(", ")
+                        )
+                    })
+                })
+                .collect(),
+            None => Ok(self
+                .list
+                .iter()
+                .filter(|e| include_slow || !e.slow)
+                .cloned()
+                .collect()),
+        }
+    }
+}
+
+/// Materials of the particles and of the walls.
+fn material_roles(scene: &Scene) -> (BTreeSet<String>, BTreeSet<String>) {
+    let mut particles = BTreeSet::new();
+    match &scene.particles {
+        ParticleSource::List(l) => particles.extend(l.iter().map(|p| p.material.clone())),
+        ParticleSource::Packing { material, .. } => {
+            particles.insert(material.clone());
+        }
+        ParticleSource::Generate(g) => particles.extend(g.species.iter().map(|s| s.material.clone())),
+    }
+    let mut walls = BTreeSet::new();
+    match &scene.walls {
+        WallsSpec::Box(b) => {
+            walls.insert(b.material.clone());
+            for w in [&b.left, &b.right, &b.bottom, &b.top].into_iter().flatten() {
+                walls.insert(w.clone());
+            }
+        }
+        WallsSpec::List(l) => walls.extend(l.iter().map(|w| w.material.clone())),
+    }
+    (particles, walls)
+}
+
+/// Indices of the particle–particle interactions and of the particle–wall ones.
+fn interaction_roles(scene: &Scene) -> (Vec<usize>, Vec<usize>) {
+    let (p, w) = material_roles(scene);
+    let is_p = |m: &str| p.contains(m) && !w.contains(m);
+    let (mut pp, mut pw) = (Vec::new(), Vec::new());
+    for (i, it) in scene.interactions.iter().enumerate() {
+        if is_p(&it.materials.0) && is_p(&it.materials.1) {
+            pp.push(i);
+        } else if w.contains(&it.materials.0) || w.contains(&it.materials.1) {
+            pw.push(i);
+        }
+    }
+    (pp, pw)
+}
+
+fn set_rolling(scene: &mut Scene, i: usize, mu_r: f64) -> Result<(), String> {
+    let it = &mut scene.interactions[i];
+    match it.law.as_str() {
+        "linear" | "rolling_linear" => {
+            it.law = "rolling_linear".into();
+            it.params.insert("rolling_friction".into(), mu_r);
+        }
+        "hertz_mindlin" => {
+            it.params.insert("rolling_friction".into(), mu_r);
+        }
+        other => return Err(format!("law `{other}` has no known rolling-resistance parameter")),
+    }
+    Ok(())
+}
+
+fn scale_stiffness(scene: &mut Scene, i: usize, s: f64) -> Result<(), String> {
+    let it = &mut scene.interactions[i];
+    let key = match it.law.as_str() {
+        "linear" | "rolling_linear" if it.params.contains_key("kn") => "kn",
+        "linear" | "rolling_linear" => "emod",
+        "hertz_mindlin" => "shear_modulus",
+        other => return Err(format!("law `{other}` has no known stiffness parameter")),
+    };
+    let v = it
+        .params
+        .get(key)
+        .copied()
+        .ok_or_else(|| format!("interaction {i} has no `{key}`"))?;
+    it.params.insert(key.into(), v * s);
+    Ok(())
+}
+
+/// Mean particle radius (species weighted equally) and the confining stress, for the contact
+/// law switch's stiffness matching.
+fn typical_contact(scene: &Scene) -> (f64, f64) {
+    let r = match &scene.particles {
+        ParticleSource::Generate(g) => {
+            let rs: Vec<f64> = g
+                .species
+                .iter()
+                .map(|s| match &s.shape {
+                    ShapeSpec::Disk { radius } => *radius,
+                    ShapeSpec::Regular {
+                        inscribed_radius, ..
+                    } => *inscribed_radius,
+                    ShapeSpec::Vertices(v) => v
+                        .iter()
+                        .map(|p| (p.0 * p.0 + p.1 * p.1).sqrt())
+                        .fold(0.0, f64::max),
+                })
+                .collect();
+            rs.iter().sum::<f64>() / rs.len().max(1) as f64
+        }
+        ParticleSource::List(l) => {
+            let rs: Vec<f64> = l
+                .iter()
+                .filter_map(|p| match p.shape {
+                    ShapeSpec::Disk { radius } => Some(radius),
+                    ShapeSpec::Regular {
+                        inscribed_radius, ..
+                    } => Some(inscribed_radius),
+                    _ => None,
+                })
+                .collect();
+            rs.iter().sum::<f64>() / rs.len().max(1) as f64
+        }
+        ParticleSource::Packing { .. } => 0.004,
+    };
+    let s3 = match &scene.protocol {
+        Protocol::Biaxial(b) => b.confining_stress,
+        _ => 4e4,
+    };
+    (if r > 0.0 { r } else { 0.004 }, s3)
+}
+
+/// linear ↔ hertz_mindlin with matched stiffness: the Hertz tangent stiffness
+/// 1.5·hn^(2/3)·Fn^(1/3), hn = 2G√(2R)/(3(1−ν)), equals the linear kn = E*·t of two equal
+/// disks at the typical contact force Fn = σ3·2R·t.
+fn switch_law(scene: &mut Scene, i: usize) -> Result<(), String> {
+    let (r, s3) = typical_contact(scene);
+    let t = scene.thickness;
+    let fnc = s3 * 2.0 * r * t;
+    let nu = 0.3;
+    let it = &mut scene.interactions[i];
+    let keep = |it: &crate::scene::InteractionSpec, k: &str| it.params.get(k).copied();
+    match it.law.as_str() {
+        "linear" | "rolling_linear" => {
+            let kn = match keep(it, "kn") {
+                Some(k) => k,
+                None => keep(it, "emod").ok_or("linear law without `emod`")? * t,
+            };
+            let hn = (kn / (1.5 * fnc.cbrt())).powf(1.5);
+            let g = hn * 3.0 * (1.0 - nu) / (2.0 * (2.0 * r).sqrt());
+            let mut p = crate::law::LawParams::new();
+            p.insert("shear_modulus".into(), g);
+            p.insert("poisson".into(), nu);
+            for k in ["friction", "rolling_friction", "normal_damping", "shear_damping"] {
+                if let Some(v) = keep(it, k) {
+                    p.insert(k.into(), v);
+                }
+            }
+            it.law = "hertz_mindlin".into();
+            it.params = p;
+        }
+        "hertz_mindlin" => {
+            let g = keep(it, "shear_modulus").ok_or("hertz_mindlin without `shear_modulus`")?;
+            let nu = keep(it, "poisson").unwrap_or(0.3);
+            let hn = 2.0 * g * (2.0 * r).sqrt() / (3.0 * (1.0 - nu));
+            let kn = 1.5 * hn.powf(2.0 / 3.0) * fnc.cbrt();
+            let mut p = crate::law::LawParams::new();
+            p.insert("emod".into(), kn / t);
+            p.insert("kratio".into(), 2.0);
+            for k in ["friction", "normal_damping", "shear_damping"] {
+                if let Some(v) = keep(it, k) {
+                    p.insert(k.into(), v);
+                }
+            }
+            let mu_r = keep(it, "rolling_friction").unwrap_or(0.0);
+            if mu_r > 0.0 {
+                p.insert("rolling_friction".into(), mu_r);
+                it.law = "rolling_linear".into();
+            } else {
+                it.law = "linear".into();
+            }
+            it.params = p;
+        }
+        other => return Err(format!("cannot switch law `{other}` (linear ↔ hertz_mindlin only)")),
+    }
+    Ok(())
+}
+
+fn all_interactions(scene: &Scene) -> Vec<usize> {
+    (0..scene.interactions.len()).collect()
+}
+
+/// The built-in extensions.
+pub fn builtins() -> Vec<Extension> {
+    vec![
+        Extension::new(
+            "rolling_resistance",
+            "rolling resistance μr on the particle–particle laws (linear → rolling_linear; hertz_mindlin rolling_friction)",
+            vec![Param::linear("rolling_friction", 0.0, 0.5)],
+            |s, p| {
+                let mut s = s.clone();
+                let (pp, _) = interaction_roles(&s);
+                if pp.is_empty() {
+                    return Err("no particle–particle interaction".into());
+                }
+                for i in pp {
+                    set_rolling(&mut s, i, p[0])?;
+                }
+                Ok(s)
+            },
+        ),
+        Extension::new(
+            "particle_shape",
+            "regular polygons instead of disks (Disk(radius) → Regular(sides, inscribed_radius = radius)); slow: polygon packings cost several times more per step, and hexagon stress ratios are suspect in this engine",
+            vec![Param::integer("sides", 4.0, 8.0)],
+            |s, p| {
+                let mut s = s.clone();
+                let sides = p[0].round().max(3.0) as usize;
+                let ParticleSource::Generate(g) = &mut s.particles else {
+                    return Err("needs generated particles (Generate species)".into());
+                };
+                let mut changed = false;
+                for sp in &mut g.species {
+                    if let ShapeSpec::Disk { radius } = sp.shape {
+                        sp.shape = ShapeSpec::Regular {
+                            sides,
+                            inscribed_radius: radius,
+                        };
+                        changed = true;
+                    }
+                }
+                if !changed {
+                    return Err("no Disk species to replace".into());
+                }
+                Ok(s)
+            },
+        )
+        .slow(),
+        Extension::new(
+            "contact_law",
+            "switch linear ↔ hertz_mindlin, stiffness matched at the typical contact force σ3·2R·t (no parameter)",
+            vec![],
+            |s, _| {
+                let mut s = s.clone();
+                for i in all_interactions(&s) {
+                    switch_law(&mut s, i)?;
+                }
+                Ok(s)
+            },
+        ),
+        Extension::new(
+            "contact_stiffness",
+            "scale of every contact stiffness (linear emod or kn, hertz_mindlin shear_modulus)",
+            vec![Param::log("stiffness_scale", 0.2, 5.0)],
+            |s, p| {
+                let mut s = s.clone();
+                for i in all_interactions(&s) {
+                    scale_stiffness(&mut s, i, p[0])?;
+                }
+                Ok(s)
+            },
+        ),
+        Extension::new(
+            "interparticle_friction",
+            "Coulomb friction μ between particles",
+            vec![Param::linear("friction", 0.05, 0.8)],
+            |s, p| {
+                let mut s = s.clone();
+                let (pp, _) = interaction_roles(&s);
+                if pp.is_empty() {
+                    return Err("no particle–particle interaction".into());
+                }
+                for i in pp {
+                    s.interactions[i].params.insert("friction".into(), p[0]);
+                }
+                Ok(s)
+            },
+        ),
+        Extension::new(
+            "wall_friction",
+            "Coulomb friction μ between particles and walls",
+            vec![Param::linear("wall_friction", 0.0, 0.8)],
+            |s, p| {
+                let mut s = s.clone();
+                let (_, pw) = interaction_roles(&s);
+                if pw.is_empty() {
+                    return Err("no particle–wall interaction".into());
+                }
+                for i in pw {
+                    s.interactions[i].params.insert("friction".into(), p[0]);
+                }
+                Ok(s)
+            },
+        ),
+        Extension::new(
+            "damping",
+            "Cundall local damping coefficient α",
+            vec![Param::linear("local_damping", 0.02, 0.8)],
+            |s, p| {
+                let mut s = s.clone();
+                s.damping.local = p[0];
+                Ok(s)
+            },
+        ),
+        Extension::new(
+            "initial_density",
+            "target porosity of the generated sample",
+            vec![Param::linear("porosity", 0.11, 0.23)],
+            |s, p| {
+                let mut s = s.clone();
+                let ParticleSource::Generate(g) = &mut s.particles else {
+                    return Err("needs generated particles (Generate)".into());
+                };
+                g.porosity = p[0];
+                Ok(s)
+            },
+        ),
+    ]
+}
