@@ -3,9 +3,10 @@
 //!
 //! * `hertz/baseline`             Hertz–Mindlin, single-threaded executor, 1 worker, skin 0.1
 //! * `hertz/executor_multi`       `schedule.executor="MultiThreaded"`
-//! * `hertz/threads_2`            `schedule.threads=2` (rayon workers of the narrow phase)
+//! * `hertz/threads_2`            `schedule.threads=2` (rayon workers: narrow phase and contact laws)
 //! * `hertz/skin_1e-6`            `schedule.skin=1e-6`: the Verlet list is rebuilt nearly every step
 //! * `rolling/baseline`           linear + rolling resistance
+//! * `rolling/threads_2`          the same with `schedule.threads=2`
 //!
 //! Each iteration is one `Simulation::step` (the full stage graph). Throughput is reported as
 //! elements/s with one element = one particle-step (N = 2676), the peers' particle-steps/s.
@@ -73,6 +74,7 @@ fn bench_step(c: &mut Criterion) {
         ("hertz", "threads_2", &["schedule.threads=2"]),
         ("hertz", "skin_1e-6", &["schedule.skin=1e-6"]),
         ("rolling", "baseline", &[]),
+        ("rolling", "threads_2", &["schedule.threads=2"]),
     ];
     for law in ["hertz", "rolling"] {
         let mut group = c.benchmark_group(law);

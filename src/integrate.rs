@@ -15,7 +15,9 @@ impl crate::schedule::StagePlugin for IntegratePlugin {
 }
 
 /// Reads `MassProps`, [`Clock`]; writes `Velocity`, `Pose`, `Rotation`,
-/// clears `Load`.
+/// clears `Load`. Runs over the contiguous component slices of the
+/// particle table(s).
+#[allow(clippy::type_complexity)]
 pub fn leapfrog(
     clock: Res<Clock>,
     mut q: Query<(
@@ -27,13 +29,20 @@ pub fn leapfrog(
     )>,
 ) {
     let dt = clock.dt;
-    for (m, mut load, mut v, mut pose, mut rot) in &mut q {
-        v.lin += load.force * (m.inv_mass * dt);
-        v.ang += load.torque * m.inv_inertia * dt;
-        pose.pos += v.lin * dt;
-        pose.angle += v.ang * dt;
-        rot.cumulative += v.ang * dt;
-        *load = Load::default();
+    for (mass, mut load, mut vel, mut pose, mut rot) in q
+        .contiguous_iter_mut()
+        .expect("particle components are table-stored")
+    {
+        let (load, vel, pose, rot): (&mut [Load], &mut [Velocity], &mut [Pose], &mut [Rotation]) =
+            (&mut load, &mut vel, &mut pose, &mut rot);
+        for ((((m, load), v), pose), rot) in mass.iter().zip(load).zip(vel).zip(pose).zip(rot) {
+            v.lin += load.force * (m.inv_mass * dt);
+            v.ang += load.torque * m.inv_inertia * dt;
+            pose.pos += v.lin * dt;
+            pose.angle += v.ang * dt;
+            rot.cumulative += v.ang * dt;
+            *load = Load::default();
+        }
     }
 }
 

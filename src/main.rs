@@ -45,6 +45,18 @@ enum Command {
     },
     /// Write DIR/report.html (plots, band analysis) for a run directory or dataset.
     Report { dir: PathBuf },
+    /// Diagnose a model against measured data: what it gets wrong, the
+    /// ranked candidate causes, the calibrated extension and its gain.
+    Diagnose {
+        /// Measured dataset folder (dataset.ron + history.csv [+ tracks.csv]) or any run directory.
+        #[arg(long)]
+        measured: PathBuf,
+        /// The model scene.
+        #[arg(long)]
+        model: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// List the registered contact laws, shapes, systems and stages.
     List,
 }
@@ -80,6 +92,20 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
+        Command::Diagnose { measured, model, out } => {
+            let opts = grainbox::diagnose::DiagnoseOptions::default();
+            match grainbox::diagnose::diagnose(&measured, &model, &out, &opts) {
+                Ok(_) => {
+                    println!("diagnosis: {}", out.join("diagnosis.json").display());
+                    println!("report:    {}", out.join("report.html").display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
+                }
+            }
+        }
         Command::Report { dir } => match grainbox::report::write_report(&dir) {
             Ok(p) => {
                 println!("report: {}", p.display());

@@ -3,14 +3,13 @@
 //! moved more than half the skin (or shapes/walls changed), so it is not
 //! rebuilt every step.
 //!
-//! Next to the list, [`ContactTable`] holds the hot per-contact state
-//! (geometry, history, force) in arrays parallel to
-//! [`BroadPhase::candidates`]; `Detect` and `ContactLaw` run over these
-//! arrays and mirror them into the contact components.
+//! The list is sorted by pair, and a rebuild carries the contact entities
+//! over with a linear merge of the old and new lists; all buffers are
+//! reused, so neither stepping nor rebuilding allocates once warmed up.
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
-use crate::model::{Bodies, ContactForce, ContactHistory, Other, WallBodies};
+use crate::model::{Bodies, Other, WallBodies};
 use crate::shape::ContactPoint;
 
 /// A pair that may touch, with the contact entity while they do.
@@ -19,11 +18,9 @@ pub struct Candidate {
     pub a: u32,
     pub b: Other,
     pub contact: Option<Entity>,
-    /// Last contact normal (for polygon narrow-phase hysteresis).
-    pub prev_normal: Option<DVec2>,
 }
 
-/// An empty contact point (the value of non-touching table rows).
+/// An empty contact point (the value of rows without a hit).
 pub const NO_CONTACT: ContactPoint = ContactPoint {
     normal: DVec2::X,
     overlap: 0.0,
@@ -32,54 +29,6 @@ pub const NO_CONTACT: ContactPoint = ContactPoint {
     curvature_b: 1.0,
 };
 
-/// Per-candidate contact state, row `i` belonging to `candidates[i]`
-/// (structure of arrays for the hot loops). Rows of pairs that do not
-/// touch hold stale values; only `touching` rows mean anything.
-///
-/// This table is the working copy: `detect_contacts` fills `geom` and
-/// `touching`, `compute_contact_forces` updates `hist`, `force`, `torque`
-/// and then writes geometry, history and force into the contact entities'
-/// components (`ContactGeometry`, `ContactHistory`, `ContactForce`).
-#[derive(Debug, Default)]
-pub struct ContactTable {
-    /// Narrow-phase result of this step.
-    pub geom: Vec<ContactPoint>,
-    /// Whether the pair overlaps this step (= has a contact entity after `Detect`).
-    pub touching: Vec<bool>,
-    /// Interaction law index (as `ContactPair::law`), set when the contact starts.
-    pub law: Vec<u16>,
-    /// Contact history (shear and rolling springs, user slots).
-    pub hist: Vec<ContactHistory>,
-    /// This step's force (as `ContactForce`).
-    pub force: Vec<ContactForce>,
-    /// This step's torque on body a and on body b (unused for a wall).
-    pub torque: Vec<[f64; 2]>,
-}
-
-impl ContactTable {
-    pub fn len(&self) -> usize {
-        self.geom.len()
-    }
-    pub fn is_empty(&self) -> bool {
-        self.geom.is_empty()
-    }
-    /// Clear and size to `n` empty rows (keeps the allocations).
-    fn reset(&mut self, n: usize) {
-        self.geom.clear();
-        self.geom.resize(n, NO_CONTACT);
-        self.touching.clear();
-        self.touching.resize(n, false);
-        self.law.clear();
-        self.law.resize(n, 0);
-        self.hist.clear();
-        self.hist.resize(n, ContactHistory::default());
-        self.force.clear();
-        self.force.resize(n, ContactForce::default());
-        self.torque.clear();
-        self.torque.resize(n, [0.0; 2]);
-    }
-}
-
 /// The Verlet list and what it was built from.
 #[derive(Resource, Debug, Default)]
 pub struct BroadPhase {
@@ -87,8 +36,10 @@ pub struct BroadPhase {
     pub skin: f64,
     /// Candidate pairs, sorted by (a, b) (particle pairs of `a` before its wall pairs).
     pub candidates: Vec<Candidate>,
-    /// Contact state parallel to `candidates`.
-    pub table: ContactTable,
+    /// Narrow-phase scratch of `detect_contacts`, parallel to `candidates`:
+    /// whether a pair without a contact entity touches this step, and where.
+    pub(crate) hit: Vec<bool>,
+    pub(crate) hit_geom: Vec<ContactPoint>,
     /// Positions and wall centres when the list was built.
     built_pos: Vec<DVec2>,
     built_walls: Vec<DVec2>,
@@ -100,9 +51,8 @@ pub struct BroadPhase {
     cell_start: Vec<u32>,
     fill: Vec<u32>,
     order: Vec<u32>,
-    /// Double buffers of the rebuild (reused, so rebuilds do not allocate).
+    /// Double buffer of the rebuild (reused, so rebuilds do not allocate).
     spare: Vec<Candidate>,
-    spare_table: ContactTable,
 }
 
 impl BroadPhase {
@@ -143,36 +93,25 @@ impl BroadPhase {
         2.0 * dp >= self.skin || dp + dw >= self.skin
     }
 
-    /// Rebuild the list. Existing contacts (entity, normal, law, history)
-    /// are carried over by pair with a linear merge of the old and new
-    /// sorted lists; the entities of contacts whose pair is no longer
-    /// listed are appended to `orphans` (in pair order) and must be removed.
+    /// Rebuild the list. Existing contact entities are carried over by
+    /// pair with a linear merge of the old and new sorted lists; the
+    /// entities of contacts whose pair is no longer listed are appended to
+    /// `orphans` (in pair order) and must be removed.
     pub fn rebuild(&mut self, bodies: &Bodies, walls: &WallBodies, orphans: &mut Vec<Entity>) {
         self.rebuilds += 1;
         let mut out = std::mem::take(&mut self.spare);
         out.clear();
         self.build_pairs(bodies, walls, &mut out);
-        let mut table = std::mem::take(&mut self.spare_table);
-        table.reset(out.len());
         let old = &self.candidates;
-        let old_t = &self.table;
         let mut k = 0usize;
-        for (i, c) in out.iter_mut().enumerate() {
+        for c in out.iter_mut() {
             let key = (c.a, c.b);
             while k < old.len() && (old[k].a, old[k].b) < key {
                 orphans.extend(old[k].contact);
                 k += 1;
             }
             if k < old.len() && (old[k].a, old[k].b) == key {
-                let o = &old[k];
-                c.contact = o.contact;
-                c.prev_normal = o.prev_normal;
-                if o.contact.is_some() {
-                    table.law[i] = old_t.law[k];
-                    table.hist[i] = old_t.hist[k];
-                    table.geom[i] = old_t.geom[k];
-                    table.touching[i] = old_t.touching[k];
-                }
+                c.contact = old[k].contact;
                 k += 1;
             }
         }
@@ -180,11 +119,20 @@ impl BroadPhase {
             orphans.extend(o.contact);
         }
         self.spare = std::mem::replace(&mut self.candidates, out);
-        self.spare_table = std::mem::replace(&mut self.table, table);
+        let n = self.candidates.len();
+        self.hit.resize(n, false);
+        self.hit_geom.resize(n, NO_CONTACT);
         self.built_pos.clone_from(&bodies.pos);
         self.built_walls.clone_from(&walls.center);
         self.built_bound.clone_from(&bodies.bound);
         self.dirty = false;
+    }
+
+    /// Index of the candidate for pair (a, b), if listed (binary search).
+    pub fn find(&self, a: u32, b: Other) -> Option<usize> {
+        self.candidates
+            .binary_search_by(|c| (c.a, c.b).cmp(&(a, b)))
+            .ok()
     }
 
     /// All candidate pairs, in (a, b) order: for each particle a, its
@@ -255,7 +203,6 @@ impl BroadPhase {
                             a: i as u32,
                             b: Other::Particle(j as u32),
                             contact: None,
-                            prev_normal: None,
                         });
                     }
                 }
@@ -272,7 +219,6 @@ impl BroadPhase {
                         a: i as u32,
                         b: Other::Wall(w as u32),
                         contact: None,
-                        prev_normal: None,
                     });
                 }
             }

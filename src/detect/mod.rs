@@ -9,11 +9,12 @@ pub mod narrow;
 use bevy_ecs::prelude::*;
 use rayon::prelude::*;
 
-pub use broad::{BroadPhase, Candidate, ContactTable};
+pub use broad::{BroadPhase, Candidate};
 
 use crate::model::*;
 use crate::schedule::{SimSet, Workers};
-use crate::shape::ContactPoint;
+use crate::shape::{ContactPoint, Shape};
+use glam::DVec2;
 
 /// Adds the detection systems to `Detect`.
 pub struct DetectPlugin;
@@ -45,18 +46,27 @@ pub fn pack_bodies(
         broad.dirty = true;
     }
     let b = &mut *bodies;
-    for (p, pose, vel, mass, mat) in &particles {
-        let i = p.index as usize;
-        b.pos[i] = pose.pos;
-        b.angle[i] = pose.angle;
-        b.vel[i] = vel.lin;
-        b.spin[i] = vel.ang;
-        b.mass[i] = mass.mass;
-        b.material[i] = mat.0;
+    for (ps, poses, vels, masses, mats) in particles
+        .contiguous_iter()
+        .expect("particle components are table-stored")
+    {
+        for ((((p, pose), vel), mass), mat) in ps.iter().zip(poses).zip(vels).zip(masses).zip(mats) {
+            let i = p.index as usize;
+            b.pos[i] = pose.pos;
+            b.angle[i] = pose.angle;
+            b.vel[i] = vel.lin;
+            b.spin[i] = vel.ang;
+            b.mass[i] = mass.mass;
+            b.material[i] = mat.0;
+        }
     }
     for (p, shape) in &shapes {
         let i = p.index as usize;
         b.bound[i] = shape.0.bounding_radius();
+        b.disk_radius[i] = match shape.0 {
+            Shape::Disk { radius } => radius,
+            Shape::Polygon(_) => 0.0,
+        };
         b.shape[i] = shape.0.clone();
         broad.dirty = true;
     }
@@ -75,21 +85,20 @@ pub fn pack_bodies(
     }
 }
 
-/// Index of a contact entity's row in [`BroadPhase::candidates`] and
-/// [`BroadPhase::table`] (kept up to date across Verlet rebuilds).
-#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
-pub struct ContactSlot(pub u32);
-
-/// Candidates per parallel task of the narrow phase and the contact laws.
+/// Items per parallel task of the narrow phase and the contact laws.
 pub const CHUNK: usize = 512;
 
-/// Reads [`Bodies`], [`WallBodies`], [`Interactions`], `ContactHistory`
-/// (only where another system changed it since the last step); writes
-/// [`BroadPhase`] (candidates and contact table) and spawns/despawns the
-/// contact entities (`ContactPair`, `ContactGeometry`, `ContactHistory`,
-/// `ContactForce`, [`ContactSlot`]). The components of continuing contacts
-/// are refreshed at the end of `ContactLaw` (`compute_contact_forces`).
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+/// Reads [`Bodies`], [`WallBodies`], [`Interactions`], `ContactPair`;
+/// writes [`BroadPhase`], `ContactGeometry` of every contact, and spawns /
+/// despawns contact entities (`ContactPair`, `ContactGeometry`,
+/// `ContactHistory`, `ContactForce`).
+///
+/// Two data-parallel passes on [`Workers`]: the existing contacts are
+/// updated in place over the contiguous component slices of their table
+/// (narrow phase per contact entity), and the candidates without a contact
+/// are tested for a new touch. Then, serially and in a fixed order,
+/// separated contacts are despawned and new ones spawned.
+#[allow(clippy::too_many_arguments)]
 pub fn detect_contacts(
     mut commands: Commands,
     mut broad: ResMut<BroadPhase>,
@@ -97,111 +106,163 @@ pub fn detect_contacts(
     walls: Res<WallBodies>,
     interactions: Res<Interactions>,
     workers: Res<Workers>,
-    mut contacts: ParamSet<(
-        Query<(&ContactSlot, &ContactHistory), Changed<ContactHistory>>,
-        Query<&mut ContactSlot>,
-    )>,
-    mut orphans: Local<Vec<Entity>>,
+    mut contacts: Query<(Entity, &ContactPair, &mut ContactGeometry)>,
+    mut scratch: Local<(Vec<Entity>, Vec<bool>)>,
 ) {
     let bp = &mut *broad;
-    // A user system may have edited a contact's history: take it over
-    // (`compute_contact_forces` writes the components without marking them
-    // changed, so only such edits, and fresh spawns, show up here).
-    for (slot, h) in &contacts.p0() {
-        if let Some(x) = bp.table.hist.get_mut(slot.0 as usize) {
-            *x = *h;
-        }
-    }
+    let (orphans, ended) = &mut *scratch;
+    orphans.clear();
     if bp.needs_rebuild(&bodies, &walls) {
-        orphans.clear();
-        bp.rebuild(&bodies, &walls, &mut orphans);
-        for &e in orphans.iter() {
-            commands.entity(e).despawn();
-        }
-        let mut slots = contacts.p1();
-        for (i, c) in bp.candidates.iter().enumerate() {
-            if let Some(e) = c.contact
-                && let Ok(mut s) = slots.get_mut(e)
-            {
-                s.0 = i as u32;
-            }
-        }
+        bp.rebuild(&bodies, &walls, orphans);
     }
-    let BroadPhase {
-        candidates, table, ..
-    } = bp;
     let (b, w) = (&*bodies, &*walls);
-    let task = |((cands, geom), touching): ((&mut [Candidate], &mut [ContactPoint]), &mut [bool])| {
-        for ((c, g), t) in cands.iter_mut().zip(geom).zip(touching) {
-            match narrow_phase(c, b, w) {
-                Some(cp) => {
-                    *g = cp;
-                    *t = true;
-                    c.prev_normal = Some(cp.normal);
+    let parallel = workers.threads() > 1;
+
+    // 1. Existing contacts: refresh their geometry in place.
+    ended.clear();
+    let mut row0 = 0usize;
+    for (entities, pairs, mut geom) in contacts
+        .contiguous_iter_mut()
+        .expect("contact components are table-stored")
+    {
+        let n = entities.len();
+        ended.resize(row0 + n, false);
+        let geom: &mut [ContactGeometry] = &mut geom;
+        let flags = &mut ended[row0..row0 + n];
+        let task = |(pairs, (geom, flags)): (&[ContactPair], (&mut [ContactGeometry], &mut [bool]))| {
+            for ((p, g), e) in pairs.iter().zip(geom).zip(flags) {
+                match narrow_phase(p.a, p.b, b, w, Some(g.0.normal)) {
+                    Some(cp) => {
+                        g.0 = cp;
+                        *e = false;
+                    }
+                    None => *e = true,
                 }
-                None => {
-                    *t = false;
-                    c.prev_normal = None;
-                }
+            }
+        };
+        if parallel {
+            workers.install(|| {
+                pairs
+                    .par_chunks(CHUNK)
+                    .zip(geom.par_chunks_mut(CHUNK).zip(flags.par_chunks_mut(CHUNK)))
+                    .for_each(task)
+            });
+        } else {
+            pairs
+                .chunks(CHUNK)
+                .zip(geom.chunks_mut(CHUNK).zip(flags.chunks_mut(CHUNK)))
+                .for_each(task);
+        }
+        row0 += n;
+    }
+
+    // 2. Candidates without a contact: do they touch now?
+    let BroadPhase {
+        candidates,
+        hit,
+        hit_geom,
+        ..
+    } = &mut *bp;
+    let task = |(cands, (geom, hit)): (&[Candidate], (&mut [ContactPoint], &mut [bool]))| {
+        for ((c, g), h) in cands.iter().zip(geom).zip(hit) {
+            *h = false;
+            if c.contact.is_none()
+                && let Some(cp) = narrow_phase(c.a, c.b, b, w, None)
+            {
+                *g = cp;
+                *h = true;
             }
         }
     };
-    if workers.threads() > 1 {
+    if parallel {
         workers.install(|| {
             candidates
-                .par_chunks_mut(CHUNK)
-                .zip(table.geom.par_chunks_mut(CHUNK))
-                .zip(table.touching.par_chunks_mut(CHUNK))
+                .par_chunks(CHUNK)
+                .zip(hit_geom.par_chunks_mut(CHUNK).zip(hit.par_chunks_mut(CHUNK)))
                 .for_each(task)
         });
     } else {
         candidates
-            .chunks_mut(CHUNK)
-            .zip(table.geom.chunks_mut(CHUNK))
-            .zip(table.touching.chunks_mut(CHUNK))
+            .chunks(CHUNK)
+            .zip(hit_geom.chunks_mut(CHUNK).zip(hit.chunks_mut(CHUNK)))
             .for_each(task);
     }
-    // Contacts that start or end (serial, in candidate order).
-    for (i, c) in candidates.iter_mut().enumerate() {
-        match (table.touching[i], c.contact) {
-            (true, None) => {
-                let mat_b = match c.b {
-                    Other::Particle(j) => b.material[j as usize],
-                    Other::Wall(k) => w.material[k as usize],
-                };
-                let law = interactions.law_index(b.material[c.a as usize], mat_b);
-                table.law[i] = law;
-                table.hist[i] = ContactHistory::default();
-                let e = commands
-                    .spawn((
-                        ContactPair {
-                            a: c.a,
-                            b: c.b,
-                            law,
-                        },
-                        ContactGeometry(table.geom[i]),
-                        ContactHistory::default(),
-                        ContactForce::default(),
-                        ContactSlot(i as u32),
-                    ))
-                    .id();
-                c.contact = Some(e);
+
+    // 3. Serial, in a fixed order: despawn orphans (pairs that left the
+    // list) and separated contacts (table order), spawn new contacts
+    // (candidate order).
+    for &e in orphans.iter() {
+        commands.entity(e).despawn();
+    }
+    if ended.iter().any(|&x| x) {
+        let mut row = 0usize;
+        for (entities, pairs, _) in contacts
+            .contiguous_iter_mut()
+            .expect("contact components are table-stored")
+        {
+            for (k, (&e, p)) in entities.iter().zip(pairs).enumerate() {
+                if !ended[row + k] {
+                    continue;
+                }
+                // An orphan is no longer listed: it was despawned above.
+                if let Some(i) = bp.find(p.a, p.b)
+                    && bp.candidates[i].contact == Some(e)
+                {
+                    bp.candidates[i].contact = None;
+                    commands.entity(e).despawn();
+                }
             }
-            (false, Some(e)) => {
-                commands.entity(e).despawn();
-                c.contact = None;
-            }
-            _ => {}
+            row += entities.len();
         }
+    }
+    let BroadPhase {
+        candidates,
+        hit,
+        hit_geom,
+        ..
+    } = &mut *bp;
+    for (i, c) in candidates.iter_mut().enumerate() {
+        if !hit[i] {
+            continue;
+        }
+        let mat_b = match c.b {
+            Other::Particle(j) => b.material[j as usize],
+            Other::Wall(k) => w.material[k as usize],
+        };
+        let law = interactions.law_index(b.material[c.a as usize], mat_b);
+        let e = commands
+            .spawn((
+                ContactPair {
+                    a: c.a,
+                    b: c.b,
+                    law,
+                },
+                ContactGeometry(hit_geom[i]),
+                ContactHistory::default(),
+                ContactForce::default(),
+            ))
+            .id();
+        c.contact = Some(e);
     }
 }
 
-#[inline]
-fn narrow_phase(c: &Candidate, bodies: &Bodies, walls: &WallBodies) -> Option<ContactPoint> {
-    let a = c.a as usize;
-    match c.b {
+#[inline(always)]
+fn narrow_phase(
+    a: u32,
+    other: Other,
+    bodies: &Bodies,
+    walls: &WallBodies,
+    prev: Option<DVec2>,
+) -> Option<ContactPoint> {
+    let a = a as usize;
+    let ra = bodies.disk_radius[a];
+    match other {
         Other::Particle(j) => {
             let j = j as usize;
+            let rb = bodies.disk_radius[j];
+            if ra > 0.0 && rb > 0.0 {
+                return crate::shape::disk::disk_disk(bodies.pos[a], ra, bodies.pos[j], rb);
+            }
             narrow::particle_particle(
                 bodies.pos[a],
                 bodies.angle[a],
@@ -209,11 +270,20 @@ fn narrow_phase(c: &Candidate, bodies: &Bodies, walls: &WallBodies) -> Option<Co
                 bodies.pos[j],
                 bodies.angle[j],
                 &bodies.shape[j],
-                c.prev_normal,
+                prev,
             )
         }
         Other::Wall(w) => {
             let w = w as usize;
+            if ra > 0.0 {
+                return crate::shape::disk::disk_wall(
+                    bodies.pos[a],
+                    ra,
+                    walls.center[w],
+                    walls.normal[w],
+                    walls.half_length[w],
+                );
+            }
             narrow::particle_wall(
                 bodies.pos[a],
                 bodies.angle[a],

@@ -131,7 +131,8 @@ pub fn minimise(
     if !best.1.is_finite() {
         return Err(last_err.unwrap_or_else(|| "calibration: every run failed".into()));
     }
-    let to_values = |u: &[f64]| -> Vec<f64> { params.iter().zip(u).map(|(p, u)| p.at(*u)).collect() };
+    let to_values =
+        |u: &[f64]| -> Vec<f64> { params.iter().zip(u).map(|(p, u)| p.at(*u)).collect() };
     Ok(Calibration {
         best: to_values(&best.0),
         misfit: best.1,
@@ -208,7 +209,11 @@ mod tests {
         assert!((c.best[0] / 3.0 - 1.0).abs() < 0.1, "{:?}", c);
         let p = [Param::linear("a", 0.0, 1.0), Param::linear("b", 0.0, 1.0)];
         let c = minimise(&p, 20, |v| Ok((v[0] - 0.3).powi(2) + (v[1] - 0.7).powi(2))).unwrap();
-        assert!((c.best[0] - 0.3).abs() < 0.07 && (c.best[1] - 0.7).abs() < 0.07, "{:?}", c);
+        assert!(
+            (c.best[0] - 0.3).abs() < 0.07 && (c.best[1] - 0.7).abs() < 0.07,
+            "{:?}",
+            c
+        );
     }
 
     #[test]

@@ -183,12 +183,16 @@ fn check_scalars(origin: &str, m: &BTreeMap<String, Scalar>) -> Result<(), Strin
 fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, String> {
     let origin = dir.join("dataset.ron").display().to_string();
     if spec.tests.is_empty() {
-        return Err(format!("{origin}: `tests` is empty; list at least one test"));
+        return Err(format!(
+            "{origin}: `tests` is empty; list at least one test"
+        ));
     }
     check_scalars(&origin, &spec.scalars)?;
     for (k, u) in &spec.uncertainties {
         if !(*u > 0.0 && u.is_finite()) {
-            return Err(format!("{origin}: uncertainty of `{k}` is {u}; it must be > 0"));
+            return Err(format!(
+                "{origin}: uncertainty of `{k}` is {u}; it must be > 0"
+            ));
         }
     }
     let single = spec.tests.len() == 1;
@@ -229,8 +233,7 @@ fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, String> {
             Some(p) => Some(load_tracks(p)?),
             None => None,
         };
-        if curves.is_none() && frames.is_none() && t.scalars.is_empty() && spec.scalars.is_empty()
-        {
+        if curves.is_none() && frames.is_none() && t.scalars.is_empty() && spec.scalars.is_empty() {
             return Err(format!(
                 "{origin}: test `{}` has no history, no tracks and no scalars: nothing to compare",
                 t.name
@@ -362,8 +365,8 @@ pub fn curves_from_history(h: &History, origin: &str) -> Result<Curves, String> 
         ));
     };
     let ratio = h.stress_ratio();
-    let has_ratio = h.col("stress_ratio").is_some()
-        || (h.col("sigma1").is_some() && h.col("sigma3").is_some());
+    let has_ratio =
+        h.col("stress_ratio").is_some() || (h.col("sigma1").is_some() && h.col("sigma3").is_some());
     let ev = h.col("volumetric_strain");
     if !has_ratio && ev.is_none() {
         return Err(format!(
@@ -405,7 +408,9 @@ pub fn curves_from_history(h: &History, origin: &str) -> Result<Curves, String> 
     if let Some(ev) = ev {
         check("volumetric_strain", ev)?;
     }
-    let coordination = h.col("coordination").filter(|c| rows.iter().all(|&r| c[r].is_finite()));
+    let coordination = h
+        .col("coordination")
+        .filter(|c| rows.iter().all(|&r| c[r].is_finite()));
     let mut run_max = f64::NEG_INFINITY;
     for &r in &rows {
         if es[r] < run_max - STRAIN_JITTER {

@@ -210,7 +210,9 @@ fn material_roles(scene: &Scene) -> (BTreeSet<String>, BTreeSet<String>) {
         ParticleSource::Packing { material, .. } => {
             particles.insert(material.clone());
         }
-        ParticleSource::Generate(g) => particles.extend(g.species.iter().map(|s| s.material.clone())),
+        ParticleSource::Generate(g) => {
+            particles.extend(g.species.iter().map(|s| s.material.clone()))
+        }
     }
     let mut walls = BTreeSet::new();
     match &scene.walls {
@@ -250,7 +252,11 @@ fn set_rolling(scene: &mut Scene, i: usize, mu_r: f64) -> Result<(), String> {
         "hertz_mindlin" => {
             it.params.insert("rolling_friction".into(), mu_r);
         }
-        other => return Err(format!("law `{other}` has no known rolling-resistance parameter")),
+        other => {
+            return Err(format!(
+                "law `{other}` has no known rolling-resistance parameter"
+            ));
+        }
     }
     Ok(())
 }
@@ -336,7 +342,12 @@ fn switch_law(scene: &mut Scene, i: usize) -> Result<(), String> {
             let mut p = crate::law::LawParams::new();
             p.insert("shear_modulus".into(), g);
             p.insert("poisson".into(), nu);
-            for k in ["friction", "rolling_friction", "normal_damping", "shear_damping"] {
+            for k in [
+                "friction",
+                "rolling_friction",
+                "normal_damping",
+                "shear_damping",
+            ] {
                 if let Some(v) = keep(it, k) {
                     p.insert(k.into(), v);
                 }
@@ -366,10 +377,18 @@ fn switch_law(scene: &mut Scene, i: usize) -> Result<(), String> {
             }
             it.params = p;
         }
-        other => return Err(format!("cannot switch law `{other}` (linear ↔ hertz_mindlin only)")),
+        other => {
+            return Err(format!(
+                "cannot switch law `{other}` (linear ↔ hertz_mindlin only)"
+            ));
+        }
     }
     Ok(())
 }
+
+/// Bounds of the `contact_stiffness` scale.
+pub const STIFFNESS_LO: f64 = 0.25;
+pub const STIFFNESS_HI: f64 = 4.0;
 
 fn all_interactions(scene: &Scene) -> Vec<usize> {
     (0..scene.interactions.len()).collect()
@@ -407,10 +426,12 @@ pub fn builtins() -> Vec<Extension> {
                 let mut changed = false;
                 for sp in &mut g.species {
                     if let ShapeSpec::Disk { radius } = sp.shape {
-                        sp.shape = ShapeSpec::Regular {
-                            sides,
-                            inscribed_radius: radius,
-                        };
+                        // Through serde so that optional fields of `Regular` keep their
+                        // scene defaults.
+                        sp.shape = serde_json::from_value(serde_json::json!({
+                            "Regular": {"sides": sides, "inscribed_radius": radius, "overlap": "Mean"}
+                        }))
+                        .map_err(|e| format!("cannot build a Regular shape: {e}"))?;
                         changed = true;
                     }
                 }
@@ -436,7 +457,7 @@ pub fn builtins() -> Vec<Extension> {
         Extension::new(
             "contact_stiffness",
             "scale of every contact stiffness (linear emod or kn, hertz_mindlin shear_modulus)",
-            vec![Param::log("stiffness_scale", 0.2, 5.0)],
+            vec![Param::log("stiffness_scale", STIFFNESS_LO, STIFFNESS_HI)],
             |s, p| {
                 let mut s = s.clone();
                 for i in all_interactions(&s) {

@@ -182,16 +182,17 @@ pub fn sentence(name: &str, data: f64, model: f64, z: f64) -> String {
         };
     }
     let dir = if model > data { "higher" } else { "lower" };
-    let amount = if data.abs() > 0.0 && (model / data > 1.5 || model / data < 0.67) && model / data > 0.0 {
-        let r = model / data;
-        if r > 1.0 {
-            format!("{r:.1}× ")
+    let amount =
+        if data.abs() > 0.0 && (model / data > 1.5 || model / data < 0.67) && model / data > 0.0 {
+            let r = model / data;
+            if r > 1.0 {
+                format!("{r:.1}× ")
+            } else {
+                format!("{:.1}× ", 1.0 / r)
+            }
         } else {
-            format!("{:.1}× ", 1.0 / r)
-        }
-    } else {
-        format!("{:.3} ", (model - data).abs())
-    };
+            format!("{:.3} ", (model - data).abs())
+        };
     format!("the model's {lbl} is {amount}{dir} than the data's ({rel})")
 }
 
@@ -200,7 +201,11 @@ fn curve_sentence(name: &str, data_mean: f64, model_mean: f64, rms: f64) -> Stri
     if rms < 1.0 {
         return format!("the model follows the measured {lbl} (rms z = {rms:.1})");
     }
-    let dir = if model_mean > data_mean { "above" } else { "below" };
+    let dir = if model_mean > data_mean {
+        "above"
+    } else {
+        "below"
+    };
     format!(
         "the model's {lbl} lies {dir} the data's (mean {model_mean:.4} vs {data_mean:.4}, rms z = {rms:.1})"
     )

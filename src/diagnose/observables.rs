@@ -30,7 +30,10 @@ pub const OBSERVABLES: &[(&str, &str)] = &[
     ("peak_stress_ratio", "peak stress ratio"),
     ("critical_stress_ratio", "critical stress ratio"),
     ("max_dilatancy_rate", "maximum dilatancy rate −dεn/dεs"),
-    ("initial_stiffness", "initial stiffness (secant to half peak)"),
+    (
+        "initial_stiffness",
+        "initial stiffness (secant to half peak)",
+    ),
     ("coordination", "coordination number"),
     ("rm_total_deg", "r_m of all particles"),
     ("rm_inside_band_deg", "r_m inside the shear band"),
@@ -82,7 +85,7 @@ pub fn relative_uncertainty(name: &str) -> bool {
 
 /// How observables are computed, shared by data and model so both use the same grid and
 /// windows.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Spec {
     /// Common εs grid of the curves.
     pub grid: Vec<f64>,
@@ -317,7 +320,10 @@ pub fn rotations(frames: &[Frame], spec: &Spec) -> Vec<(String, f64)> {
 
 /// Rotation strain the data imply: the `at_deviatoric_strain` of a rotation scalar, else the
 /// last track frame's εs.
-pub fn data_rotation_strain(test: &TestData, global: &BTreeMap<String, super::Scalar>) -> Option<f64> {
+pub fn data_rotation_strain(
+    test: &TestData,
+    global: &BTreeMap<String, super::Scalar>,
+) -> Option<f64> {
     let from_scalars = test
         .scalars
         .iter()

@@ -34,6 +34,11 @@ pub struct Cause {
     pub model_scalars: BTreeMap<String, f64>,
     /// Run directories of the calibrated runs.
     pub run_dirs: Vec<String>,
+    /// Per-observable misfit at the calibrated parameters.
+    pub mismatches_after: Vec<super::Mismatch>,
+    /// Observables of the calibrated runs, per calibration test.
+    #[serde(skip)]
+    pub obs: Vec<super::ObsMap>,
 }
 
 /// Causes the data cannot tell apart.
@@ -131,7 +136,8 @@ pub fn ambiguities(
         pct.join(" and ")
     );
     if sep.is_empty() {
-        sentence.push_str("; none of the observables computed from the runs separates them either.");
+        sentence
+            .push_str("; none of the observables computed from the runs separates them either.");
     } else {
         sentence.push_str(&format!(
             "; measuring {} would separate them.",

@@ -4,7 +4,7 @@
 //! partial slip), incremental Coulomb shear; optional dashpots by damping
 //! ratio on the tangent stiffness; optional rolling resistance.
 use super::params::{ParamReader, non_negative, positive};
-use super::rolling::{dashpot, rolling, tangential};
+use super::rolling::{rolling, tangential};
 use super::{ContactInput, ContactLaw, ContactOutput, LawParams};
 use crate::model::ContactHistory;
 
@@ -63,6 +63,7 @@ impl HertzMindlin {
     }
 
     /// R̂ = 2R1R2/(R1+R2), 2R1 against a wall.
+    #[inline]
     pub fn r_hat(r_a: f64, r_b: f64) -> f64 {
         2.0 * super::harmonic(r_a, r_b)
     }
@@ -88,30 +89,98 @@ impl HertzMindlin {
     }
 }
 
+/// The law's constants for one evaluation (hoisted out of a batch).
+#[derive(Clone, Copy, Debug)]
+struct Consts {
+    /// hn·√δ = c_a·√(R̂δ): c_a = 2√2·G/(3(1−ν)).
+    c_a: f64,
+    /// ks = c_ks·√(R̂δ): c_ks = 2√2·G/(2−ν).
+    c_ks: f64,
+    /// cn = c_cn·√(m*·√(R̂δ)): c_cn = 2βn·√(1.5·c_a) (dashpot on kn = 1.5·c_a·√(R̂δ)).
+    c_cn: f64,
+    /// cs = c_cs·√(m*·√(R̂δ)): c_cs = 2βs·√c_ks.
+    c_cs: f64,
+    damped: bool,
+    friction: f64,
+    rolling_friction: f64,
+}
+
+impl HertzMindlin {
+    fn consts(&self) -> Consts {
+        let g = self.shear_modulus;
+        let nu = self.poisson;
+        let c_a = 2.0 * std::f64::consts::SQRT_2 * g / (3.0 * (1.0 - nu));
+        let c_ks = 2.0 * std::f64::consts::SQRT_2 * g / (2.0 - nu);
+        let c_cn = if self.normal_damping > 0.0 {
+            2.0 * self.normal_damping * (1.5 * c_a).sqrt()
+        } else {
+            0.0
+        };
+        let c_cs = if self.shear_damping > 0.0 {
+            2.0 * self.shear_damping * c_ks.sqrt()
+        } else {
+            0.0
+        };
+        Consts {
+            c_a,
+            c_ks,
+            c_cn,
+            c_cs,
+            damped: c_cn > 0.0 || c_cs > 0.0,
+            friction: self.friction,
+            rolling_friction: self.rolling_friction,
+        }
+    }
+}
+
+/// One contact. With q = √(R̂δ): hn·√δ = c_a·q, Fn_el = c_a·q·δ,
+/// kn = 1.5·c_a·q, ks = c_ks·q, and both dashpots c = 2β√(m*·k) share
+/// √(m*·q): two square roots per contact.
+#[inline(always)]
+fn eval(k: &Consts, input: &ContactInput, history: &mut ContactHistory) -> ContactOutput {
+    let r_hat = HertzMindlin::r_hat(input.curvature_a, input.curvature_b);
+    let d = input.overlap.max(0.0);
+    let q = (r_hat * d).sqrt();
+    let a = k.c_a * q;
+    let elastic = a * d;
+    let kn = 1.5 * a;
+    let ks = k.c_ks * q;
+    let (cn, cs) = if k.damped {
+        let sm = (input.effective_mass * q).sqrt();
+        (k.c_cn * sm, k.c_cs * sm)
+    } else {
+        (0.0, 0.0)
+    };
+    let fn_total = elastic - cn * input.normal_velocity;
+    let (ft, sliding) = tangential(input, history, ks, cs, k.friction, elastic);
+    let mr = rolling(input, history, ks, k.rolling_friction, elastic);
+    ContactOutput {
+        normal: fn_total,
+        tangential: ft,
+        rolling: mr,
+        stiffness: kn,
+        sliding,
+    }
+}
+
 impl ContactLaw for HertzMindlin {
     fn name(&self) -> &str {
         "hertz_mindlin"
     }
 
     fn compute(&self, input: &ContactInput, history: &mut ContactHistory) -> ContactOutput {
-        let r_hat = Self::r_hat(input.curvature_a, input.curvature_b);
-        let hn = self.hn(r_hat);
-        let d = input.overlap.max(0.0);
-        let sd = d.sqrt();
-        let elastic = hn * d * sd;
-        let kn = 1.5 * hn * sd;
-        let cn = dashpot(self.normal_damping, input.effective_mass, kn);
-        let fn_total = elastic - cn * input.normal_velocity;
-        let ks = self.ks_from_overlap(r_hat, d);
-        let cs = dashpot(self.shear_damping, input.effective_mass, ks);
-        let (ft, sliding) = tangential(input, history, ks, cs, self.friction, elastic);
-        let mr = rolling(input, history, ks, self.rolling_friction, elastic);
-        ContactOutput {
-            normal: fn_total,
-            tangential: ft,
-            rolling: mr,
-            stiffness: kn,
-            sliding,
+        eval(&self.consts(), input, history)
+    }
+
+    fn compute_batch(
+        &self,
+        inputs: &[ContactInput],
+        histories: &mut [ContactHistory],
+        out: &mut [ContactOutput],
+    ) {
+        let k = self.consts();
+        for ((input, history), o) in inputs.iter().zip(histories).zip(out) {
+            *o = eval(&k, input, history);
         }
     }
 

@@ -5,7 +5,7 @@
 //! force may be slightly tensile just before separation, as PFC's default
 //! dashpot mode 0), and for `rolling_linear` the rolling-resistance spring.
 use super::params::{ParamReader, non_negative, positive};
-use super::rolling::{dashpot, rolling, tangential};
+use super::rolling::{rolling, tangential};
 use super::{ContactInput, ContactLaw, ContactOutput, LawParams};
 use crate::model::ContactHistory;
 
@@ -64,17 +64,90 @@ impl Linear {
     }
 
     fn normal_stiffness(&self, r_a: f64, r_b: f64, thickness: f64) -> f64 {
-        if let Some(k) = self.kn {
-            return k;
+        match self.kn {
+            Some(k) => k,
+            None => deformability(self.emod, r_a, r_b, thickness),
         }
-        let (r, l) = if r_b.is_finite() && r_a.is_finite() {
-            (r_a.min(r_b), r_a + r_b)
-        } else {
-            let r = r_a.min(r_b);
-            (r, r)
-        };
-        2.0 * r * thickness * self.emod / l
     }
+}
+
+/// The law's constants for one evaluation (hoisted out of a batch).
+#[derive(Clone, Copy, Debug)]
+struct Consts {
+    kn: Option<f64>,
+    emod: f64,
+    kratio: f64,
+    /// cn = c_cn·√(m*·kn): c_cn = 2βn.
+    c_cn: f64,
+    /// cs = c_cs·√(m*·kn): c_cs = 2βs/√kratio (ks = kn/kratio).
+    c_cs: f64,
+    damped: bool,
+    friction: f64,
+    rolling_friction: f64,
+}
+
+impl Linear {
+    fn consts(&self) -> Consts {
+        let c_cn = if self.normal_damping > 0.0 {
+            2.0 * self.normal_damping
+        } else {
+            0.0
+        };
+        let c_cs = if self.shear_damping > 0.0 {
+            2.0 * self.shear_damping / self.kratio.sqrt()
+        } else {
+            0.0
+        };
+        Consts {
+            kn: self.kn,
+            emod: self.emod,
+            kratio: self.kratio,
+            c_cn,
+            c_cs,
+            damped: c_cn > 0.0 || c_cs > 0.0,
+            friction: self.friction,
+            rolling_friction: self.rolling_friction,
+        }
+    }
+}
+
+/// One contact: one square root for both dashpots (√(m*·kn)).
+#[inline(always)]
+fn eval(k: &Consts, input: &ContactInput, history: &mut ContactHistory) -> ContactOutput {
+    let kn = match k.kn {
+        Some(kn) => kn,
+        None => deformability(k.emod, input.curvature_a, input.curvature_b, input.thickness),
+    };
+    let ks = kn / k.kratio;
+    let (cn, cs) = if k.damped {
+        let sm = (input.effective_mass * kn).sqrt();
+        (k.c_cn * sm, k.c_cs * sm)
+    } else {
+        (0.0, 0.0)
+    };
+    let elastic = kn * input.overlap;
+    let fn_total = elastic - cn * input.normal_velocity;
+    let (ft, sliding) = tangential(input, history, ks, cs, k.friction, elastic.max(0.0));
+    let mr = rolling(input, history, ks, k.rolling_friction, elastic.max(0.0));
+    ContactOutput {
+        normal: fn_total,
+        tangential: ft,
+        rolling: mr,
+        stiffness: kn,
+        sliding,
+    }
+}
+
+/// kn = 2·r·t·E*/L, r = min(R1, R2), L = R1 + R2 (ball–wall r = L = R1).
+#[inline(always)]
+fn deformability(emod: f64, r_a: f64, r_b: f64, thickness: f64) -> f64 {
+    let (r, l) = if r_b.is_finite() && r_a.is_finite() {
+        (r_a.min(r_b), r_a + r_b)
+    } else {
+        let r = r_a.min(r_b);
+        (r, r)
+    };
+    2.0 * r * thickness * emod / l
 }
 
 impl ContactLaw for Linear {
@@ -83,20 +156,18 @@ impl ContactLaw for Linear {
     }
 
     fn compute(&self, input: &ContactInput, history: &mut ContactHistory) -> ContactOutput {
-        let kn = self.normal_stiffness(input.curvature_a, input.curvature_b, input.thickness);
-        let ks = kn / self.kratio;
-        let cn = dashpot(self.normal_damping, input.effective_mass, kn);
-        let elastic = kn * input.overlap;
-        let fn_total = elastic - cn * input.normal_velocity;
-        let cs = dashpot(self.shear_damping, input.effective_mass, ks);
-        let (ft, sliding) = tangential(input, history, ks, cs, self.friction, elastic.max(0.0));
-        let mr = rolling(input, history, ks, self.rolling_friction, elastic.max(0.0));
-        ContactOutput {
-            normal: fn_total,
-            tangential: ft,
-            rolling: mr,
-            stiffness: kn,
-            sliding,
+        eval(&self.consts(), input, history)
+    }
+
+    fn compute_batch(
+        &self,
+        inputs: &[ContactInput],
+        histories: &mut [ContactHistory],
+        out: &mut [ContactOutput],
+    ) {
+        let k = self.consts();
+        for ((input, history), o) in inputs.iter().zip(histories).zip(out) {
+            *o = eval(&k, input, history);
         }
     }
 

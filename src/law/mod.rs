@@ -59,6 +59,7 @@ impl ContactInput {
 }
 
 /// R1R2/(R1+R2) with infinite radii handled (flat surfaces).
+#[inline]
 pub fn harmonic(r1: f64, r2: f64) -> f64 {
     match (r1.is_finite(), r2.is_finite()) {
         (true, true) => r1 * r2 / (r1 + r2),

@@ -6,6 +6,7 @@ use crate::model::ContactHistory;
 /// Incremental tangential spring: `Fs ← Fs − ks·vt·dt`, capped at `μ·Fn`.
 /// A viscous part `−cs·vt` is added while not sliding (PFC convention).
 /// Returns (total tangential force, sliding).
+#[inline]
 pub fn tangential(
     input: &ContactInput,
     history: &mut ContactHistory,
@@ -29,6 +30,7 @@ pub fn tangential(
 /// Rolling resistance (Iwashita & Oda; PFC `rrlinear`): R̄ = R1R2/(R1+R2)
 /// (wall: R1), kr = ks·R̄², `Mr ← Mr − kr·(ω_b − ω_a)·dt`, `|Mr| ≤ μr·R̄·Fn`.
 /// Returns the moment on body b.
+#[inline]
 pub fn rolling(
     input: &ContactInput,
     history: &mut ContactHistory,
@@ -52,6 +54,7 @@ pub fn rolling(
 }
 
 /// Dashpot coefficient for a damping ratio β: c = 2β√(m*·k).
+#[inline]
 pub fn dashpot(beta: f64, effective_mass: f64, k: f64) -> f64 {
     if beta > 0.0 {
         2.0 * beta * (effective_mass * k).sqrt()

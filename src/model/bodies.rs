@@ -18,6 +18,8 @@ pub struct Bodies {
     pub shape: Vec<Shape>,
     /// Bounding radius of each shape (broad phase).
     pub bound: Vec<f64>,
+    /// The radius of a disk, 0 for other shapes (narrow-phase fast path).
+    pub disk_radius: Vec<f64>,
     /// Force and torque from contacts this step.
     pub force: Vec<DVec2>,
     pub torque: Vec<f64>,
@@ -40,6 +42,7 @@ impl Bodies {
         self.material.resize(n, 0);
         self.shape.resize(n, Shape::Disk { radius: 0.0 });
         self.bound.resize(n, 0.0);
+        self.disk_radius.resize(n, 0.0);
         self.force.resize(n, DVec2::ZERO);
         self.torque.resize(n, 0.0);
     }

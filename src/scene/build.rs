@@ -24,13 +24,15 @@ pub fn shape_of(s: &ShapeSpec) -> Result<Shape, String> {
         ShapeSpec::Regular {
             sides,
             inscribed_radius,
+            overlap,
         } => {
             if !(inscribed_radius.is_finite() && *inscribed_radius > 0.0) {
                 return Err(format!(
                     "inscribed_radius must be > 0, got {inscribed_radius}"
                 ));
             }
-            ConvexPolygon::regular(*sides, *inscribed_radius).map(Shape::Polygon)
+            ConvexPolygon::regular(*sides, *inscribed_radius)
+                .map(|p| Shape::Polygon(p.with_overlap(*overlap)))
         }
         ShapeSpec::Vertices(v) => {
             ConvexPolygon::from_vertices(v.iter().map(|&(x, y)| DVec2::new(x, y)).collect())

@@ -76,6 +76,10 @@ pub enum ShapeSpec {
     Regular {
         sides: usize,
         inscribed_radius: f64,
+        /// `Deepest` (separating-axis depth, default) or `Mean` (area over
+        /// contact length); see [`crate::shape::OverlapMeasure`].
+        #[serde(default)]
+        overlap: crate::shape::OverlapMeasure,
     },
     /// Convex polygon, vertices counter-clockwise in the body frame.
     Vertices(Vec<(f64, f64)>),

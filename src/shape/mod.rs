@@ -10,7 +10,7 @@ pub mod polygon;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-pub use polygon::ConvexPolygon;
+pub use polygon::{ConvexPolygon, OverlapMeasure};
 
 /// One contact between two bodies, as the narrow phase finds it.
 ///

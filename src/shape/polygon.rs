@@ -77,9 +77,37 @@ const HYSTERESIS_ABS: f64 = 1e-9;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ConvexPolygon {
     pub vertices: Vec<DVec2>,
+    /// How the overlap handed to the contact law is measured.
+    #[serde(default)]
+    pub overlap: OverlapMeasure,
+}
+
+/// The overlap a polygon contact reports to the law.
+///
+/// `Deepest` is the separating-axis penetration depth (the deepest vertex).
+/// It has a cusp for nearly aligned face–face contacts (depth δ + s·|θ|/2
+/// for a small relative rotation θ), which feeds energy into dense, highly
+/// loaded packings: the quick hexagon biaxial scene never equilibrates with
+/// it (unbalanced-force ratio stays ≈ 1e-2, kinetic energy 4e-4 J).
+/// `Mean` is the mean depth A/L of the overlap region (area over its extent
+/// across the normal): smooth in θ, equal to δ for a face contact and δ/2 for
+/// a vertex entering a face; with it the same packing equilibrates
+/// (unbalanced ratio 1e-5). Its weakness: a head-on corner–corner hit of
+/// two hexagons gains about 6 % kinetic energy (Deepest: < 1 %).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum OverlapMeasure {
+    #[default]
+    Deepest,
+    Mean,
 }
 
 impl ConvexPolygon {
+    /// The same polygon with another overlap measure.
+    pub fn with_overlap(mut self, overlap: OverlapMeasure) -> Self {
+        self.overlap = overlap;
+        self
+    }
+
     /// Regular polygon with `sides` sides and inscribed radius (apothem)
     /// `inscribed_radius`, with face 0 flat at the bottom (outward normal
     /// along −y) at angle 0. For a hexagon: side 2r/√3, circumradius
@@ -107,7 +135,10 @@ impl ConvexPolygon {
         let vertices = (0..sides)
             .map(|i| DVec2::from_angle(start + 2.0 * half * i as f64) * circum)
             .collect();
-        Ok(Self { vertices })
+        Ok(Self {
+            vertices,
+            overlap: OverlapMeasure::Deepest,
+        })
     }
 
     /// Polygon from vertices in any frame, counter-clockwise. Duplicate and
@@ -203,7 +234,10 @@ impl ConvexPolygon {
                     .to_string(),
             );
         }
-        let mut poly = Self { vertices: v };
+        let mut poly = Self {
+            vertices: v,
+            overlap: OverlapMeasure::Deepest,
+        };
         let c = poly.centroid();
         for p in &mut poly.vertices {
             *p -= c;
@@ -273,6 +307,7 @@ impl ConvexPolygon {
     pub fn scaled(&self, f: f64) -> Self {
         Self {
             vertices: self.vertices.iter().map(|v| *v * f).collect(),
+            overlap: self.overlap,
         }
     }
 
@@ -646,6 +681,12 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
             .unwrap_or_default();
         0.5 * (sa + sb)
     };
+    let mean = a.overlap == OverlapMeasure::Mean || b.overlap == OverlapMeasure::Mean;
+    let depth = if mean && region.len > 2 {
+        mean_depth(region.as_slice(), nrm).unwrap_or(depth)
+    } else {
+        depth
+    };
     Some(ContactPoint {
         normal: rot_a.rotate(nrm),
         overlap: depth,
@@ -653,6 +694,23 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
         curvature_a: ra,
         curvature_b: rb,
     })
+}
+
+/// Mean depth of an overlap region: area / extent along the tangent.
+fn mean_depth(region: &[DVec2], nrm: DVec2) -> Option<f64> {
+    let t = DVec2::new(-nrm.y, nrm.x);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut area2 = 0.0;
+    for (i, v) in region.iter().enumerate() {
+        let w = region[(i + 1) % region.len()];
+        area2 += v.perp_dot(w);
+        let s = v.dot(t);
+        lo = lo.min(s);
+        hi = hi.max(s);
+    }
+    let len = hi - lo;
+    let area = 0.5 * area2.abs();
+    (len > 0.0 && area > 0.0).then(|| area / len)
 }
 
 /// Polygon–wall contact. Body a is the polygon, body b the wall.
@@ -753,6 +811,11 @@ fn polygon_wall_n<const C: usize>(
     if region.is_empty() || depth <= 0.0 {
         return None;
     }
+    let depth = if poly.overlap == OverlapMeasure::Mean && region.len() > 2 {
+        mean_depth(region, -wall_normal).unwrap_or(depth)
+    } else {
+        depth
+    };
     Some(ContactPoint {
         normal: -wall_normal,
         overlap: depth,

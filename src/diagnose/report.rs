@@ -1,0 +1,252 @@
+//! `OUT/diagnosis.json` and `OUT/report.html`: mismatches, ranked causes, the chosen
+//! extension and its gain, with measured, model and extended curves overlaid.
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::Diagnosis;
+use super::dataset::{Curves, load_curves};
+use super::observables::label;
+use crate::analysis::io::write_atomic;
+use crate::plot::{self, Curve};
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn num(x: f64) -> String {
+    if !x.is_finite() {
+        "–".into()
+    } else if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e5) {
+        format!("{x:.3e}")
+    } else {
+        format!("{x:.4}")
+    }
+}
+
+fn curves_of(dir: &str) -> Option<Curves> {
+    load_curves(&Path::new(dir).join("history.csv")).ok()
+}
+
+/// Write `diagnosis.json` and `report.html` (with plots in `out/plots/`).
+pub fn write(out: &Path, d: &Diagnosis) -> Result<(), String> {
+    let json = serde_json::to_string_pretty(d).map_err(|e| format!("diagnosis.json: {e}"))?;
+    write_atomic(&out.join("diagnosis.json"), json.as_bytes())?;
+
+    let plots_dir = out.join("plots");
+    let mut figs: Vec<(String, String)> = Vec::new();
+    for (i, t) in d.data.tests.iter().enumerate() {
+        let end = d.tests[i].spec.end();
+        let cut = |c: &Curves, y: &Option<Vec<f64>>| -> Option<(Vec<f64>, Vec<f64>)> {
+            let y = y.as_ref()?;
+            let (x, y): (Vec<f64>, Vec<f64>) = c
+                .deviatoric_strain
+                .iter()
+                .zip(y)
+                .filter(|(x, _)| **x <= end + 1e-9)
+                .map(|(a, b)| (*a, *b))
+                .unzip();
+            (!x.is_empty()).then_some((x, y))
+        };
+        let mut sr = Vec::new();
+        let mut ev = Vec::new();
+        if let Some(c) = &t.curves {
+            if let Some((x, y)) = cut(c, &c.stress_ratio) {
+                sr.push(Curve::measured("measured", x, y));
+            }
+            if let Some((x, y)) = cut(c, &c.volumetric_strain) {
+                ev.push(Curve::measured("measured", x, y));
+            }
+        }
+        let runs = [
+            ("model", d.baseline_runs.get(i), false),
+            (
+                d.chosen.as_deref().unwrap_or("extended"),
+                d.extended_runs.get(i),
+                true,
+            ),
+        ];
+        for (name, dir, dashed) in runs {
+            if let Some(c) = dir.and_then(|p| curves_of(p)) {
+                if let Some((x, y)) = cut(&c, &c.stress_ratio) {
+                    let mut k = Curve::line(name, x, y);
+                    k.dashed = dashed;
+                    sr.push(k);
+                }
+                if let Some((x, y)) = cut(&c, &c.volumetric_strain) {
+                    let mut k = Curve::line(name, x, y);
+                    k.dashed = dashed;
+                    ev.push(k);
+                }
+            }
+        }
+        let stem = format!("test{i}");
+        if !sr.is_empty() {
+            plot::stress_ratio_plot(&plots_dir, &format!("{stem}_stress_ratio"), &sr)?;
+            figs.push((
+                format!("{stem}_stress_ratio"),
+                format!(
+                    "Test {}: σ1/σ3 versus εs, measured (markers), model and extended.",
+                    t.name
+                ),
+            ));
+        }
+        if !ev.is_empty() {
+            plot::volumetric_plot(&plots_dir, &format!("{stem}_volumetric"), &ev)?;
+            figs.push((
+                format!("{stem}_volumetric"),
+                format!(
+                    "Test {}: εn versus εs, measured, model and extended.",
+                    t.name
+                ),
+            ));
+        }
+    }
+
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>grainbox diagnosis: {m} vs {ds}</title>\n<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 10px;text-align:left}}th{{background:#f3f3f3}}img{{max-width:100%;border:1px solid #ddd}}.bad{{color:#b00}}</style></head><body>\n<h1>Diagnosis: model <code>{m}</code> against <code>{ds}</code></h1>\n<p>Data source: {src}. {runs} simulations in {secs:.1} s.</p>\n",
+        m = esc(&d.model),
+        ds = esc(&d.dataset),
+        src = esc(&d.dataset_source),
+        runs = d.runs,
+        secs = d.wall_seconds
+    );
+    h.push_str("<h2>What the model gets wrong</h2>\n<ul>\n");
+    for s in &d.summary {
+        let _ = writeln!(h, "<li>{}</li>", esc(s));
+    }
+    h.push_str("</ul>\n");
+    let _ = writeln!(
+        h,
+        "<p>Total misfit χ² = Σ z² = {} on the calibration test(s); z = (model − data)/uncertainty (curves: rms over the εs grid).</p>",
+        num(d.misfit_before)
+    );
+    h.push_str("<table><tr><th>observable</th><th>test</th><th>data</th><th>model</th><th>uncertainty</th><th>z</th></tr>\n");
+    for m in &d.mismatches {
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"{}\">{:+.2}</td></tr>",
+            esc(label(&m.observable)),
+            esc(&m.test),
+            num(m.data),
+            num(m.model),
+            num(m.uncertainty),
+            if m.z.abs() >= 2.0 { "bad" } else { "" },
+            m.z
+        );
+    }
+    h.push_str("</table>\n<h2>Candidate causes</h2>\n<table><tr><th>rank</th><th>extension</th><th>calibrated parameters</th><th>runs</th><th>χ² after</th><th>explained</th><th>score</th></tr>\n");
+    for c in &d.causes {
+        let params: Vec<String> = c
+            .params
+            .iter()
+            .map(|(k, v)| format!("{k} = {}", num(*v)))
+            .collect();
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            if c.rank > 0 {
+                c.rank.to_string()
+            } else {
+                "–".into()
+            },
+            esc(&c.name),
+            esc(&match &c.error {
+                Some(e) => format!("not evaluated: {e}"),
+                None => params.join(", "),
+            }),
+            c.runs,
+            num(c.misfit_after),
+            if c.explained_fraction.is_finite() {
+                format!("{:.0} %", 100.0 * c.explained_fraction)
+            } else {
+                "–".into()
+            },
+            num(c.score)
+        );
+    }
+    h.push_str("</table>\n");
+    for a in &d.ambiguities {
+        let _ = writeln!(h, "<p><strong>Ambiguous:</strong> {}</p>", esc(&a.sentence));
+        if !a.would_separate.is_empty() {
+            h.push_str("<ul>");
+            for s in &a.would_separate {
+                let _ = write!(h, "<li>{}</li>", esc(s));
+            }
+            h.push_str("</ul>\n");
+        }
+    }
+    match (&d.chosen, &d.gain) {
+        (Some(c), Some(g)) => {
+            let params: Vec<String> = g
+                .params
+                .iter()
+                .map(|(k, v)| format!("{k} = {}", num(*v)))
+                .collect();
+            let _ = writeln!(
+                h,
+                "<h2>Chosen extension: {} ({})</h2>",
+                esc(c),
+                esc(&params.join(", "))
+            );
+            h.push_str("<table><tr><th>tests</th><th>χ² before</th><th>χ² after</th><th>reduction</th></tr>\n");
+            let parts = [
+                ("calibration", Some(&g.calibration)),
+                ("held out", g.held_out.as_ref()),
+                ("all", Some(&g.all)),
+            ];
+            for (name, p) in parts {
+                if let Some(p) = p {
+                    let _ = writeln!(
+                        h,
+                        "<tr><td>{name}: {}</td><td>{}</td><td>{}</td><td>{:.0} %</td></tr>",
+                        esc(&p.tests.join(", ")),
+                        num(p.before),
+                        num(p.after),
+                        100.0 * p.reduction
+                    );
+                }
+            }
+            h.push_str("</table>\n<table><tr><th>observable</th><th>test</th><th>data</th><th>model</th><th>extended</th><th>z before</th><th>z after</th></tr>\n");
+            for o in &g.all.per_observable {
+                let _ = writeln!(
+                    h,
+                    "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:+.2}</td><td>{:+.2}</td></tr>",
+                    esc(label(&o.observable)),
+                    esc(&o.test),
+                    num(o.data),
+                    num(o.model),
+                    num(o.extended),
+                    o.z_before,
+                    o.z_after
+                );
+            }
+            h.push_str("</table>\n");
+        }
+        _ => h.push_str("<h2>No extension chosen</h2>\n"),
+    }
+    if !d.notes.is_empty() {
+        h.push_str("<h2>Notes</h2>\n<ul>");
+        for n in &d.notes {
+            let _ = write!(h, "<li>{}</li>", esc(n));
+        }
+        h.push_str("</ul>\n");
+    }
+    if !figs.is_empty() {
+        h.push_str("<h2>Curves</h2>\n");
+    }
+    for (stem, cap) in &figs {
+        let _ = writeln!(
+            h,
+            "<figure><img src=\"plots/{s}.png\" alt=\"{s}\"><figcaption>{c} (<a href=\"plots/{s}.svg\">SVG</a>)</figcaption></figure>",
+            s = esc(stem),
+            c = esc(cap)
+        );
+    }
+    h.push_str("</body></html>\n");
+    write_atomic(&out.join("report.html"), h.as_bytes())
+}

@@ -1,0 +1,401 @@
+//! Diagnosis with hidden effects (issue 6): "measured" data are made from a truth scene that
+//! differs from the model by one hidden effect; `diagnose` must rank that cause first,
+//! recover its parameter and at least halve the misfit.
+//!
+//! Scenes: `scenes/diagnose_model.ron` (about 140 disks in an 80 mm box, εs to 0.12,
+//! I = 1e-3, ~1 s a run) and `scenes/diagnose_truth_rolling.ron`; the other truths are the
+//! model with `--set` overrides. Same seed everywhere (common random numbers).
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use grainbox::Registry;
+use grainbox::Simulation;
+use grainbox::diagnose::{self, DiagnoseOptions, Diagnosis, Extension, Param};
+use grainbox::scene;
+
+fn scene_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name)
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("grainbox-diag-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Run a scene (with overrides) into `dir`: a run directory, hence a valid dataset.
+fn make_data(scene_file: &str, sets: &[&str], dir: &Path) {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let loaded = scene::load(&scene_path(scene_file), &sets).unwrap();
+    let mut sim = Simulation::new(&loaded, &Registry::default()).unwrap();
+    sim.attach_output(dir).unwrap();
+    let r = sim.run(Some(2_000_000), |_| {});
+    assert!(!r.failed, "truth run failed: {}", r.stop);
+    grainbox::sim::write_summary(dir, &r.summary).unwrap();
+}
+
+/// `dataset.ron` for a run directory of the tiny sample: one test, uncertainties set to the
+/// sample-to-sample scatter of ~140 disks (two seeds differ by ~0.5 in σ1/σ3 and ~5° in r_m;
+/// the initial stiffness and εn by about the defaults), so that realisation noise does not
+/// pass for signal.
+fn tiny_sample_dataset(dir: &Path, confining: f64) {
+    let text = format!(
+        r#"(
+    name: "hidden_effect",
+    source: "grainbox truth run (tests/diagnose.rs)",
+    tests: [(name: "truth", confining_stress: {confining:.1})],
+    uncertainties: {{
+        "stress_ratio_curve": 0.4, "peak_stress_ratio": 0.4, "critical_stress_ratio": 0.4,
+        "rm_total_deg": 3.0, "rm_inside_band_deg": 4.0, "rm_outside_band_deg": 4.0,
+        "rm_small_deg": 3.0, "rm_big_deg": 3.0, "rotation_spread_deg": 4.0,
+        "rotation_ratio_small_big": 0.3, "coordination": 0.1,
+    }},
+)"#
+    );
+    std::fs::write(dir.join("dataset.ron"), text).unwrap();
+}
+
+fn opts(candidates: &[&str]) -> DiagnoseOptions {
+    DiagnoseOptions {
+        candidates: Some(candidates.iter().map(|s| s.to_string()).collect()),
+        runs_per_parameter: 6,
+        ..DiagnoseOptions::default()
+    }
+}
+
+fn run_diag(data: &Path, out: &Path, o: &DiagnoseOptions) -> Diagnosis {
+    let t = Instant::now();
+    let d = diagnose::diagnose(data, &scene_path("diagnose_model.ron"), out, o).unwrap();
+    eprintln!(
+        "{}: {} runs, {:.1} s; before χ² {:.1}",
+        out.display(),
+        d.runs,
+        t.elapsed().as_secs_f64(),
+        d.misfit_before
+    );
+    for c in &d.causes {
+        eprintln!(
+            "  #{} {} {:?} after {:.1} explained {:.3}",
+            c.rank, c.name, c.params, c.misfit_after, c.explained_fraction
+        );
+    }
+    for a in &d.ambiguities {
+        eprintln!("  {}", a.sentence);
+    }
+    if let Some(g) = &d.gain {
+        eprintln!(
+            "  gain: calibration {:.1} → {:.1}; all {:.1} → {:.1}; held out {:?}",
+            g.calibration.before,
+            g.calibration.after,
+            g.all.before,
+            g.all.after,
+            g.held_out.as_ref().map(|h| (h.before, h.after))
+        );
+    }
+    assert!(out.join("diagnosis.json").is_file());
+    assert!(out.join("report.html").is_file());
+    d
+}
+
+fn check_first(d: &Diagnosis, name: &str, param: &str, lo: f64, hi: f64) {
+    let first = d
+        .causes
+        .iter()
+        .find(|c| c.rank == 1)
+        .expect("a ranked cause");
+    assert_eq!(first.name, name, "ranked first: {:?}", d.causes);
+    let v = first.params[param];
+    assert!(
+        (lo..=hi).contains(&v),
+        "{name}: recovered {param} = {v}, expected in [{lo}, {hi}]"
+    );
+    assert_eq!(d.chosen.as_deref(), Some(name));
+    let g = d.gain.as_ref().expect("gain");
+    assert!(
+        g.calibration.after <= 0.5 * g.calibration.before,
+        "misfit {} → {}: not halved",
+        g.calibration.before,
+        g.calibration.after
+    );
+}
+
+/// Hidden rolling resistance μr = 0.2 (truth scene file); data with tracks.
+#[test]
+fn hidden_rolling_resistance_is_found_with_tracks() {
+    let data = temp_dir("rolling-data");
+    make_data("diagnose_truth_rolling.ron", &[], &data);
+    tiny_sample_dataset(&data, 39200.0);
+    let out = temp_dir("rolling-out");
+    let d = run_diag(
+        &data,
+        &out,
+        &opts(&[
+            "rolling_resistance",
+            "interparticle_friction",
+            "contact_stiffness",
+        ]),
+    );
+    check_first(&d, "rolling_resistance", "rolling_friction", 0.13, 0.27);
+    assert!(d.ambiguities.is_empty(), "{:?}", d.ambiguities);
+    // The worst mismatch is phrased in plain words.
+    assert!(!d.summary.is_empty());
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("diagnosis.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["chosen"], "rolling_resistance");
+    assert!(json["causes"][0]["explained_fraction"].as_f64().unwrap() > 0.5);
+}
+
+/// Hidden contact stiffness: E* × 3 on every contact.
+#[test]
+fn hidden_contact_stiffness_is_found() {
+    let data = temp_dir("stiff-data");
+    make_data(
+        "diagnose_model.ron",
+        &[
+            "interactions.0.params.emod=6e7",
+            "interactions.1.params.emod=6e7",
+        ],
+        &data,
+    );
+    tiny_sample_dataset(&data, 39200.0);
+    let out = temp_dir("stiff-out");
+    let d = run_diag(
+        &data,
+        &out,
+        &opts(&[
+            "contact_stiffness",
+            "interparticle_friction",
+            "rolling_resistance",
+        ]),
+    );
+    // The weakest signal: a tiny sample decorrelates when the stiffness (hence the time step
+    // and the generated packing) changes; the scale is recovered within a factor 1.5.
+    check_first(
+        &d,
+        "contact_stiffness",
+        "stiffness_scale",
+        3.0 / 1.5,
+        3.0 * 1.5,
+    );
+}
+
+/// Hidden interparticle friction μ = 0.35 (model 0.2), with two confining pressures: one
+/// calibrated on, one held out.
+#[test]
+fn hidden_friction_is_found_and_gain_holds_out() {
+    let data = temp_dir("friction-data");
+    for (p, sub) in [("39200", "t39"), ("19600", "t19")] {
+        make_data(
+            "diagnose_model.ron",
+            &[
+                "interactions.0.params.friction=0.35",
+                &format!("protocol.confining_stress={p}"),
+            ],
+            &data.join(sub),
+        );
+    }
+    std::fs::write(
+        data.join("dataset.ron"),
+        r#"(
+    name: "hidden_friction",
+    source: "grainbox truth runs of diagnose_model.ron with interactions.0.params.friction = 0.35",
+    tests: [
+        (name: "s39.2kPa", confining_stress: 39200.0, history: "t39/history.csv", tracks: "t39/tracks.csv"),
+        (name: "s19.6kPa", confining_stress: 19600.0, history: "t19/history.csv", tracks: "t19/tracks.csv"),
+    ],
+    uncertainties: {
+        "stress_ratio_curve": 0.4, "peak_stress_ratio": 0.4, "critical_stress_ratio": 0.4,
+        "rm_total_deg": 3.0, "rm_inside_band_deg": 4.0, "rm_outside_band_deg": 4.0,
+        "rm_small_deg": 3.0, "rm_big_deg": 3.0, "rotation_spread_deg": 4.0,
+        "rotation_ratio_small_big": 0.3, "coordination": 0.1,
+    },
+)"#,
+    )
+    .unwrap();
+    let out = temp_dir("friction-out");
+    let o = DiagnoseOptions {
+        calibration_tests: Some(vec![0]),
+        ..opts(&[
+            "interparticle_friction",
+            "rolling_resistance",
+            "contact_stiffness",
+        ])
+    };
+    let d = run_diag(&data, &out, &o);
+    check_first(&d, "interparticle_friction", "friction", 0.28, 0.42);
+    let held = d
+        .gain
+        .as_ref()
+        .unwrap()
+        .held_out
+        .as_ref()
+        .expect("held-out gain");
+    assert_eq!(held.tests, vec!["s19.6kPa".to_string()]);
+    assert!(
+        held.after <= 0.5 * held.before,
+        "held-out misfit {} → {}",
+        held.before,
+        held.after
+    );
+}
+
+/// Macro curves alone: rolling resistance and a higher friction both raise the stress ratio;
+/// without tracks the diagnosis must not claim more than the data allow.
+#[test]
+fn curves_alone_leave_rolling_and_friction_ambiguous() {
+    let data = temp_dir("ambiguous-data");
+    make_data("diagnose_truth_rolling.ron", &[], &data);
+    std::fs::remove_file(data.join("tracks.csv")).unwrap();
+    // The summary's rotation numbers would give the tracks away: keep only the curves.
+    std::fs::remove_file(data.join("summary.json")).unwrap();
+    tiny_sample_dataset(&data, 39200.0);
+    let out = temp_dir("ambiguous-out");
+    let d = run_diag(
+        &data,
+        &out,
+        &opts(&["rolling_resistance", "interparticle_friction"]),
+    );
+    let a = d.ambiguities.first().expect("an ambiguity");
+    assert!(a.candidates.contains(&"rolling_resistance".to_string()));
+    assert!(a.candidates.contains(&"interparticle_friction".to_string()));
+    // The runs' own rotations separate the two: the report says so.
+    assert!(
+        a.would_separate.iter().any(|s| s.starts_with("rm_")),
+        "{:?}",
+        a.would_separate
+    );
+}
+
+fn write(dir: &Path, name: &str, text: &str) {
+    std::fs::write(dir.join(name), text).unwrap();
+}
+
+#[test]
+fn bad_datasets_get_specific_errors() {
+    let d = temp_dir("bad");
+    let ron = r#"(name: "bad", tests: [(name: "a", confining_stress: 39200.0)])"#;
+    write(&d, "dataset.ron", ron);
+    write(
+        &d,
+        "history.csv",
+        "axial_strain,stress_ratio\n0.01,1.2\n0.02,1.4\n0.03,1.5\n",
+    );
+    let e = diagnose::load_dataset(&d).unwrap_err();
+    assert!(e.contains("missing column `deviatoric_strain`"), "{e}");
+    write(
+        &d,
+        "history.csv",
+        "deviatoric_strain,sigma_x\n0.01,1.2\n0.02,1.4\n0.03,1.5\n",
+    );
+    let e = diagnose::load_dataset(&d).unwrap_err();
+    assert!(
+        e.contains("stress_ratio") && e.contains("volumetric_strain"),
+        "{e}"
+    );
+    write(
+        &d,
+        "history.csv",
+        "deviatoric_strain,stress_ratio\n0.01,1.2\n0.05,1.4\n0.03,1.5\n0.06,1.5\n",
+    );
+    let e = diagnose::load_dataset(&d).unwrap_err();
+    assert!(
+        e.contains("history.csv:4") && e.contains("decreases"),
+        "{e}"
+    );
+    write(
+        &d,
+        "history.csv",
+        "deviatoric_strain,stress_ratio\n0.01,1.2\n0.02,NaN\n0.03,1.5\n",
+    );
+    let e = diagnose::load_dataset(&d).unwrap_err();
+    assert!(e.contains("history.csv:3") && e.contains("NaN"), "{e}");
+    write(
+        &d,
+        "dataset.ron",
+        r#"(name: "bad", tests: [(name: "a", confining_stress: 39200.0, colour: 1)])"#,
+    );
+    let e = diagnose::load_dataset(&d).unwrap_err();
+    assert!(e.contains("dataset.ron:1:") && e.contains("colour"), "{e}");
+    write(
+        &d,
+        "dataset.ron",
+        r#"(name: "bad", tests: [(name: "a", confining_stress: 39200.0, history: "nope.csv")])"#,
+    );
+    let e = diagnose::load_dataset(&d).unwrap_err();
+    assert!(
+        e.contains("nope.csv") && e.contains("does not exist"),
+        "{e}"
+    );
+    let e = diagnose::load_dataset(&d.join("missing")).unwrap_err();
+    assert!(e.contains("not a directory"), "{e}");
+    // A good one.
+    write(&d, "dataset.ron", ron);
+    write(
+        &d,
+        "history.csv",
+        "deviatoric_strain,stress_ratio,volumetric_strain\n0.0,1.0,0\n0.05,2.0,-0.001\n0.1,1.8,-0.004\n",
+    );
+    let ds = diagnose::load_dataset(&d).unwrap();
+    assert_eq!(ds.tests.len(), 1);
+    assert!(ds.tests[0].curves.as_ref().unwrap().stress_ratio.is_some());
+}
+
+#[test]
+fn seed_study_dataset_loads_with_sources_and_three_pressures() {
+    let dir = scene_path("measured/seed_study");
+    let ds = diagnose::load_dataset(&dir).unwrap();
+    let p: Vec<f64> = ds
+        .tests
+        .iter()
+        .map(|t| t.confining_stress.unwrap())
+        .collect();
+    assert_eq!(p, vec![19600.0, 39200.0, 58800.0]);
+    let cs = &ds.scalars["critical_stress_ratio"];
+    assert_eq!(cs.value, 1.80);
+    assert!(cs.uncertainty.is_some() && !cs.source.is_empty());
+    let rm = &ds.tests[1].scalars["rm_outside_band_deg"];
+    assert_eq!(rm.value, 15.4);
+    let hex = diagnose::load_dataset(&scene_path("measured/seed_study_hexagons")).unwrap();
+    assert_eq!(hex.scalars["critical_stress_ratio"].value, 2.54);
+}
+
+#[test]
+fn users_register_their_own_extension() {
+    let mut o = DiagnoseOptions::default();
+    o.extensions.register(Extension::new(
+        "servo_gain",
+        "gain of the lateral stress servo",
+        vec![Param::linear("gain", 0.2, 0.9)],
+        |s, p| scene::overrides::apply(s, &format!("protocol.servo_gain={}", p[0])),
+    ));
+    let ext = o.extensions.get("servo_gain").unwrap();
+    let base = scene::load(&scene_path("diagnose_model.ron"), &[])
+        .unwrap()
+        .scene;
+    let s = ext.apply(&base, &[0.7]).unwrap();
+    match s.protocol {
+        scene::Protocol::Biaxial(b) => assert_eq!(b.servo_gain, 0.7),
+        _ => panic!("not biaxial"),
+    }
+    // Every built-in applies to the model scene and gives a valid scene.
+    let reg = Registry::default();
+    for e in diagnose::ExtensionRegistry::default().all() {
+        let mid: Vec<f64> = e.params.iter().map(|p| p.at(0.5)).collect();
+        let s = e
+            .apply(&base, &mid)
+            .unwrap_or_else(|err| panic!("{}: {err}", e.name));
+        scene::validate::validate(&s, &reg)
+            .unwrap_or_else(|err| panic!("{}: {}", e.name, err.join("; ")));
+    }
+    let sel = o.extensions.select(None, false).unwrap();
+    assert!(sel.iter().all(|e| e.name != "particle_shape"));
+    let err = o
+        .extensions
+        .select(Some(&["nope".to_string()]), false)
+        .unwrap_err();
+    assert!(err.contains("known extensions"), "{err}");
+}
