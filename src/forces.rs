@@ -134,11 +134,9 @@ fn compute_rows(
             while e < m && pairs[e].law == law {
                 e += 1;
             }
-            env.interactions.law(law).compute_batch(
-                &inp[s..e],
-                &mut hist[s..e],
-                &mut out[s..e],
-            );
+            env.interactions
+                .law(law)
+                .compute_batch(&inp[s..e], &mut hist[s..e], &mut out[s..e]);
             s = e;
         }
         // Store.
@@ -210,8 +208,11 @@ pub fn compute_contact_forces(
         .expect("contact components are table-stored")
     {
         let n = pairs.len();
-        let (geom, hist, force): (&[ContactGeometry], &mut [ContactHistory], &mut [ContactForce]) =
-            (&geom, &mut hist, &mut force);
+        let (geom, hist, force): (
+            &[ContactGeometry],
+            &mut [ContactHistory],
+            &mut [ContactForce],
+        ) = (&geom, &mut hist, &mut force);
         let torque = &mut torque[row0..row0 + n];
         if parallel {
             workers.install(|| {

@@ -210,6 +210,10 @@ fn run(
         bar.set_message(msg);
     });
     bar.finish_and_clear();
+    let snap = out.join("snapshots").join(if report.failed { "failed_state.vtp" } else { "final_state.vtp" });
+    if let Err(e) = sim.write_snapshot(&snap) {
+        eprintln!("note: no snapshot: {e}");
+    }
     if let Err(e) = write_summary(&out, &report.summary) {
         eprintln!("error: {e}");
     }

@@ -240,6 +240,61 @@ impl Simulation {
     }
 }
 
+impl Simulation {
+    /// Write a VTK `.vtp` snapshot of the current state (particles with
+    /// radius, rotation, velocity, size class, shape; particle contacts as
+    /// lines with their normal force).
+    pub fn write_snapshot(&mut self, path: &Path) -> Result<(), String> {
+        use crate::shape::Shape;
+        let mut q = self.world.query::<(&Particle, &Pose, &Velocity, &ShapeComp, &Rotation, &SizeClass)>();
+        let mut rows: Vec<_> = q
+            .iter(&self.world)
+            .map(|(p, pose, v, s, r, c)| {
+                let sides = match &s.0 {
+                    Shape::Disk { .. } => 0,
+                    Shape::Polygon(poly) => poly.vertices.len() as u32,
+                };
+                (p.index, pose.pos, pose.angle, v.lin, s.0.bounding_radius(), r.cumulative, c.0, sides)
+            })
+            .collect();
+        rows.sort_by_key(|r| r.0);
+        let id: Vec<u64> = rows.iter().map(|r| r.0 as u64).collect();
+        let x: Vec<f64> = rows.iter().map(|r| r.1.x).collect();
+        let y: Vec<f64> = rows.iter().map(|r| r.1.y).collect();
+        let angle: Vec<f64> = rows.iter().map(|r| r.2).collect();
+        let vel: Vec<[f64; 2]> = rows.iter().map(|r| [r.3.x, r.3.y]).collect();
+        let radius: Vec<f64> = rows.iter().map(|r| r.4).collect();
+        let rotation: Vec<f64> = rows.iter().map(|r| r.5).collect();
+        let size_class: Vec<u8> = rows.iter().map(|r| r.6).collect();
+        let sides: Vec<u32> = rows.iter().map(|r| r.7).collect();
+        let mut cq = self.world.query::<(&ContactPair, &ContactForce)>();
+        let contacts: Vec<crate::vtk::VtkContact> = cq
+            .iter(&self.world)
+            .filter_map(|(pair, f)| match pair.b {
+                Other::Particle(j) => Some(crate::vtk::VtkContact { i: pair.a as usize, j: j as usize, force: f.normal }),
+                Other::Wall(_) => None,
+            })
+            .filter(|c| c.i < id.len() && c.j < id.len())
+            .collect();
+        let particles = crate::vtk::VtkParticles {
+            id: Some(&id),
+            x: &x,
+            y: &y,
+            radius: &radius,
+            rotation: &rotation,
+            size_class: &size_class,
+            sides: Some(&sides),
+            angle: Some(&angle),
+            velocity: Some(&vel),
+            band: None,
+        };
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        }
+        crate::vtk::write_vtp(path, &particles, &contacts)
+    }
+}
+
 /// Write `summary.json` into `dir` (atomically).
 pub fn write_summary(dir: &Path, summary: &serde_json::Value) -> Result<PathBuf, String> {
     let p = dir.join("summary.json");

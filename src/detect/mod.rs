@@ -50,7 +50,8 @@ pub fn pack_bodies(
         .contiguous_iter()
         .expect("particle components are table-stored")
     {
-        for ((((p, pose), vel), mass), mat) in ps.iter().zip(poses).zip(vels).zip(masses).zip(mats) {
+        for ((((p, pose), vel), mass), mat) in ps.iter().zip(poses).zip(vels).zip(masses).zip(mats)
+        {
             let i = p.index as usize;
             b.pos[i] = pose.pos;
             b.angle[i] = pose.angle;
@@ -129,17 +130,18 @@ pub fn detect_contacts(
         ended.resize(row0 + n, false);
         let geom: &mut [ContactGeometry] = &mut geom;
         let flags = &mut ended[row0..row0 + n];
-        let task = |(pairs, (geom, flags)): (&[ContactPair], (&mut [ContactGeometry], &mut [bool]))| {
-            for ((p, g), e) in pairs.iter().zip(geom).zip(flags) {
-                match narrow_phase(p.a, p.b, b, w, Some(g.0.normal)) {
-                    Some(cp) => {
-                        g.0 = cp;
-                        *e = false;
+        let task =
+            |(pairs, (geom, flags)): (&[ContactPair], (&mut [ContactGeometry], &mut [bool]))| {
+                for ((p, g), e) in pairs.iter().zip(geom).zip(flags) {
+                    match narrow_phase(p.a, p.b, b, w, Some(g.0.normal)) {
+                        Some(cp) => {
+                            g.0 = cp;
+                            *e = false;
+                        }
+                        None => *e = true,
                     }
-                    None => *e = true,
                 }
-            }
-        };
+            };
         if parallel {
             workers.install(|| {
                 pairs
@@ -178,7 +180,11 @@ pub fn detect_contacts(
         workers.install(|| {
             candidates
                 .par_chunks(CHUNK)
-                .zip(hit_geom.par_chunks_mut(CHUNK).zip(hit.par_chunks_mut(CHUNK)))
+                .zip(
+                    hit_geom
+                        .par_chunks_mut(CHUNK)
+                        .zip(hit.par_chunks_mut(CHUNK)),
+                )
                 .for_each(task)
         });
     } else {

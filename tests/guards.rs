@@ -1,0 +1,46 @@
+//! A numerical blow-up stops the run with a diagnosis, a non-zero exit code,
+//! readable outputs and a snapshot of the failed state.
+use std::process::Command;
+
+#[test]
+fn crushing_servo_stops_with_a_diagnosis_and_keeps_outputs() {
+    let dir = std::env::temp_dir().join(format!("grainbox_guard_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A servo wall pushing with 1e11 Pa on soft disks: overlaps explode.
+    let scene = r#"(
+        name: "crush",
+        materials: [(name: "al", density: 2710.0)],
+        interactions: [(materials: ("al", "al"), law: "linear", params: {"emod": 1e5, "friction": 0.2})],
+        particles: List([
+            (pos: (0.01, 0.005), shape: Disk(radius: 0.004), material: "al"),
+            (pos: (0.02, 0.005), shape: Disk(radius: 0.004), material: "al"),
+        ]),
+        walls: List([
+            (name: "floor", center: (0.015, 0.0), normal: (0.0, 1.0), length: 0.1, material: "al"),
+            (name: "press", center: (0.015, 0.0095), normal: (0.0, -1.0), length: 0.1, material: "al",
+             drive: Servo(stress: 1e11, gain: 0.5, max_speed: 0.05)),
+        ]),
+        protocol: Run(steps: 200000),
+        output: (history_every: 10),
+    )"#;
+    let path = dir.join("crush.ron");
+    std::fs::write(&path, scene).unwrap();
+    let out = dir.join("run");
+    let res = Command::new(env!("CARGO_BIN_EXE_grainbox"))
+        .args(["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert_eq!(res.status.code(), Some(3), "stderr: {stderr}");
+    assert!(stderr.contains("overlaps by") && stderr.contains("step "), "diagnosis missing: {stderr}");
+    assert!(stderr.contains("likely cause"), "no likely cause: {stderr}");
+    let history = std::fs::read_to_string(out.join("history.csv")).unwrap();
+    let lines: Vec<&str> = history.lines().collect();
+    assert!(lines.len() > 2, "history lost");
+    let cols = lines[0].split(',').count();
+    assert!(lines.iter().all(|l| l.split(',').count() == cols), "a history row is cut");
+    assert!(out.join("summary.json").exists());
+    let snap = std::fs::read_to_string(out.join("snapshots/failed_state.vtp")).unwrap();
+    assert!(snap.contains("NumberOfPoints=\"2\""));
+    let _ = std::fs::remove_dir_all(&dir);
+}
