@@ -208,11 +208,7 @@ pub fn compute_contact_forces(
         .expect("contact components are table-stored")
     {
         let n = pairs.len();
-        let (geom, hist, force): (
-            &[ContactGeometry],
-            &mut [ContactHistory],
-            &mut [ContactForce],
-        ) = (&geom, &mut hist, &mut force);
+        let (hist, force): (&mut [ContactHistory], &mut [ContactForce]) = (&mut hist, &mut force);
         let torque = &mut torque[row0..row0 + n];
         if parallel {
             workers.install(|| {

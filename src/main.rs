@@ -92,7 +92,11 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        Command::Diagnose { measured, model, out } => {
+        Command::Diagnose {
+            measured,
+            model,
+            out,
+        } => {
             let opts = grainbox::diagnose::DiagnoseOptions::default();
             match grainbox::diagnose::diagnose(&measured, &model, &out, &opts) {
                 Ok(_) => {
@@ -210,7 +214,11 @@ fn run(
         bar.set_message(msg);
     });
     bar.finish_and_clear();
-    let snap = out.join("snapshots").join(if report.failed { "failed_state.vtp" } else { "final_state.vtp" });
+    let snap = out.join("snapshots").join(if report.failed {
+        "failed_state.vtp"
+    } else {
+        "final_state.vtp"
+    });
     if let Err(e) = sim.write_snapshot(&snap) {
         eprintln!("note: no snapshot: {e}");
     }

@@ -246,7 +246,14 @@ impl Simulation {
     /// lines with their normal force).
     pub fn write_snapshot(&mut self, path: &Path) -> Result<(), String> {
         use crate::shape::Shape;
-        let mut q = self.world.query::<(&Particle, &Pose, &Velocity, &ShapeComp, &Rotation, &SizeClass)>();
+        let mut q = self.world.query::<(
+            &Particle,
+            &Pose,
+            &Velocity,
+            &ShapeComp,
+            &Rotation,
+            &SizeClass,
+        )>();
         let mut rows: Vec<_> = q
             .iter(&self.world)
             .map(|(p, pose, v, s, r, c)| {
@@ -254,7 +261,16 @@ impl Simulation {
                     Shape::Disk { .. } => 0,
                     Shape::Polygon(poly) => poly.vertices.len() as u32,
                 };
-                (p.index, pose.pos, pose.angle, v.lin, s.0.bounding_radius(), r.cumulative, c.0, sides)
+                (
+                    p.index,
+                    pose.pos,
+                    pose.angle,
+                    v.lin,
+                    s.0.bounding_radius(),
+                    r.cumulative,
+                    c.0,
+                    sides,
+                )
             })
             .collect();
         rows.sort_by_key(|r| r.0);
@@ -271,7 +287,11 @@ impl Simulation {
         let contacts: Vec<crate::vtk::VtkContact> = cq
             .iter(&self.world)
             .filter_map(|(pair, f)| match pair.b {
-                Other::Particle(j) => Some(crate::vtk::VtkContact { i: pair.a as usize, j: j as usize, force: f.normal }),
+                Other::Particle(j) => Some(crate::vtk::VtkContact {
+                    i: pair.a as usize,
+                    j: j as usize,
+                    force: f.normal,
+                }),
                 Other::Wall(_) => None,
             })
             .filter(|c| c.i < id.len() && c.j < id.len())
@@ -289,7 +309,8 @@ impl Simulation {
             band: None,
         };
         if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
         }
         crate::vtk::write_vtp(path, &particles, &contacts)
     }

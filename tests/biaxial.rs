@@ -158,33 +158,38 @@ fn strength_rises_with_friction_and_rolling_resistance() {
 
 #[test]
 fn halving_the_strain_rate_barely_changes_the_critical_state() {
-    // A 150 mm box (about 500 disks) with smooth walls: on the 100 mm box with
-    // frictional walls run-to-run scatter alone exceeds 3 %.
+    // A 150 mm box (about 500 disks) with smooth walls, two packings (seeds)
+    // per rate with the same seeds at both rates: one packing alone scatters
+    // by ±3 % between runs, as much as the tolerance.
     let common = [
         "walls.width=0.15",
         "walls.height=0.15",
         "interactions.1.params.friction=0",
     ];
-    let (_, fast) = run(
-        "quick_disks_linear.ron",
-        &[
-            common[0],
-            common[1],
-            common[2],
-            "protocol.inertial_number=1e-3",
-        ],
-    );
-    let (_, slow) = run(
-        "quick_disks_linear.ron",
-        &[
-            common[0],
-            common[1],
-            common[2],
-            "protocol.inertial_number=5e-4",
-        ],
-    );
-    let (a, b) = (critical(&fast), critical(&slow));
-    eprintln!("(σ1/σ3)cs at I = 1e-3: {a}, at 5e-4: {b}");
+    // The observable is the late-shear mean σ1/σ3 over 10 % ≤ εs ≤ 20 %
+    // (the 15–20 % window holds too few stress fluctuations for 500 disks).
+    let mean_cs = |i: &str| {
+        let mut sum = 0.0;
+        for seed in ["seed=1", "seed=2"] {
+            let (sim, _) = run(
+                "quick_disks_linear.ron",
+                &[common[0], common[1], common[2], seed, i],
+            );
+            let es = column(&sim, "deviatoric_strain", "shear");
+            let r = column(&sim, "stress_ratio", "shear");
+            let late: Vec<f64> = es
+                .iter()
+                .zip(&r)
+                .filter(|(e, _)| **e >= 0.10)
+                .map(|(_, r)| *r)
+                .collect();
+            sum += late.iter().sum::<f64>() / late.len() as f64;
+        }
+        sum / 2.0
+    };
+    let a = mean_cs("protocol.inertial_number=1e-3");
+    let b = mean_cs("protocol.inertial_number=5e-4");
+    eprintln!("late-shear σ1/σ3 of two packings at I = 1e-3: {a}, at 5e-4: {b}");
     assert!((a - b).abs() / b < 0.03, "rate dependence {a} vs {b}");
 }
 

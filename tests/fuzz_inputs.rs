@@ -23,9 +23,31 @@ impl Rng {
 }
 
 const TOKENS: &[&str] = &[
-    "1e308", "-1e308", "NaN", "inf", "-0.0", "0", "-1", "1e-300", "\"x\"", "(", ")", "[", "]", ",", ":",
-    "Some(", "true", "Disk(radius: 0.0)", "Regular(sides: 2, inscribed_radius: 0.003)", "Fixed(1.0)",
-    "{\"emod\": -5}", "18446744073709551615", "\u{fffd}", "//", "/*",
+    "1e308",
+    "-1e308",
+    "NaN",
+    "inf",
+    "-0.0",
+    "0",
+    "-1",
+    "1e-300",
+    "\"x\"",
+    "(",
+    ")",
+    "[",
+    "]",
+    ",",
+    ":",
+    "Some(",
+    "true",
+    "Disk(radius: 0.0)",
+    "Regular(sides: 2, inscribed_radius: 0.003)",
+    "Fixed(1.0)",
+    "{\"emod\": -5}",
+    "18446744073709551615",
+    "\u{fffd}",
+    "//",
+    "/*",
 ];
 
 fn mutate(text: &str, rng: &mut Rng) -> String {
@@ -60,9 +82,16 @@ fn mutate(text: &str, rng: &mut Rng) -> String {
 }
 
 fn try_scene(text: &str, steps: u32) {
-    let Ok(scene) = scene::parse(text, "fuzz") else { return };
-    let loaded = LoadedScene { scene, base_dir: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes") };
-    let Ok(mut sim) = Simulation::new(&loaded, &Registry::default()) else { return };
+    let Ok(scene) = scene::parse(text, "fuzz") else {
+        return;
+    };
+    let loaded = LoadedScene {
+        scene,
+        base_dir: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes"),
+    };
+    let Ok(mut sim) = Simulation::new(&loaded, &Registry::default()) else {
+        return;
+    };
     for _ in 0..steps {
         sim.step();
         if sim.stop_reason().is_some() {
@@ -73,12 +102,19 @@ fn try_scene(text: &str, steps: u32) {
 
 #[test]
 fn mutated_scenes_never_panic() {
-    let cases: usize = std::env::var("GRAINBOX_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(1500);
+    let cases: usize = std::env::var("GRAINBOX_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1500);
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let seeds: Vec<String> = ["quick_gas.ron", "quick_disks_linear.ron", "quick_disks_rolling.ron"]
-        .iter()
-        .map(|f| std::fs::read_to_string(dir.join(f)).unwrap())
-        .collect();
+    let seeds: Vec<String> = [
+        "quick_gas.ron",
+        "quick_disks_linear.ron",
+        "quick_disks_rolling.ron",
+    ]
+    .iter()
+    .map(|f| std::fs::read_to_string(dir.join(f)).unwrap())
+    .collect();
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
@@ -92,7 +128,12 @@ fn mutated_scenes_never_panic() {
         }
     }
     std::panic::set_hook(hook);
-    assert!(panics.is_empty(), "{} of {cases} mutated scenes panicked; first:\n{}", panics.len(), panics[0]);
+    assert!(
+        panics.is_empty(),
+        "{} of {cases} mutated scenes panicked; first:\n{}",
+        panics.len(),
+        panics[0]
+    );
 }
 
 #[test]
@@ -118,11 +159,21 @@ fn mutated_packing_files_never_panic() {
         std::fs::write(&f, csv).unwrap();
         let text = scene_text(f.to_str().unwrap());
         if let Err(e) = catch_unwind(AssertUnwindSafe(|| try_scene(&text, 20))) {
-            let msg = e.downcast_ref::<String>().cloned().or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()));
-            panics.push(format!("{:?}: {}", std::fs::read_to_string(&f).unwrap(), msg.unwrap_or_default()));
+            let msg = e
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()));
+            panics.push(format!(
+                "{:?}: {}",
+                std::fs::read_to_string(&f).unwrap(),
+                msg.unwrap_or_default()
+            ));
         }
     }
     std::panic::set_hook(hook);
     let _ = std::fs::remove_dir_all(&dir);
-    assert!(panics.is_empty(), "mutated packing files panicked: {panics:#?}");
+    assert!(
+        panics.is_empty(),
+        "mutated packing files panicked: {panics:#?}"
+    );
 }

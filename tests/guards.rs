@@ -27,18 +27,30 @@ fn crushing_servo_stops_with_a_diagnosis_and_keeps_outputs() {
     std::fs::write(&path, scene).unwrap();
     let out = dir.join("run");
     let res = Command::new(env!("CARGO_BIN_EXE_grainbox"))
-        .args(["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&res.stderr);
     assert_eq!(res.status.code(), Some(3), "stderr: {stderr}");
-    assert!(stderr.contains("overlaps by") && stderr.contains("step "), "diagnosis missing: {stderr}");
+    assert!(
+        stderr.contains("overlaps by") && stderr.contains("step "),
+        "diagnosis missing: {stderr}"
+    );
     assert!(stderr.contains("likely cause"), "no likely cause: {stderr}");
     let history = std::fs::read_to_string(out.join("history.csv")).unwrap();
     let lines: Vec<&str> = history.lines().collect();
     assert!(lines.len() > 2, "history lost");
     let cols = lines[0].split(',').count();
-    assert!(lines.iter().all(|l| l.split(',').count() == cols), "a history row is cut");
+    assert!(
+        lines.iter().all(|l| l.split(',').count() == cols),
+        "a history row is cut"
+    );
     assert!(out.join("summary.json").exists());
     let snap = std::fs::read_to_string(out.join("snapshots/failed_state.vtp")).unwrap();
     assert!(snap.contains("NumberOfPoints=\"2\""));

@@ -5,7 +5,7 @@
 //! force may be slightly tensile just before separation, as PFC's default
 //! dashpot mode 0), and for `rolling_linear` the rolling-resistance spring.
 use super::params::{ParamReader, non_negative, positive};
-use super::rolling::{rolling_with_radius, tangential};
+use super::rolling::{rolling, tangential};
 use super::{ContactInput, ContactLaw, ContactOutput, LawParams};
 use crate::model::ContactHistory;
 
@@ -76,7 +76,7 @@ impl Linear {
 struct Consts {
     kn: Option<f64>,
     emod: f64,
-    inv_kratio: f64,
+    kratio: f64,
     /// cn = c_cn·√(m*·kn): c_cn = 2βn.
     c_cn: f64,
     /// cs = c_cs·√(m*·kn): c_cs = 2βs/√kratio (ks = kn/kratio).
@@ -101,7 +101,7 @@ impl Linear {
         Consts {
             kn: self.kn,
             emod: self.emod,
-            inv_kratio: 1.0 / self.kratio,
+            kratio: self.kratio,
             c_cn,
             c_cs,
             damped: c_cn > 0.0 || c_cs > 0.0,
@@ -111,26 +111,19 @@ impl Linear {
     }
 }
 
-/// One contact: one square root for both dashpots (√(m*·kn)), and for two
-/// disks one division shared by kn = 2·r·t·E*/L and R̄ = R1R2/L.
+/// One contact: one square root for both dashpots (√(m*·kn)).
 #[inline(always)]
 fn eval(k: &Consts, input: &ContactInput, history: &mut ContactHistory) -> ContactOutput {
-    let (ra, rb) = (input.curvature_a, input.curvature_b);
-    let (kn, r_bar) = if ra.is_finite() && rb.is_finite() {
-        let inv_l = 1.0 / (ra + rb);
-        let kn = match k.kn {
-            Some(kn) => kn,
-            None => 2.0 * ra.min(rb) * input.thickness * k.emod * inv_l,
-        };
-        (kn, ra * rb * inv_l)
-    } else {
-        let kn = match k.kn {
-            Some(kn) => kn,
-            None => deformability(k.emod, ra, rb, input.thickness),
-        };
-        (kn, super::harmonic(ra, rb))
+    let kn = match k.kn {
+        Some(kn) => kn,
+        None => deformability(
+            k.emod,
+            input.curvature_a,
+            input.curvature_b,
+            input.thickness,
+        ),
     };
-    let ks = kn * k.inv_kratio;
+    let ks = kn / k.kratio;
     let (cn, cs) = if k.damped {
         let sm = (input.effective_mass * kn).sqrt();
         (k.c_cn * sm, k.c_cs * sm)
@@ -140,14 +133,7 @@ fn eval(k: &Consts, input: &ContactInput, history: &mut ContactHistory) -> Conta
     let elastic = kn * input.overlap;
     let fn_total = elastic - cn * input.normal_velocity;
     let (ft, sliding) = tangential(input, history, ks, cs, k.friction, elastic.max(0.0));
-    let mr = rolling_with_radius(
-        input,
-        history,
-        ks,
-        k.rolling_friction,
-        elastic.max(0.0),
-        r_bar,
-    );
+    let mr = rolling(input, history, ks, k.rolling_friction, elastic.max(0.0));
     ContactOutput {
         normal: fn_total,
         tangential: ft,

@@ -43,23 +43,6 @@ pub fn rolling(
         return 0.0;
     }
     let r_bar = harmonic(input.curvature_a, input.curvature_b);
-    rolling_with_radius(input, history, ks, mu_r, fn_, r_bar)
-}
-
-/// [`rolling`] with R̄ given (a law that already has it saves a division).
-#[inline]
-pub fn rolling_with_radius(
-    input: &ContactInput,
-    history: &mut ContactHistory,
-    ks: f64,
-    mu_r: f64,
-    fn_: f64,
-    r_bar: f64,
-) -> f64 {
-    if mu_r <= 0.0 {
-        history.rolling = 0.0;
-        return 0.0;
-    }
     let kr = ks * r_bar * r_bar;
     let mut m = history.rolling - kr * input.relative_spin * input.dt;
     let cap = mu_r * r_bar * fn_;

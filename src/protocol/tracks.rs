@@ -33,10 +33,15 @@ pub struct TrackRow {
 pub struct TracksWriter {
     pub enabled: bool,
     file: Option<BufWriter<File>>,
+    /// `contacts.csv`: particle–particle contact normals and normal forces
+    /// at the same frames (for fabric).
+    contacts: Option<BufWriter<File>>,
     pub rows: Vec<TrackRow>,
     pub next_frame: u32,
     pub error: Option<String>,
 }
+
+pub const CONTACT_HEADER: &str = "frame,deviatoric_strain,i,j,nx,ny,fn";
 
 pub const HEADER: &str = "frame,deviatoric_strain,id,size_class,x,y,radius,rotation,sides,angle";
 
@@ -55,6 +60,14 @@ impl TracksWriter {
             .and_then(|_| f.flush())
             .map_err(|e| e.to_string())?;
         self.file = Some(f);
+        let cpath = path.with_file_name("contacts.csv");
+        let mut c = BufWriter::new(
+            File::create(&cpath).map_err(|e| format!("cannot create {}: {e}", cpath.display()))?,
+        );
+        writeln!(c, "{CONTACT_HEADER}")
+            .and_then(|_| c.flush())
+            .map_err(|e| e.to_string())?;
+        self.contacts = Some(c);
         Ok(())
     }
 }
@@ -66,6 +79,7 @@ pub fn record_tracks(
     obs: Res<Observables>,
     mut w: ResMut<TracksWriter>,
     q: Query<(&Particle, &SizeClass, &Pose, &ShapeComp, &Rotation)>,
+    contacts: Query<(&ContactPair, &ContactGeometry, &ContactForce)>,
 ) {
     let Some(state) = state else { return };
     if !w.enabled || !matches!(state.phase, Phase::Shear | Phase::Done) {
@@ -122,6 +136,23 @@ pub fn record_tracks(
         }
         if let Err(e) = f.write_all(text.as_bytes()).and_then(|_| f.flush()) {
             w.error = Some(format!("tracks.csv: {e}"));
+        }
+    }
+    if let Some(f) = w.contacts.as_mut() {
+        let mut list: Vec<(u32, u32, f64, f64, f64)> = contacts
+            .iter()
+            .filter_map(|(pair, g, force)| match pair.b {
+                Other::Particle(j) => Some((pair.a, j, g.0.normal.x, g.0.normal.y, force.normal)),
+                Other::Wall(_) => None,
+            })
+            .collect();
+        list.sort_by_key(|c| (c.0, c.1));
+        let mut text = String::with_capacity(list.len() * 64);
+        for (i, j, nx, ny, fnorm) in list {
+            text.push_str(&format!("{frame},{es:e},{i},{j},{nx:e},{ny:e},{fnorm:e}\n"));
+        }
+        if let Err(e) = f.write_all(text.as_bytes()).and_then(|_| f.flush()) {
+            w.error = Some(format!("contacts.csv: {e}"));
         }
     }
     w.rows.extend(rows);
