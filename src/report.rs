@@ -147,6 +147,8 @@ struct AnalysisJson<'a> {
     rm_history: Option<&'a RmHistory>,
     rotation_histograms: Vec<(String, &'a Histogram)>,
     fabric: Vec<FabricEntry>,
+    /// (εs, anisotropy, principal direction in rad) at every contact frame.
+    fabric_history: Vec<(f64, f64, f64)>,
     plots: Vec<String>,
 }
 
@@ -429,6 +431,32 @@ pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, St
                     fabric: fab,
                 });
             }
+        }
+
+        // Anisotropy through the test: every contact frame.
+        let (mut xs, mut ys) = (Vec::new(), Vec::new());
+        for c in &cf {
+            if let Some(fab) = fabric_tensor(&c.normal)
+                && c.deviatoric_strain.is_finite()
+            {
+                xs.push(100.0 * c.deviatoric_strain);
+                ys.push(fab.anisotropy);
+                json.fabric_history
+                    .push((c.deviatoric_strain, fab.anisotropy, fab.direction));
+            }
+        }
+        if xs.len() >= 2 {
+            add(
+                plot::line_plot(
+                    &plots_dir,
+                    "fabric_anisotropy",
+                    "Contact-normal fabric anisotropy during shear",
+                    "deviatoric strain εs (%)",
+                    "anisotropy 2(λ1−λ2) (−)",
+                    &[plot::Curve::line("particle contacts", xs, ys)],
+                )?,
+                "Anisotropy of the contact-normal fabric tensor at every tracks frame.",
+            );
         }
     }
 
