@@ -44,7 +44,12 @@ enum Command {
         sets: Vec<String>,
     },
     /// Write DIR/report.html (plots, band analysis) for a run directory or dataset.
-    Report { dir: PathBuf },
+    Report {
+        dir: PathBuf,
+        /// Other run directories or datasets to overlay (repeatable), e.g. other pressures.
+        #[arg(long)]
+        compare: Vec<PathBuf>,
+    },
     /// Diagnose a model against measured data: what it gets wrong, the
     /// ranked candidate causes, the calibrated extension and its gain.
     Diagnose {
@@ -110,7 +115,13 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Report { dir } => match grainbox::report::write_report(&dir) {
+        Command::Report { dir, compare } => match grainbox::report::write_report_with(
+            &dir,
+            &grainbox::report::ReportOptions {
+                compare,
+                ..Default::default()
+            },
+        ) {
             Ok(p) => {
                 println!("report: {}", p.display());
                 ExitCode::SUCCESS

@@ -332,6 +332,34 @@ pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, St
             )?,
             "Density histogram of cumulative particle rotation since the start of shear.",
         );
+        // One histogram per compared run (e.g. the three confining pressures).
+        let mut others: Vec<(String, Histogram)> = Vec::new();
+        for other in &opts.compare {
+            let p = other.join("tracks.csv");
+            if p.is_file() {
+                let fr = load_tracks(&p)?;
+                if let Some(last) = fr.last() {
+                    others.push((
+                        label_of(other),
+                        rotation_histogram(&last.rotation, lo, hi, bw),
+                    ));
+                }
+            }
+        }
+        if !others.is_empty() {
+            let mut series: Vec<(String, &Histogram)> = vec![(me.clone(), &hists[0].1)];
+            series.extend(others.iter().map(|(n, h)| (n.clone(), h)));
+            add(
+                plot::histogram_plot(
+                    &plots_dir,
+                    "rotation_hist_runs",
+                    "Cumulative rotation at the end of shear, by run",
+                    "cumulative rotation θ (°)",
+                    &series,
+                )?,
+                "Density histograms of cumulative rotation of this run and the compared runs (e.g. per confining pressure).",
+            );
+        }
         if !small.is_empty() && !big.is_empty() {
             hists.push(("small".into(), rotation_histogram(&small, lo, hi, bw)));
             hists.push(("big".into(), rotation_histogram(&big, lo, hi, bw)));
