@@ -470,33 +470,13 @@ pub fn builtins() -> Vec<Extension> {
             "interparticle_friction",
             "Coulomb friction μ between particles",
             vec![Param::linear("friction", 0.05, 0.8)],
-            |s, p| {
-                let mut s = s.clone();
-                let (pp, _) = interaction_roles(&s);
-                if pp.is_empty() {
-                    return Err("no particle–particle interaction".into());
-                }
-                for i in pp {
-                    s.interactions[i].params.insert("friction".into(), p[0]);
-                }
-                Ok(s)
-            },
+            |s, p| set_friction(s, false, p[0]),
         ),
         Extension::new(
             "wall_friction",
             "Coulomb friction μ between particles and walls",
             vec![Param::linear("wall_friction", 0.0, 0.8)],
-            |s, p| {
-                let mut s = s.clone();
-                let (_, pw) = interaction_roles(&s);
-                if pw.is_empty() {
-                    return Err("no particle–wall interaction".into());
-                }
-                for i in pw {
-                    s.interactions[i].params.insert("friction".into(), p[0]);
-                }
-                Ok(s)
-            },
+            |s, p| set_friction(s, true, p[0]),
         ),
         Extension::new(
             "damping",
@@ -522,4 +502,23 @@ pub fn builtins() -> Vec<Extension> {
             },
         ),
     ]
+}
+
+/// The scene with Coulomb friction `mu` on every particle–particle law
+/// (`walls` false) or every particle–wall law (`walls` true).
+fn set_friction(s: &Scene, walls: bool, mu: f64) -> Result<Scene, String> {
+    let mut s = s.clone();
+    let (pp, pw) = interaction_roles(&s);
+    let (list, what) = if walls {
+        (pw, "particle–wall")
+    } else {
+        (pp, "particle–particle")
+    };
+    if list.is_empty() {
+        return Err(format!("no {what} interaction"));
+    }
+    for i in list {
+        s.interactions[i].params.insert("friction".into(), mu);
+    }
+    Ok(s)
 }
