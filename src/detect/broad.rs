@@ -149,6 +149,11 @@ impl BroadPhase {
             lo = lo.min(*p);
             hi = hi.max(*p);
         }
+        // Never more than about 4 cells per body (sparse or runaway packings
+        // would otherwise allocate a huge grid).
+        let span = hi - lo;
+        let max_cells = (4 * n).max(1024) as f64;
+        let cell = cell.max((span.x.max(cell) * span.y.max(cell) / max_cells).sqrt());
         let nx = ((hi.x - lo.x) / cell).floor().clamp(0.0, 32767.0) as usize + 1;
         let ny = ((hi.y - lo.y) / cell).floor().clamp(0.0, 32767.0) as usize + 1;
         let inv_cell = 1.0 / cell;

@@ -10,6 +10,9 @@ use crate::model::Materials;
 use crate::scene::GenerateSpec;
 use crate::scene::build::{NewParticle, shape_of};
 
+/// Most particles a scene may generate.
+pub const MAX_GENERATED: usize = 1_000_000;
+
 /// Number of particles per species for the box area and porosity:
 /// solid area A_s = (1 − n)·W·H, species mass fraction f_i, particle area
 /// a_i and density ρ_i: N_i = f_i·M/(ρ_i·a_i) with M = A_s / Σ(f_i/ρ_i).
@@ -54,6 +57,16 @@ pub fn place(
     seed: u64,
 ) -> Result<Vec<NewParticle>, String> {
     let counts = species_counts(g, materials, w * h)?;
+    let total: usize = counts.iter().sum();
+    if total > MAX_GENERATED {
+        return Err(format!(
+            "particles: the box ({w} × {h} m) and porosity {} imply {total} particles, more than the limit {MAX_GENERATED}",
+            g.porosity
+        ));
+    }
+    if total == 0 {
+        return Err("particles: the box, porosity and species imply no particle at all".into());
+    }
     let mut shapes = Vec::new();
     for s in &g.species {
         shapes.push(shape_of(&s.shape)?);
@@ -77,17 +90,25 @@ pub fn place(
         .map(|s| s.bounding_radius())
         .fold(0.0, f64::max)
         * g.initial_scale;
-    let cell = 2.0 * rmax;
-    let nx = ((w / cell).ceil() as usize).max(1);
-    let ny = ((h / cell).ceil() as usize).max(1);
+    // Cells at least 2·rmax wide, and never more than about 4 per particle.
+    let cell = (2.0 * rmax).max((w * h / (4 * total + 1024) as f64).sqrt());
+    let nx = ((w / cell).ceil().clamp(1.0, 32768.0)) as usize;
+    let ny = ((h / cell).ceil().clamp(1.0, 32768.0)) as usize;
     let mut grid: Vec<Vec<usize>> = vec![Vec::new(); nx * ny];
     let mut placed_r: Vec<f64> = Vec::new();
+    let (mut attempts, budget) = (0u64, 200 * total as u64 + 100_000);
     for &i in order.iter().rev() {
         let r = shapes[i].bounding_radius() * g.initial_scale;
         let mat = materials.index_of(&g.species[i].material).unwrap_or(0);
         for _ in 0..counts[i] {
             let mut ok = false;
             for _attempt in 0..100_000 {
+                // A box too full for random placement fails early instead of
+                // trying 1e5 times for every particle.
+                attempts += 1;
+                if attempts > budget {
+                    break;
+                }
                 let p = DVec2::new(
                     r + rng.next_f64() * (w - 2.0 * r),
                     r + rng.next_f64() * (h - 2.0 * r),
