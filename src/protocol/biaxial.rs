@@ -175,19 +175,16 @@ fn start_shear(
 ) {
     let (w, h) = box_size(world, walls);
     // Mean diameter (equivalent disks) and density for the inertial number.
+    let thickness = world.resource::<Settings>().thickness;
     let mut q = world.query::<(&ShapeComp, &MassProps, &mut Rotation, &Pose)>();
     let (mut sum_d, mut sum_rho, mut n) = (0.0, 0.0, 0usize);
-    let thickness = world.resource::<Settings>().thickness;
-    let mut q2 = q;
-    for (s, m, mut rot, pose) in q2.iter_mut(world) {
+    for (s, m, mut rot, pose) in q.iter_mut(world) {
         sum_d += 2.0 * s.0.equivalent_radius();
         sum_rho += m.mass / (s.0.area() * thickness);
         n += 1;
         rot.cumulative = 0.0;
         rot.origin = pose.pos;
     }
-    q = q2;
-    let _ = q;
     let d = sum_d / n.max(1) as f64;
     let rho = sum_rho / n.max(1) as f64;
     // ε̇s from the target inertial number I = ε̇s·d·√(ρ/p); at the critical
@@ -245,7 +242,6 @@ pub fn measure(world: &mut World) {
         _ => StressSource::Apparatus,
     };
     let (w, h) = box_size(world, &walls);
-    let thickness = world.resource::<Settings>().thickness;
     let mut q = world.query::<(&ShapeComp, &Rotation)>();
     let (mut area, mut rot, mut n) = (0.0, 0.0, 0usize);
     for (s, r) in q.iter(world) {
@@ -253,7 +249,6 @@ pub fn measure(world: &mut World) {
         rot += r.cumulative.abs();
         n += 1;
     }
-    let _ = thickness;
     let time = world.resource::<Clock>().time;
     let every = world
         .get_resource::<crate::measure::HistoryWriter>()
