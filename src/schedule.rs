@@ -82,7 +82,7 @@ pub enum Executor {
 /// count.
 #[derive(Resource)]
 pub struct Workers {
-    pool: rayon::ThreadPool,
+    pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
 impl Workers {
@@ -92,7 +92,14 @@ impl Workers {
             .thread_name(|i| format!("grainbox-worker-{i}"))
             .build()
             .expect("thread pool");
-        Self { pool }
+        Self {
+            pool: std::sync::Arc::new(pool),
+        }
+    }
+    /// The pool itself, so that a whole schedule run can be made on one of
+    /// its threads ([`crate::sim::Simulation::step`]).
+    pub fn pool(&self) -> std::sync::Arc<rayon::ThreadPool> {
+        self.pool.clone()
     }
     pub fn threads(&self) -> usize {
         self.pool.current_num_threads()

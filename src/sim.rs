@@ -112,8 +112,23 @@ impl Simulation {
         Ok(())
     }
 
+    /// One step: the whole stage graph once.
+    ///
+    /// With more than one worker thread the schedule runs *on* a pool thread,
+    /// so the serial stages and the parallel chunks share the pool's threads.
+    /// Run from outside, the calling thread would be one thread too many:
+    /// while it does the serial stages, the pool's idle workers spin on the
+    /// same cores (2 threads were slower than 1 on this 2-core machine).
     pub fn step(&mut self) {
-        self.schedule.run(&mut self.world);
+        let pool = self
+            .world
+            .get_resource::<crate::schedule::Workers>()
+            .filter(|w| w.threads() > 1)
+            .map(|w| w.pool());
+        match pool {
+            Some(pool) => pool.install(|| self.schedule.run(&mut self.world)),
+            None => self.schedule.run(&mut self.world),
+        }
     }
 
     pub fn clock(&self) -> Clock {
@@ -136,6 +151,7 @@ impl Simulation {
         mut progress: impl FnMut(&Simulation),
     ) -> RunReport {
         let start = Instant::now();
+        let cpu0 = crate::cputime::process_cpu_seconds();
         let every = 500;
         loop {
             self.step();
@@ -154,7 +170,12 @@ impl Simulation {
         progress(self);
         let rc = self.world.resource::<RunControl>().clone();
         let wall_seconds = start.elapsed().as_secs_f64();
-        let summary = self.summary(wall_seconds);
+        let mut summary = self.summary(wall_seconds);
+        if let (Some(a), Some(b)) = (cpu0, crate::cputime::process_cpu_seconds()) {
+            // CPU seconds of the stepping loop, all threads: the figure to
+            // compare when other jobs share the machine.
+            summary["cpu_seconds"] = json!(b - a);
+        }
         RunReport {
             stop: rc.stop.unwrap_or_default(),
             failed: rc.failed,

@@ -157,5 +157,23 @@ pub fn place(
             }
         }
     }
+    sort_by_cell(&mut out, 2.0 * rmax / g.initial_scale);
     Ok(out)
+}
+
+/// Number the particles in cell order (rows of square cells of side
+/// `cell`, bottom to top, left to right inside a row), so that neighbours in
+/// space are neighbours in memory: the contact loops then read and write
+/// `Bodies` rows that are already in cache. Random placement order costs
+/// ~20 % of the step rate at 270k particles (systems_docs/performance.md).
+/// Stable, so ties keep the placement order; deterministic.
+pub fn sort_by_cell(list: &mut [NewParticle], cell: f64) {
+    if !(cell > 0.0 && cell.is_finite()) {
+        return;
+    }
+    let key = |p: &NewParticle| {
+        let c = |x: f64| (x / cell).floor().clamp(-1e9, 1e9) as i64;
+        (c(p.pos.y), c(p.pos.x))
+    };
+    list.sort_by_key(key);
 }

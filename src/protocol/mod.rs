@@ -45,6 +45,10 @@ impl Phase {
     }
 }
 
+/// Below this mechanical coordination (contacts per particle with at least
+/// two) the settle phase ends at once: the sample is not jammed.
+pub const LOOSE_COORDINATION: f64 = 1.0;
+
 /// Radius expansion progress.
 #[derive(Clone, Debug)]
 pub struct Expansion {
@@ -144,15 +148,25 @@ pub fn protocol_control(world: &mut World) {
             };
             let step = world.resource::<Clock>().step;
             let steps = st.phase_steps(step);
-            let unb = world
-                .resource::<crate::measure::Observables>()
-                .unbalanced_ratio;
-            if (steps > 200 && unb < ratio) || steps > limit {
+            let obs = world.resource::<crate::measure::Observables>();
+            let (unb, z_mech) = (obs.unbalanced_ratio, obs.mech_coordination);
+            // A loose sample (a gas of particles that barely touch, e.g. hexagons
+            // grown to a porosity they cannot jam at) has nothing to settle: its
+            // unbalanced ratio stays high for as long as it rattles. The servo of
+            // the next phase compresses it instead.
+            let loose = steps > 2000 && z_mech < LOOSE_COORDINATION;
+            if (steps > 200 && unb < ratio) || loose || steps > limit {
                 let next = match st.protocol {
                     Protocol::Run { .. } => Phase::Run,
                     Protocol::Biaxial(_) => Phase::Isotropic,
                 };
-                let why = format!("unbalanced-force ratio {unb:.2e} after {steps} steps");
+                let why = if loose && unb >= ratio {
+                    format!(
+                        "loose sample (mechanical coordination {z_mech:.2} < {LOOSE_COORDINATION}) after {steps} steps: compressed by the next phase"
+                    )
+                } else {
+                    format!("unbalanced-force ratio {unb:.2e} after {steps} steps")
+                };
                 world
                     .resource_mut::<ProtocolState>()
                     .set_phase(next, step, why);

@@ -1,0 +1,80 @@
+//! One time step of the study's full samples at the start of shear: 2708 disks vs the hexagon
+//! sample (same box, σ3 = 39.2 kPa, Hertz–Mindlin, Table 1), to give the hexagon/disk cost
+//! ratio of issue 4 / issue 7 (goal: ≤ 3×).
+//!
+//! The scenes `benches/data/shear_start_{disks,hexagons}_hertz.ron` were written by
+//! `benches/snapshot_scene.py` from frame 0 of the full biaxial runs' tracks.csv (positions,
+//! orientations, shapes) and the walls' positions at the start of shear; the top wall moves down
+//! at 5 mm/s, the other walls are fixed. Both samples are jammed (coordination ≈ 4), so the
+//! contact counts are those the shear phase pays for.
+//!
+//! `cargo bench --bench shapes`; it prints per-particle and per-contact costs and the ratio.
+use std::hint::black_box;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use grainbox::registry::Registry;
+use grainbox::scene;
+use grainbox::sim::Simulation;
+
+const WARMUP_STEPS: u64 = 200;
+
+fn prepared(name: &str) -> Option<Simulation> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("benches/data/{name}.ron"));
+    if !path.exists() {
+        eprintln!("note: {} is missing; skipped", path.display());
+        return None;
+    }
+    let loaded = scene::load(&path, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let mut sim = Simulation::new(&loaded, &Registry::default()).unwrap_or_else(|e| panic!("{e}"));
+    for _ in 0..WARMUP_STEPS {
+        sim.step();
+    }
+    Some(sim)
+}
+
+fn contacts(sim: &mut Simulation) -> usize {
+    sim.world
+        .query::<&grainbox::model::ContactPair>()
+        .iter(&sim.world)
+        .len()
+}
+
+fn bench_shapes(c: &mut Criterion) {
+    let mut group = c.benchmark_group("shape");
+    group
+        .sample_size(15)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(5));
+    let mut per_step = Vec::new();
+    for name in ["shear_start_disks_hertz", "shear_start_hexagons_hertz"] {
+        let Some(mut sim) = prepared(name) else {
+            continue;
+        };
+        let n = sim.world.resource::<grainbox::model::Bodies>().len() as u64;
+        let nc = contacts(&mut sim);
+        group.throughput(Throughput::Elements(n));
+        group.bench_function(name, |b| b.iter(|| black_box(&mut sim).step()));
+        // A plain timing of 500 steps for the ratio line below.
+        let t = Instant::now();
+        for _ in 0..500 {
+            sim.step();
+        }
+        let s = t.elapsed().as_secs_f64() / 500.0;
+        eprintln!(
+            "  {name}: {n} particles, {nc} contacts, {:.0} µs/step, {:.0} ns/particle, {:.0} ns/contact",
+            s * 1e6,
+            s * 1e9 / n as f64,
+            s * 1e9 / nc.max(1) as f64
+        );
+        per_step.push(s);
+    }
+    if let [d, h] = per_step[..] {
+        eprintln!("  hexagon/disk step cost ratio: {:.2}", h / d);
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_shapes);
+criterion_main!(benches);
