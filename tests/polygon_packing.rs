@@ -1,7 +1,8 @@
 //! A dense hexagon packing under 39.2 kPa must come to equilibrium. With
 //! the separating-axis depth (`overlap: Deepest`) the contact feeds energy
 //! into the packing and it does not; with the mean depth (`overlap: Mean`,
-//! what the hexagon scenes use) it does.
+//! what the hexagon scenes use) it does. The chord contact (`overlap:
+//! Chord`) does not.
 use std::path::PathBuf;
 
 use grainbox::Registry;
@@ -14,9 +15,10 @@ use grainbox::scene;
 /// isotropic + friction phases of the quick hexagon scene in a 60 mm box.
 fn equilibrium(overlap: &str) -> (f64, f64) {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/quick_hexagons_linear.ron");
-    let text = std::fs::read_to_string(&path)
-        .unwrap()
-        .replace("overlap: Mean", &format!("overlap: {overlap}"));
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    for m in ["Deepest", "Mean", "Chord"] {
+        text = text.replace(&format!("overlap: {m}"), &format!("overlap: {overlap}"));
+    }
     let mut sc = scene::parse(&text, "quick_hexagons_linear").unwrap();
     for s in [
         "walls.width=0.06",
@@ -63,5 +65,20 @@ fn dense_hexagon_packing_equilibrates_with_mean_depth_only() {
     assert!(
         deep_unb > 10.0 * mean_unb,
         "deepest-depth packing equilibrated too ({deep_unb:e}): the note in OverlapMeasure is stale"
+    );
+}
+
+/// `Chord` (chord normal and midpoint, overlap A/L) does not equilibrate
+/// either: a uniform line load has no rotational stiffness for a flat face
+/// contact, and A/L is not a function of the area alone (the collision
+/// battery gains up to 2 %, loses up to 16 %). Measured: unbalanced ratio
+/// 3e-2, KE 2e-3 J. If this fails, update systems_docs/shapes.md.
+#[test]
+fn dense_hexagon_packing_does_not_equilibrate_with_chord_contact() {
+    let (unb, ke) = equilibrium("Chord");
+    eprintln!("Chord: unbalanced {unb:.2e}, KE {ke:.2e} J");
+    assert!(
+        unb > 1e-3,
+        "chord-contact packing equilibrated ({unb:e}): the note on Chord is stale"
     );
 }

@@ -76,8 +76,9 @@ pub enum ShapeSpec {
     Regular {
         sides: usize,
         inscribed_radius: f64,
-        /// `Deepest` (separating-axis depth, default) or `Mean` (area over
-        /// contact length); see [`crate::shape::OverlapMeasure`].
+        /// `Deepest` (separating-axis depth, default), `Mean` (area over
+        /// contact length) or `Chord` (chord normal and midpoint, area over
+        /// chord length); see [`crate::shape::OverlapMeasure`].
         #[serde(default)]
         overlap: crate::shape::OverlapMeasure,
     },

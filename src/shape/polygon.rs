@@ -22,8 +22,8 @@
 //!   avoid cancellation for thin slivers. The point does not depend on
 //!   which axis the SAT picked, and it slides continuously along a face as
 //!   the bodies roll, which is how rotational resistance of faceted grains
-//!   emerges. (Area-based energy-conserving laws would use the chord midpoint
-//!   instead; that is not done here.)
+//!   emerges. [`OverlapMeasure::Chord`] uses the chord normal and midpoint
+//!   instead (the exact gradient of the overlap area); see its doc.
 //! * **Hysteresis against normal flipping at corner–corner contacts.** At a
 //!   corner–corner contact two (or more) axes have almost the same depth and a
 //!   plain SAT would flip the normal between them under round-off-sized
@@ -73,6 +73,19 @@ pub const PREV_NORMAL_MIN_COS: f64 = 0.939_692_620_785_908_4;
 /// Absolute hysteresis floor, relative to the sum of the bounding radii.
 const HYSTERESIS_ABS: f64 = 1e-9;
 
+/// [`OverlapMeasure::Chord`]: the chord vector L·n is regularised as
+/// L·n + n_SAT·ε²/(ε + L) with ε this times the sum of the bounding radii,
+/// so that the normal tends continuously to the separating-axis normal as
+/// the chord vanishes (first touch) and A/L never divides by zero, while a
+/// chord of length L ≫ ε is perturbed by a relative (ε/L)² only.
+const CHORD_EPS: f64 = 1e-9;
+
+/// [`OverlapMeasure::Chord`]: the mean depth A/L is capped at this multiple
+/// of the separating-axis depth. A guard only: A/L stays below the SAT depth
+/// in shallow contacts, but it grows without bound as one polygon swallows
+/// the other (the chord shrinks while the area does not).
+const CHORD_DEPTH_CAP: f64 = 2.0;
+
 /// A convex polygon in its body frame: vertices counter-clockwise, centroid at the origin.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ConvexPolygon {
@@ -94,11 +107,34 @@ pub struct ConvexPolygon {
 /// a vertex entering a face; with it the same packing equilibrates
 /// (unbalanced ratio 1e-5). Its weakness: a head-on corner–corner hit of
 /// two hexagons gains about 6 % kinetic energy (Deepest: < 1 %).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+///
+/// `Chord` is the energy-conserving area contact of Feng, Han & Owen (2012):
+/// the normal is the unit normal of the chord joining the two points where
+/// the boundaries cross (the exact direction of the gradient of the overlap
+/// area A), the point is the chord midpoint (the exact line of action of
+/// that gradient, so the torques are consistent and angular momentum is
+/// conserved), and the overlap is the mean depth A/L with L the chord
+/// length. The normal turns continuously, so no hysteresis is needed at
+/// corner–corner contacts. Degenerate cases: a vanishing chord is
+/// regularised towards the SAT normal (see `CHORD_EPS`); nested polygons
+/// (no chord) and a degenerate overlap fall back to the `Deepest` contact;
+/// A/L is capped at twice the SAT depth (never reached in shallow
+/// contacts). Measured weakness: A/L is not a function of the area alone, so
+/// the force is still not conservative (elastic hexagon collisions gain up
+/// to 2.1 %, lose up to 16 %), and a uniform line load gives a flat face no
+/// rotational stiffness while the whole face touches; the quick hexagon
+/// packing does not equilibrate with it (unbalanced ratio 3e-2).
+/// Polygon–wall: normal = wall normal, point = midpoint of the part of the
+/// wall line inside the polygon, overlap = A/L.
+///
+/// When the two polygons of a pair ask for different measures, the later
+/// one in the order `Deepest` < `Mean` < `Chord` is used.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum OverlapMeasure {
     #[default]
     Deepest,
     Mean,
+    Chord,
 }
 
 impl ConvexPolygon {
@@ -399,8 +435,14 @@ fn polygon_centroid(p: &[DVec2]) -> DVec2 {
 /// polygons with n and m vertices has at most n + m vertices, and each
 /// Sutherland–Hodgman step adds at most one vertex, so a capacity of
 /// 2·N + 2 suffices for polygons of up to N vertices.
+///
+/// `on_clip[k]` records where the edge from vertex k to vertex k + 1 comes
+/// from: `true` if it lies on a clipping line (the boundary of the clipper),
+/// `false` if it is a piece of an edge of the subject. The chord of
+/// [`OverlapMeasure::Chord`] is read off these flags.
 struct ClipBuf<const C: usize> {
     v: [DVec2; C],
+    on_clip: [bool; C],
     len: usize,
 }
 
@@ -408,14 +450,16 @@ impl<const C: usize> ClipBuf<C> {
     fn new() -> Self {
         Self {
             v: [DVec2::ZERO; C],
+            on_clip: [false; C],
             len: 0,
         }
     }
     #[inline]
-    fn push(&mut self, p: DVec2) {
+    fn push(&mut self, p: DVec2, on_clip: bool) {
         // Capacity cannot be exceeded for valid inputs (see above).
         if self.len < C {
             self.v[self.len] = p;
+            self.on_clip[self.len] = on_clip;
             self.len += 1;
         }
     }
@@ -425,6 +469,8 @@ impl<const C: usize> ClipBuf<C> {
 }
 
 /// Sutherland–Hodgman step: keep the part of `input` with `nrm·x ≤ d`.
+/// Edge provenance: an entry point starts the rest of the entering edge, a
+/// kept vertex keeps its edge, an exit point starts an edge on the clip line.
 fn clip_half_plane<const C: usize>(input: &ClipBuf<C>, nrm: DVec2, d: f64, out: &mut ClipBuf<C>) {
     out.len = 0;
     let k = input.len;
@@ -432,19 +478,22 @@ fn clip_half_plane<const C: usize>(input: &ClipBuf<C>, nrm: DVec2, d: f64, out: 
         return;
     }
     let mut prev = input.v[k - 1];
+    let mut tag_prev = input.on_clip[k - 1];
     let mut dp = nrm.dot(prev) - d;
     for i in 0..k {
         let cur = input.v[i];
+        let tag_cur = input.on_clip[i];
         let dc = nrm.dot(cur) - d;
         if dc <= 0.0 {
             if dp > 0.0 {
-                out.push(prev + (cur - prev) * (dp / (dp - dc)));
+                out.push(prev + (cur - prev) * (dp / (dp - dc)), tag_prev);
             }
-            out.push(cur);
+            out.push(cur, tag_cur);
         } else if dp <= 0.0 {
-            out.push(prev + (cur - prev) * (dp / (dp - dc)));
+            out.push(prev + (cur - prev) * (dp / (dp - dc)), true);
         }
         prev = cur;
+        tag_prev = tag_cur;
         dp = dc;
     }
 }
@@ -462,7 +511,7 @@ fn clip_convex<'a, const C: usize>(
 ) -> &'a ClipBuf<C> {
     b1.len = 0;
     for p in subject {
-        b1.push(*p);
+        b1.push(*p, false);
     }
     let n = clipper.len();
     let (mut src, mut dst) = (b1, b2);
@@ -665,6 +714,29 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
     } else {
         clip_convex(av, wb, nb, best - n, &mut b1, &mut b2)
     };
+    let measure = a.overlap.max(b.overlap);
+    if measure == OverlapMeasure::Chord
+        && let Some(ch) = chord_of(region)
+    {
+        // The clipper is a when the reference face is a's: its outward
+        // normal then points from a to b.
+        let nl = if best < n { ch.n_len } else { -ch.n_len };
+        // Regularised towards the SAT normal for a vanishing chord (first
+        // touch): continuous, and within (ε/L)² of the chord normal otherwise.
+        let eps = CHORD_EPS * (ra + rb);
+        let reg = nl + nrm * (eps * eps / (eps + nl.length()));
+        let len = reg.length();
+        if len > 0.0 && len.is_finite() {
+            let nc = reg / len;
+            return Some(ContactPoint {
+                normal: rot_a.rotate(nc),
+                overlap: (ch.area / len).min(CHORD_DEPTH_CAP * dmin),
+                point: pa + rot_a.rotate(ch.point),
+                curvature_a: ra,
+                curvature_b: rb,
+            });
+        }
+    }
     let pt = if region.len > 0 {
         polygon_centroid(region.as_slice())
     } else {
@@ -681,8 +753,7 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
             .unwrap_or_default();
         0.5 * (sa + sb)
     };
-    let mean = a.overlap == OverlapMeasure::Mean || b.overlap == OverlapMeasure::Mean;
-    let depth = if mean && region.len > 2 {
+    let depth = if measure == OverlapMeasure::Mean && region.len > 2 {
         mean_depth(region.as_slice(), nrm).unwrap_or(depth)
     } else {
         depth
@@ -693,6 +764,83 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
         point: pa + rot_a.rotate(pt),
         curvature_a: ra,
         curvature_b: rb,
+    })
+}
+
+/// The chord of an overlap region (see [`OverlapMeasure::Chord`]).
+struct Chord {
+    /// ∫ n ds over the clipper's boundary inside the subject, n the
+    /// clipper's outward normal: L × the unit chord normal (out of the
+    /// clipper) for a single chord of length L. It is the gradient of the
+    /// overlap area with respect to a translation of the clipper.
+    n_len: DVec2,
+    /// A point on the line of action of the area gradient: the chord
+    /// midpoint for a single chord.
+    point: DVec2,
+    /// Area of the region.
+    area: f64,
+}
+
+/// The chord of an overlap region from its edge provenance: the edges
+/// flagged `on_clip` are the pieces of the clipper's boundary inside the
+/// subject; each maximal run of them spans one chord (for two convex
+/// polygons in a shallow contact there is exactly one). Moving the clipper
+/// by dx changes the area by `n_len·dx`, rotating it by dθ about a point c
+/// changes it by `(point − c) × n_len dθ` (the integrand r × n ds of a
+/// boundary piece is the exact differential −d(|r − c|²/2), so it only
+/// depends on the run's end points). `None` when no edge, or every edge,
+/// comes from the clipper (one polygon inside the other: the area does not
+/// change under translation and there is no chord), or the region is
+/// degenerate.
+fn chord_of<const C: usize>(region: &ClipBuf<C>) -> Option<Chord> {
+    let k = region.len;
+    if k < 3 {
+        return None;
+    }
+    let v = region.as_slice();
+    let tag = &region.on_clip[..k];
+    let o = v[0];
+    let (mut area2, mut c, mut ends, mut runs) = (0.0, DVec2::ZERO, DVec2::ZERO, 0usize);
+    for i in 0..k {
+        let j = if i + 1 == k { 0 } else { i + 1 };
+        let (p, q) = (v[i] - o, v[j] - o);
+        area2 += p.perp_dot(q);
+        if tag[i] {
+            c += q - p;
+            if !tag[if i == 0 { k - 1 } else { i - 1 }] {
+                ends += p;
+                runs += 1;
+            }
+            if !tag[j] {
+                ends += q;
+            }
+        }
+    }
+    if runs == 0 || !(area2 > 0.0) {
+        return None;
+    }
+    let g = o + ends / (2 * runs) as f64;
+    let n_len = DVec2::new(c.y, -c.x);
+    let mut point = g;
+    if runs > 1 {
+        // Several chords (deep overlaps): the point on the line of action
+        // nearest to the mean of the chord ends, from the moment about it.
+        let mut m = 0.0;
+        for i in 0..k {
+            if tag[i] {
+                let j = if i + 1 == k { 0 } else { i + 1 };
+                m -= 0.5 * ((v[j] - g).length_squared() - (v[i] - g).length_squared());
+            }
+        }
+        let l2 = n_len.length_squared();
+        if l2 > 0.0 {
+            point = g + DVec2::new(n_len.y, -n_len.x) * (m / l2);
+        }
+    }
+    Some(Chord {
+        n_len,
+        point,
+        area: 0.5 * area2,
     })
 }
 
@@ -794,12 +942,25 @@ fn polygon_wall_n<const C: usize>(
     let mut b1 = ClipBuf::<C>::new();
     let mut b2 = ClipBuf::<C>::new();
     for v in &poly.vertices {
-        b1.push(p + rot.rotate(*v));
+        b1.push(p + rot.rotate(*v), false);
     }
     let wn = wall_normal.dot(wall_point);
+    let wt = wall_tangent.dot(wall_point);
     clip_half_plane(&b1, wall_normal, wn, &mut b2);
+    // The chord: the part of the wall line inside the polygon (the edge the
+    // wall clip created), limited to the segment, as a tangent range.
+    let chord = (poly.overlap == OverlapMeasure::Chord)
+        .then(|| {
+            let k = (0..b2.len).find(|&i| b2.on_clip[i])?;
+            let (s1, s2) = (
+                wall_tangent.dot(b2.v[k]),
+                wall_tangent.dot(b2.v[(k + 1) % b2.len]),
+            );
+            let (lo, hi) = (s1.min(s2), s1.max(s2));
+            Some((lo.max(wt - wall_half_length), hi.min(wt + wall_half_length)))
+        })
+        .flatten();
     if wall_half_length.is_finite() {
-        let wt = wall_tangent.dot(wall_point);
         clip_half_plane(&b2, wall_tangent, wt + wall_half_length, &mut b1);
         clip_half_plane(&b1, -wall_tangent, -wt + wall_half_length, &mut b2);
     }
@@ -810,6 +971,21 @@ fn polygon_wall_n<const C: usize>(
         .fold(0.0, f64::max);
     if region.is_empty() || depth <= 0.0 {
         return None;
+    }
+    if let Some((lo, hi)) = chord
+        && region.len() > 2
+    {
+        // Exact area gradient for a wall: the normal is the wall's, the
+        // line of action passes through the chord midpoint.
+        let len = (hi - lo).max(CHORD_EPS * r);
+        let area = polygon_area(region);
+        return Some(ContactPoint {
+            normal: -wall_normal,
+            overlap: (area / len).min(depth),
+            point: wall_point + wall_tangent * (0.5 * (lo + hi) - wt),
+            curvature_a: r,
+            curvature_b: f64::INFINITY,
+        });
     }
     let depth = if poly.overlap == OverlapMeasure::Mean && region.len() > 2 {
         mean_depth(region, -wall_normal).unwrap_or(depth)
@@ -823,6 +999,16 @@ fn polygon_wall_n<const C: usize>(
         curvature_a: r,
         curvature_b: f64::INFINITY,
     })
+}
+
+/// Area of a counter-clockwise polygon, about its first vertex.
+fn polygon_area(p: &[DVec2]) -> f64 {
+    let o = p[0];
+    let mut a2 = 0.0;
+    for i in 1..p.len().saturating_sub(1) {
+        a2 += (p[i] - o).perp_dot(p[i + 1] - o);
+    }
+    (0.5 * a2).max(0.0)
 }
 
 /// Polygon–disk contact. Body a is the polygon, body b the disk (centre `c`,
@@ -1518,5 +1704,416 @@ mod tests {
             }
         }
         assert!(n > 200, "{n}");
+    }
+
+    fn chord(p: &ConvexPolygon) -> ConvexPolygon {
+        p.clone().with_overlap(OverlapMeasure::Chord)
+    }
+
+    /// Overlap area of two placed polygons (brute clipping).
+    fn overlap_area(
+        pa: DVec2,
+        aa: f64,
+        a: &ConvexPolygon,
+        pb: DVec2,
+        ab: f64,
+        b: &ConvexPolygon,
+    ) -> f64 {
+        let va: Vec<DVec2> = a.world_vertices_iter(pa, aa).collect();
+        let vb: Vec<DVec2> = b.world_vertices_iter(pb, ab).collect();
+        let na: Vec<DVec2> = (0..va.len())
+            .map(|i| edge_normal(va[i], va[(i + 1) % va.len()]))
+            .collect();
+        let mut b1 = ClipBuf::<130>::new();
+        let mut b2 = ClipBuf::<130>::new();
+        let r = clip_convex(&vb, &va, &na, 0, &mut b1, &mut b2);
+        if r.len < 3 {
+            0.0
+        } else {
+            polygon_area(r.as_slice())
+        }
+    }
+
+    #[test]
+    fn chord_force_is_the_area_gradient() {
+        // Finite differences of the overlap area A: moving b by dx changes A
+        // by −L n·dx, turning b by dθ about its centroid by −L (m − c_b)×n dθ
+        // (and turning a about its own centroid by +L (m − c_a)×n dθ), with
+        // L n = the chord vector and m the contact point.
+        let mut rng = Rng(0xfeed_f00d);
+        let mut checked = 0;
+        for _ in 0..3000 {
+            let a = chord(&random_convex(&mut rng, 12));
+            let b = chord(&random_convex(&mut rng, 12));
+            let pa = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+            let pb = pa + DVec2::from_angle(rng.range(0.0, 2.0 * PI)) * rng.range(0.5, 3.5);
+            let (aa, ab) = (rng.range(-4.0, 4.0), rng.range(-4.0, 4.0));
+            let Some(c) = polygon_polygon(pa, aa, &a, pb, ab, &b, None) else {
+                continue;
+            };
+            let area = overlap_area(pa, aa, &a, pb, ab, &b);
+            // Skip the nested fallback (the area does not change under
+            // translation, there is no chord).
+            if area < 1e-6 || (area - a.area().min(b.area())).abs() < 1e-9 {
+                continue;
+            }
+            let ln = c.normal * (area / c.overlap);
+            if c.overlap
+                >= CHORD_DEPTH_CAP * brute_min_depth(pa, aa, &a, pb, ab, &b).unwrap() * (1.0 - 1e-9)
+            {
+                continue; // capped: deep overlap, A/L not the overlap
+            }
+            let h = 1e-6;
+            let f = |pa: DVec2, aa: f64, pb: DVec2, ab: f64| overlap_area(pa, aa, &a, pb, ab, &b);
+            let dx =
+                (f(pa, aa, pb + DVec2::X * h, ab) - f(pa, aa, pb - DVec2::X * h, ab)) / (2.0 * h);
+            let dy =
+                (f(pa, aa, pb + DVec2::Y * h, ab) - f(pa, aa, pb - DVec2::Y * h, ab)) / (2.0 * h);
+            let dtb = (f(pa, aa, pb, ab + h) - f(pa, aa, pb, ab - h)) / (2.0 * h);
+            let dta = (f(pa, aa + h, pb, ab) - f(pa, aa - h, pb, ab)) / (2.0 * h);
+            let scale = ln.length().max(1e-3);
+            let tol = 1e-6 * scale + 1e-7;
+            assert!(
+                (DVec2::new(dx, dy) + ln).length() < tol,
+                "{dx} {dy} vs {ln:?}"
+            );
+            assert!(
+                (dtb + (c.point - pb).perp_dot(ln)).abs() < tol * 3.0,
+                "{dtb}"
+            );
+            assert!(
+                (dta - (c.point - pa).perp_dot(ln)).abs() < tol * 3.0,
+                "{dta}"
+            );
+            checked += 1;
+        }
+        assert!(checked > 500, "{checked}");
+    }
+
+    #[test]
+    fn chord_contact_shapes() {
+        let h = chord(&ConvexPolygon::regular(6, 1.0).unwrap());
+        let rc = h.bounding_radius();
+        let d = 1e-3;
+        // Head-on corner–corner: diamond overlap with diagonals d and √3 d,
+        // normal along the line of centres, point on it, A/L = d/2.
+        let c = polygon_polygon(
+            DVec2::ZERO,
+            0.0,
+            &h,
+            DVec2::new(2.0 * rc - d, 0.0),
+            0.0,
+            &h,
+            None,
+        )
+        .unwrap();
+        assert!((c.normal - DVec2::X).length() < 1e-9, "{:?}", c.normal);
+        assert!(close(c.overlap, 0.5 * d, 1e-9));
+        assert!((c.point - DVec2::new(rc - 0.5 * d, 0.0)).length() < 1e-12);
+        // ... the same with any prev normal: no hysteresis, no flip.
+        for prev in [DVec2::from_angle(0.5), DVec2::from_angle(-0.5), -DVec2::X] {
+            let c2 = polygon_polygon(
+                DVec2::ZERO,
+                0.0,
+                &h,
+                DVec2::new(2.0 * rc - d, 0.0),
+                0.0,
+                &h,
+                Some(prev),
+            )
+            .unwrap();
+            assert!((c2.normal - c.normal).length() < 1e-9);
+            assert!(close(c2.overlap, c.overlap, 1e-15));
+            assert!((c2.point - c.point).length() < 1e-15);
+        }
+        // Face to face, offset: the chord joins the ends of the overlap, its
+        // midpoint is the middle of the common face.
+        let s = chord(&square(1.0));
+        let c = polygon_polygon(
+            DVec2::ZERO,
+            0.0,
+            &s,
+            DVec2::new(0.4, 2.0 - d),
+            0.0,
+            &s,
+            None,
+        )
+        .unwrap();
+        let l = (1.6f64 * 1.6 + d * d).sqrt();
+        assert!(close(c.overlap, 1.6 * d / l, 1e-12));
+        assert!(
+            (c.normal - DVec2::new(d, 1.6) / l).length() < 1e-9,
+            "{:?}",
+            c.normal
+        );
+        assert!((c.point - DVec2::new(0.2, 1.0 - 0.5 * d)).length() < 1e-12);
+        // Swap symmetry.
+        let c2 = polygon_polygon(
+            DVec2::new(0.4, 2.0 - d),
+            0.0,
+            &s,
+            DVec2::ZERO,
+            0.0,
+            &s,
+            None,
+        )
+        .unwrap();
+        assert!((c2.normal + c.normal).length() < 1e-12);
+        assert!(close(c2.overlap, c.overlap, 1e-15) && (c2.point - c.point).length() < 1e-14);
+        // A corner entering a face: chord on the face, A/L = depth/2.
+        let c = polygon_polygon(
+            DVec2::ZERO,
+            PI / 4.0,
+            &s,
+            DVec2::new(0.1, 2f64.sqrt() + 1.0 - d),
+            0.0,
+            &s,
+            None,
+        )
+        .unwrap();
+        assert!((c.normal - DVec2::Y).length() < 1e-9);
+        assert!(close(c.overlap, 0.5 * d, 1e-12));
+        assert!((c.point - DVec2::new(0.0, 2f64.sqrt() - d)).length() < 1e-12);
+    }
+
+    #[test]
+    fn chord_degenerate_cases_are_finite_and_continuous() {
+        let h = chord(&ConvexPolygon::regular(6, 1.0).unwrap());
+        let s = chord(&square(1.0));
+        let rc = h.bounding_radius();
+        let ok = |c: &ContactPoint| {
+            c.normal.is_finite()
+                && (c.normal.length() - 1.0).abs() < 1e-12
+                && c.overlap.is_finite()
+                && c.overlap >= 0.0
+                && c.point.is_finite()
+        };
+        // First touch: the normal tends to the SAT normal, the overlap to 0.
+        for d in [1e-3, 1e-6, 1e-9, 1e-12, 1e-15] {
+            // corner–corner, slightly off the line of centres
+            let c = polygon_polygon(
+                DVec2::ZERO,
+                0.0,
+                &h,
+                DVec2::new(2.0 * rc - d, 0.3 * d),
+                0.0,
+                &h,
+                Some(DVec2::X),
+            );
+            if let Some(c) = c {
+                assert!(ok(&c), "{c:?}");
+                assert!(c.overlap <= 2.0 * d + 1e-15);
+            }
+            // corner on a face
+            let c = polygon_polygon(
+                DVec2::ZERO,
+                PI / 4.0,
+                &s,
+                DVec2::new(0.1, 2f64.sqrt() + 1.0 - d),
+                0.0,
+                &s,
+                None,
+            );
+            if let Some(c) = c {
+                assert!(ok(&c), "{c:?}");
+                assert!((c.normal - DVec2::Y).length() < 1e-6, "{d}: {:?}", c.normal);
+                assert!(c.overlap <= 2.0 * d + 1e-15);
+            }
+        }
+        // A vertex exactly on the other's edge, and exactly coincident faces.
+        for pb in [
+            DVec2::new(0.0, 2.0),
+            DVec2::new(1.0, 2.0),
+            DVec2::new(2.0, 2.0),
+            DVec2::new(0.5, 1.5),
+        ] {
+            if let Some(c) = polygon_polygon(DVec2::ZERO, 0.0, &s, pb, 0.0, &s, None) {
+                assert!(ok(&c), "{pb}: {c:?}");
+            }
+        }
+        let c = polygon_polygon(
+            DVec2::ZERO,
+            0.0,
+            &s,
+            DVec2::new(0.0, 2.0 - 1e-3),
+            0.0,
+            &s,
+            None,
+        )
+        .unwrap();
+        assert!(ok(&c) && (c.normal - DVec2::Y).length() < 1e-12 && close(c.overlap, 1e-3, 1e-12));
+        // Nested (a small square inside a big one, and concentric): SAT fallback.
+        let small = chord(&square(0.2));
+        for off in [DVec2::ZERO, DVec2::new(0.3, 0.1), DVec2::new(0.0, 0.79)] {
+            let c = polygon_polygon(DVec2::ZERO, 0.0, &s, off, 0.3, &small, None).unwrap();
+            assert!(ok(&c), "{c:?}");
+            let c2 = polygon_polygon(DVec2::ZERO, 0.0, &s, off, 0.3, &small, None).unwrap();
+            assert_eq!(c, c2);
+            let c3 = polygon_polygon(off, 0.3, &small, DVec2::ZERO, 0.0, &s, None).unwrap();
+            assert!(ok(&c3), "{c3:?}");
+        }
+        // Identical placement.
+        let c = polygon_polygon(DVec2::ZERO, 0.0, &h, DVec2::ZERO, 0.0, &h, None).unwrap();
+        assert!(ok(&c), "{c:?}");
+        // Random deep and shallow overlaps: always finite.
+        let mut rng = Rng(5);
+        for _ in 0..20000 {
+            let a = chord(&random_convex(&mut rng, 10));
+            let b = chord(&random_convex(&mut rng, 10));
+            let pb = DVec2::from_angle(rng.range(0.0, 2.0 * PI)) * rng.range(0.0, 3.0);
+            let (aa, ab) = (rng.range(-4.0, 4.0), rng.range(-4.0, 4.0));
+            if let Some(c) = polygon_polygon(DVec2::ZERO, aa, &a, pb, ab, &b, None) {
+                assert!(ok(&c), "{c:?}");
+                let d = brute_min_depth(DVec2::ZERO, aa, &a, pb, ab, &b).unwrap_or(0.0);
+                assert!(c.overlap <= CHORD_DEPTH_CAP * d * (1.0 + 1e-12) + 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn chord_mean_depth_against_sat_depth() {
+        // How close the guard cap comes to binding: (A/L) / SAT depth over
+        // shallow random contacts (overlap area below 2 % of the smaller
+        // polygon), and for hexagons of the scenes' two sizes.
+        let mut rng = Rng(77);
+        let ratio = |rng: &mut Rng, a: &ConvexPolygon, b: &ConvexPolygon, dist: (f64, f64)| {
+            let pb = DVec2::from_angle(rng.range(0.0, 2.0 * PI)) * rng.range(dist.0, dist.1);
+            let (aa, ab) = (rng.range(-4.0, 4.0), rng.range(-4.0, 4.0));
+            let c = polygon_polygon(DVec2::ZERO, aa, a, pb, ab, b, None)?;
+            let area = overlap_area(DVec2::ZERO, aa, a, pb, ab, b);
+            if area > 0.02 * a.area().min(b.area()) {
+                return None;
+            }
+            let d = brute_min_depth(DVec2::ZERO, aa, a, pb, ab, b).unwrap();
+            Some(c.overlap / d)
+        };
+        let (mut n, mut worst) = (0, 0.0f64);
+        for _ in 0..40000 {
+            let a = chord(&random_convex(&mut rng, 12));
+            let b = chord(&random_convex(&mut rng, 12));
+            if let Some(x) = ratio(&mut rng, &a, &b, (0.5, 3.5)) {
+                worst = worst.max(x);
+                n += 1;
+            }
+        }
+        let (h5, h3) = (
+            chord(&ConvexPolygon::regular(6, 5.0).unwrap()),
+            chord(&ConvexPolygon::regular(6, 3.0).unwrap()),
+        );
+        let (mut nh, mut worst_h) = (0, 0.0f64);
+        for k in 0..40000 {
+            let (a, b, lo) = match k % 3 {
+                0 => (&h5, &h5, 10.0),
+                1 => (&h5, &h3, 8.0),
+                _ => (&h3, &h3, 6.0),
+            };
+            if let Some(x) = ratio(&mut rng, a, b, (lo - 0.5, lo + 3.0)) {
+                worst_h = worst_h.max(x);
+                nh += 1;
+            }
+        }
+        println!(
+            "shallow chord contacts: {n} random, largest (A/L)/depth_SAT = {worst:.4}; {nh} hexagon pairs, largest {worst_h:.4}"
+        );
+        assert!(n > 500 && nh > 5000, "{n} {nh}");
+        assert!(worst < 0.8 * CHORD_DEPTH_CAP, "{worst}");
+        assert!(worst_h <= 1.0, "{worst_h}");
+    }
+
+    #[test]
+    fn chord_polygon_wall() {
+        let r = 0.5;
+        let h = chord(&ConvexPolygon::regular(6, r).unwrap());
+        let delta = 1e-3;
+        // Flat face: point on the wall line below the centroid, A/L ≈ δ.
+        let c = polygon_wall(
+            DVec2::new(0.3, r - delta),
+            0.0,
+            &h,
+            DVec2::ZERO,
+            DVec2::Y,
+            DVec2::X,
+            10.0,
+        )
+        .unwrap();
+        assert!((c.normal + DVec2::Y).length() < 1e-15);
+        assert!(
+            (c.point - DVec2::new(0.3, 0.0)).length() < 1e-12,
+            "{:?}",
+            c.point
+        );
+        let s = 2.0 * r / 3f64.sqrt();
+        let (b1, b2) = (s, s + 2.0 * delta / 3f64.sqrt());
+        assert!(close(c.overlap, 0.5 * (b1 + b2) * delta / b2, 1e-12));
+        // Corner: triangle, A/L = δ/2, point on the line above the corner.
+        let rc = h.bounding_radius();
+        let c = polygon_wall(
+            DVec2::new(0.3, rc - delta),
+            PI / 6.0,
+            &h,
+            DVec2::ZERO,
+            DVec2::Y,
+            DVec2::X,
+            10.0,
+        )
+        .unwrap();
+        assert!(close(c.overlap, 0.5 * delta, 1e-12));
+        assert!((c.point - DVec2::new(0.3, 0.0)).length() < 1e-12);
+        // Tilted by θ: the force through the chord midpoint is the exact area
+        // gradient in rotation too.
+        let (y, th) = (r - delta, 2e-3);
+        let area = |y: f64, th: f64| {
+            let mut b1 = ClipBuf::<12>::new();
+            let mut b2 = ClipBuf::<12>::new();
+            for v in h.world_vertices_iter(DVec2::new(0.3, y), th) {
+                b1.push(v, false);
+            }
+            clip_half_plane(&b1, DVec2::Y, 0.0, &mut b2);
+            polygon_area(b2.as_slice())
+        };
+        let c = polygon_wall(
+            DVec2::new(0.3, y),
+            th,
+            &h,
+            DVec2::ZERO,
+            DVec2::Y,
+            DVec2::X,
+            10.0,
+        )
+        .unwrap();
+        let l = area(y, th) / c.overlap;
+        let e = 1e-7;
+        let dth = (area(y, th + e) - area(y, th - e)) / (2.0 * e);
+        let dy = (area(y + e, th) - area(y - e, th)) / (2.0 * e);
+        assert!(close(dy, -l, 1e-6 * l), "{dy} vs {l}");
+        let lever = (c.point - DVec2::new(0.3, y)).perp_dot(c.normal * l);
+        assert!(close(dth, lever, 1e-8), "{dth} vs {lever}");
+        // Over the segment end: chord limited to the segment.
+        let c = polygon_wall(
+            DVec2::new(10.0, r - delta),
+            0.0,
+            &h,
+            DVec2::ZERO,
+            DVec2::Y,
+            DVec2::X,
+            10.0,
+        )
+        .unwrap();
+        assert!(c.point.x < 10.0 && c.point.x > 10.0 - 0.5 * s);
+        assert!(c.overlap.is_finite() && c.overlap > 0.0 && c.overlap <= delta);
+        // Just touching: finite.
+        for d in [1e-9, 1e-13, 1e-16] {
+            if let Some(c) = polygon_wall(
+                DVec2::new(0.0, rc - d),
+                PI / 6.0,
+                &h,
+                DVec2::ZERO,
+                DVec2::Y,
+                DVec2::X,
+                10.0,
+            ) {
+                assert!(c.overlap.is_finite() && c.overlap <= d && c.point.is_finite());
+            }
+        }
     }
 }
