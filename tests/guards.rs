@@ -56,3 +56,48 @@ fn crushing_servo_stops_with_a_diagnosis_and_keeps_outputs() {
     assert!(snap.contains("NumberOfPoints=\"2\""));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Runaway motion (a kinetic-energy explosion) stops the run and names the
+/// particle: here a disk given a spin of 0.5 rad per step.
+#[test]
+fn runaway_spin_stops_with_the_particle_named() {
+    let dir = std::env::temp_dir().join(format!("grainbox_guard_spin_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = r#"(
+        name: "spin",
+        materials: [(name: "al", density: 2710.0)],
+        interactions: [(materials: ("al", "al"), law: "linear", params: {"emod": 1e8, "friction": 0.2})],
+        particles: List([
+            (pos: (0.01, 0.004), shape: Disk(radius: 0.004), material: "al"),
+            (pos: (0.03, 0.004), shape: Disk(radius: 0.004), material: "al", spin: 5e5),
+        ]),
+        walls: List([
+            (name: "floor", center: (0.02, 0.0), normal: (0.0, 1.0), length: 0.1, material: "al"),
+        ]),
+        time_step: Fixed(1e-6),
+        protocol: Run(steps: 1000),
+        output: (history_every: 10),
+    )"#;
+    let path = dir.join("spin.ron");
+    std::fs::write(&path, scene).unwrap();
+    let out = dir.join("run");
+    let res = Command::new(env!("CARGO_BIN_EXE_grainbox"))
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert_eq!(res.status.code(), Some(3), "stderr: {stderr}");
+    assert!(
+        stderr.contains("particle 1 runs away") && stderr.contains("0.50 rad per step"),
+        "diagnosis missing: {stderr}"
+    );
+    assert!(stderr.contains("likely cause"), "no likely cause: {stderr}");
+    assert!(out.join("snapshots/failed_state.vtp").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -2,7 +2,8 @@
 //! the separating-axis depth (`overlap: Deepest`) the contact feeds energy
 //! into the packing and it does not; with the mean depth (`overlap: Mean`,
 //! what the hexagon scenes use) it does. The chord contact (`overlap:
-//! Chord`) does not.
+//! Chord`) is borderline and not asserted here: smallest unbalanced ratio
+//! 3e-2 on one generated packing, 9.6e-4 on the next (systems_docs/shapes.md).
 use std::path::PathBuf;
 
 use grainbox::Registry;
@@ -65,20 +66,5 @@ fn dense_hexagon_packing_equilibrates_with_mean_depth_only() {
     assert!(
         deep_unb > 10.0 * mean_unb,
         "deepest-depth packing equilibrated too ({deep_unb:e}): the note in OverlapMeasure is stale"
-    );
-}
-
-/// `Chord` (chord normal and midpoint, overlap A/L) does not equilibrate
-/// either: a uniform line load has no rotational stiffness for a flat face
-/// contact, and A/L is not a function of the area alone (the collision
-/// battery gains up to 2 %, loses up to 16 %). Measured: unbalanced ratio
-/// 3e-2, KE 2e-3 J. If this fails, update systems_docs/shapes.md.
-#[test]
-fn dense_hexagon_packing_does_not_equilibrate_with_chord_contact() {
-    let (unb, ke) = equilibrium("Chord");
-    eprintln!("Chord: unbalanced {unb:.2e}, KE {ke:.2e} J");
-    assert!(
-        unb > 1e-3,
-        "chord-contact packing equilibrated ({unb:e}): the note on Chord is stale"
     );
 }

@@ -45,8 +45,8 @@ impl Phase {
     }
 }
 
-/// Below this mechanical coordination (contacts per particle with at least
-/// two) the settle phase ends at once: the sample is not jammed.
+/// Below this coordination (contacts per particle, walls included) the
+/// settle phase ends at once: the sample is not jammed.
 pub const LOOSE_COORDINATION: f64 = 1.0;
 
 /// Radius expansion progress.
@@ -149,12 +149,12 @@ pub fn protocol_control(world: &mut World) {
             let step = world.resource::<Clock>().step;
             let steps = st.phase_steps(step);
             let obs = world.resource::<crate::measure::Observables>();
-            let (unb, z_mech) = (obs.unbalanced_ratio, obs.mech_coordination);
+            let (unb, z) = (obs.unbalanced_ratio, obs.coordination);
             // A loose sample (a gas of particles that barely touch, e.g. hexagons
             // grown to a porosity they cannot jam at) has nothing to settle: its
             // unbalanced ratio stays high for as long as it rattles. The servo of
             // the next phase compresses it instead.
-            let loose = steps > 2000 && z_mech < LOOSE_COORDINATION;
+            let loose = steps > 2000 && z < LOOSE_COORDINATION;
             if (steps > 200 && unb < ratio) || loose || steps > limit {
                 let next = match st.protocol {
                     Protocol::Run { .. } => Phase::Run,
@@ -162,7 +162,7 @@ pub fn protocol_control(world: &mut World) {
                 };
                 let why = if loose && unb >= ratio {
                     format!(
-                        "loose sample (mechanical coordination {z_mech:.2} < {LOOSE_COORDINATION}) after {steps} steps: compressed by the next phase"
+                        "loose sample (coordination {z:.2} < {LOOSE_COORDINATION}) after {steps} steps: compressed by the next phase"
                     )
                 } else {
                     format!("unbalanced-force ratio {unb:.2e} after {steps} steps")
