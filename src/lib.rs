@@ -10,6 +10,7 @@
 //! laws and extra systems by registered name ([`registry`]).
 
 pub mod analysis;
+pub mod checkpoint;
 pub mod damping;
 pub mod detect;
 pub mod diagnose;

@@ -21,15 +21,22 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scene and write the run directory.
+    /// Run a scene and write the run directory, or continue an interrupted
+    /// run with --resume DIR. Exit codes: 0 done, 2 bad input, 3 the run
+    /// failed (a guard stopped it), 4 interrupted by SIGINT/SIGTERM with a
+    /// checkpoint written (resume it with `grainbox run --resume DIR`).
     Run {
-        scene: PathBuf,
+        #[arg(required_unless_present = "resume")]
+        scene: Option<PathBuf>,
         /// Output folder (default runs/<scene name>).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Override a scene field: path.to.field=value (repeatable).
         #[arg(long = "set", value_name = "PATH=VALUE")]
         sets: Vec<String>,
+        /// Continue the run in DIR from DIR/checkpoint.bin (scene from DIR/scene.ron).
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out", "sets"])]
+        resume: Option<PathBuf>,
         /// Stop after this many steps whatever the protocol says.
         #[arg(long)]
         max_steps: Option<u64>,
@@ -135,32 +142,66 @@ fn main() -> ExitCode {
             scene,
             out,
             sets,
+            resume,
             max_steps,
             quiet,
-        } => run(&registry, scene, out, sets, max_steps, quiet),
+        } => {
+            let start = match (resume, scene) {
+                (Some(dir), _) => Start::Resume(dir),
+                (None, Some(scene)) => Start::Scene { scene, out, sets },
+                (None, None) => {
+                    eprintln!("error: give a scene or --resume DIR");
+                    return ExitCode::from(2);
+                }
+            };
+            run(&registry, start, max_steps, quiet)
+        }
     }
 }
 
-fn run(
-    registry: &Registry,
-    scene: PathBuf,
-    out: Option<PathBuf>,
-    sets: Vec<String>,
-    max_steps: Option<u64>,
-    quiet: bool,
-) -> ExitCode {
-    let mut sim = match Simulation::from_file(&scene, &sets, registry) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
+enum Start {
+    Scene {
+        scene: PathBuf,
+        out: Option<PathBuf>,
+        sets: Vec<String>,
+    },
+    Resume(PathBuf),
+}
+
+fn run(registry: &Registry, start: Start, max_steps: Option<u64>, quiet: bool) -> ExitCode {
+    let (mut sim, out) = match start {
+        Start::Scene { scene, out, sets } => {
+            let mut sim = match Simulation::from_file(&scene, &sets, registry) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&sim.scene.name));
+            if let Err(e) = sim.attach_output(&out) {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+            (sim, out)
         }
+        Start::Resume(dir) => match Simulation::resume(&dir, registry) {
+            Ok(sim) => {
+                eprintln!(
+                    "grainbox: resuming {} after step {} (phase {})",
+                    dir.display(),
+                    sim.clock().step,
+                    sim.phase().name()
+                );
+                (sim, dir)
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        },
     };
-    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&sim.scene.name));
-    if let Err(e) = sim.attach_output(&out) {
-        eprintln!("error: {e}");
-        return ExitCode::from(2);
-    }
+    grainbox::checkpoint::install_signal_handlers();
     let show = !quiet && std::io::stderr().is_terminal();
     let bar = if show {
         ProgressBar::new_spinner()
@@ -225,6 +266,28 @@ fn run(
         bar.set_message(msg);
     });
     bar.finish_and_clear();
+    if let Some(sig) = report.interrupted {
+        let name = grainbox::checkpoint::signal_name(sig);
+        return match &report.checkpoint {
+            Some(p) => {
+                eprintln!(
+                    "grainbox: interrupted by {name} after step {}; state saved to {}",
+                    report.steps,
+                    p.display()
+                );
+                eprintln!("resume with: grainbox run --resume {}", out.display());
+                ExitCode::from(grainbox::checkpoint::EXIT_INTERRUPTED)
+            }
+            None => {
+                eprintln!(
+                    "error: interrupted by {name} after step {}, and no checkpoint could be written now (an earlier one in {} may still resume)",
+                    report.steps,
+                    out.display()
+                );
+                ExitCode::from(3)
+            }
+        };
+    }
     let snap = out.join("snapshots").join(if report.failed {
         "failed_state.vtp"
     } else {
@@ -261,6 +324,12 @@ fn run(
         "run: {} ({} steps, {:.1} s)",
         report.stop, report.steps, report.wall_seconds
     );
+    if report.checkpoints > 0 {
+        println!(
+            "  {} checkpoints, {:.3} s writing them",
+            report.checkpoints, report.checkpoint_seconds
+        );
+    }
     for k in [
         "critical_stress_ratio",
         "peak_stress_ratio",

@@ -6,6 +6,7 @@ use std::time::Instant;
 use bevy_ecs::prelude::*;
 use serde_json::json;
 
+use crate::checkpoint;
 use crate::measure::{HistoryWriter, Observables};
 use crate::model::*;
 use crate::protocol::tracks::TracksWriter;
@@ -18,6 +19,8 @@ pub struct Simulation {
     pub world: World,
     pub schedule: Schedule,
     pub scene: Scene,
+    /// The run directory once outputs are attached (checkpoints go there).
+    pub out_dir: Option<PathBuf>,
 }
 
 /// What a finished run reports.
@@ -25,6 +28,14 @@ pub struct Simulation {
 pub struct RunReport {
     pub stop: String,
     pub failed: bool,
+    /// The signal (SIGINT/SIGTERM) that interrupted the run; a checkpoint
+    /// was written before stopping if `checkpoint` is set.
+    pub interrupted: Option<i32>,
+    /// The last checkpoint written by this run.
+    pub checkpoint: Option<PathBuf>,
+    /// Checkpoints written and their total write time (s).
+    pub checkpoints: u32,
+    pub checkpoint_seconds: f64,
     pub steps: u64,
     pub wall_seconds: f64,
     pub summary: serde_json::Value,
@@ -33,9 +44,98 @@ pub struct RunReport {
 impl Simulation {
     /// Validate `scene` and build its world and schedule.
     pub fn new(loaded: &LoadedScene, registry: &Registry) -> Result<Self, String> {
+        Self::build(loaded, registry, None)
+    }
+
+    /// Continue from a checkpoint's bytes (see [`crate::checkpoint`]):
+    /// `loaded` must be the scene that wrote it. Outputs are not attached.
+    pub fn from_checkpoint(
+        loaded: &LoadedScene,
+        registry: &Registry,
+        bytes: &[u8],
+    ) -> Result<Self, String> {
+        let (header, payload) = checkpoint::parse(bytes)?;
+        if header.scene_hash != checkpoint::scene_hash(&loaded.scene) {
+            return Err(format!(
+                "the checkpoint was written by scene `{}` with other settings than this scene `{}` (scene hash differs)",
+                header.scene_name, loaded.scene.name
+            ));
+        }
+        let mut state = checkpoint::State::decode(payload)?;
+        state.check(&loaded.scene)?;
+        let particles = state.take_particles();
+        let mut sim = Self::build(loaded, registry, Some(particles))?;
+        state.apply(&mut sim.world)?;
+        Ok(sim)
+    }
+
+    /// Continue the run in `dir` from `dir/checkpoint.bin` with the scene
+    /// `dir/scene.ron`: outputs are cut back to the checkpoint and appended.
+    pub fn resume(dir: &Path, registry: &Registry) -> Result<Self, String> {
+        let scene_path = dir.join("scene.ron");
+        if !scene_path.is_file() {
+            return Err(format!(
+                "cannot resume: {} has no scene.ron (not a run directory)",
+                dir.display()
+            ));
+        }
+        let loaded = scene::load(&scene_path, &[])?;
+        let bytes = checkpoint::read(dir).map_err(|e| format!("cannot resume: {e}"))?;
+        let ck = dir.join(checkpoint::FILE_NAME);
+        let mut sim = Self::from_checkpoint(&loaded, registry, &bytes)
+            .map_err(|e| format!("cannot resume from {}: {e}", ck.display()))?;
+        sim.world
+            .resource_mut::<HistoryWriter>()
+            .open_append(&dir.join("history.csv"))?;
+        if sim.writes_tracks() {
+            sim.world
+                .resource_mut::<TracksWriter>()
+                .open_append(&dir.join("tracks.csv"))?;
+        }
+        sim.out_dir = Some(dir.to_path_buf());
+        Ok(sim)
+    }
+
+    fn writes_tracks(&self) -> bool {
+        self.scene.output.tracks
+            && matches!(self.scene.protocol, crate::scene::Protocol::Biaxial(_))
+    }
+
+    /// The complete state as checkpoint file bytes.
+    pub fn checkpoint_bytes(&mut self) -> Result<Vec<u8>, String> {
+        let state = checkpoint::State::capture(&mut self.world)?;
+        Ok(checkpoint::file_bytes(&self.scene, &state))
+    }
+
+    /// Hash of the complete state (see [`checkpoint::state_hash`]).
+    pub fn state_hash(&mut self) -> Result<u64, String> {
+        checkpoint::state_hash(&mut self.world)
+    }
+
+    /// Write `checkpoint.bin` into the run directory (atomically, after
+    /// syncing the outputs it refers to).
+    pub fn write_checkpoint(&mut self) -> Result<PathBuf, String> {
+        let dir = self
+            .out_dir
+            .clone()
+            .ok_or("no run directory attached: nowhere to write a checkpoint")?;
+        self.world.resource_mut::<HistoryWriter>().sync()?;
+        self.world.resource_mut::<TracksWriter>().sync()?;
+        let bytes = self.checkpoint_bytes()?;
+        let path = dir.join(checkpoint::FILE_NAME);
+        crate::output::write_atomic(&path, &bytes)?;
+        Ok(path)
+    }
+
+    fn build(
+        loaded: &LoadedScene,
+        registry: &Registry,
+        restored: Option<Vec<ParticleBundle>>,
+    ) -> Result<Self, String> {
         let scene = &loaded.scene;
         scene::validate::validate(scene, registry).map_err(|e| e.join("\n"))?;
-        let mut world = scene::build::build_world(scene, &loaded.base_dir, registry)?;
+        let mut world =
+            scene::build::build_world_with(scene, &loaded.base_dir, registry, restored)?;
         let friction: Vec<f64> = world
             .resource::<Interactions>()
             .laws
@@ -82,6 +182,7 @@ impl Simulation {
             world,
             schedule,
             scene: scene.clone(),
+            out_dir: None,
         })
     }
 
@@ -102,13 +203,12 @@ impl Simulation {
         self.world
             .resource_mut::<HistoryWriter>()
             .open(&dir.join("history.csv"))?;
-        if self.scene.output.tracks
-            && matches!(self.scene.protocol, crate::scene::Protocol::Biaxial(_))
-        {
+        if self.writes_tracks() {
             self.world
                 .resource_mut::<TracksWriter>()
                 .open(&dir.join("tracks.csv"))?;
         }
+        self.out_dir = Some(dir.to_path_buf());
         Ok(())
     }
 
@@ -128,8 +228,11 @@ impl Simulation {
         self.world.resource::<RunControl>().stop.clone()
     }
 
-    /// Run until the protocol ends, a guard stops it, or `max_steps`.
-    /// `progress` is called every `every` steps.
+    /// Run until the protocol ends, a guard stops it, `max_steps`, or a
+    /// SIGINT/SIGTERM (see [`checkpoint::install_signal_handlers`]).
+    /// `progress` is called every `every` steps. With a run directory
+    /// attached, a checkpoint is written every `output.checkpoint_every`
+    /// steps and on a signal; it is removed when the protocol finishes.
     pub fn run(
         &mut self,
         max_steps: Option<u64>,
@@ -137,6 +240,10 @@ impl Simulation {
     ) -> RunReport {
         let start = Instant::now();
         let every = 500;
+        let ck_every = self.scene.output.checkpoint_every;
+        let (mut interrupted, mut last_ck) = (None, None);
+        let (mut checkpoints, mut ck_seconds) = (0u32, 0.0);
+        let mut warned = false;
         loop {
             self.step();
             let step = self.clock().step;
@@ -150,6 +257,41 @@ impl Simulation {
                 self.world.resource_mut::<RunControl>().stop = Some(format!("step limit {step}"));
                 break;
             }
+            let signal = checkpoint::interrupt_requested();
+            let due = ck_every.is_some_and(|n| step.is_multiple_of(n));
+            if (due || signal.is_some()) && self.out_dir.is_some() {
+                let t = Instant::now();
+                match self.write_checkpoint() {
+                    Ok(p) => {
+                        checkpoints += 1;
+                        ck_seconds += t.elapsed().as_secs_f64();
+                        last_ck = Some(p);
+                    }
+                    Err(e) => {
+                        if !warned || signal.is_some() {
+                            eprintln!("warning: step {step}: checkpoint not written: {e}");
+                        }
+                        warned = true;
+                        if signal.is_some() {
+                            last_ck = None;
+                        }
+                    }
+                }
+            }
+            if let Some(sig) = signal {
+                interrupted = Some(sig);
+                self.world.resource_mut::<RunControl>().stop = Some(format!(
+                    "interrupted by {} after step {step}",
+                    checkpoint::signal_name(sig)
+                ));
+                break;
+            }
+        }
+        if self.phase() == Phase::Done
+            && let Some(dir) = &self.out_dir
+        {
+            let _ = std::fs::remove_file(dir.join(checkpoint::FILE_NAME));
+            last_ck = None;
         }
         progress(self);
         let rc = self.world.resource::<RunControl>().clone();
@@ -158,6 +300,10 @@ impl Simulation {
         RunReport {
             stop: rc.stop.unwrap_or_default(),
             failed: rc.failed,
+            interrupted,
+            checkpoint: last_ck,
+            checkpoints,
+            checkpoint_seconds: ck_seconds,
             steps: self.clock().step,
             wall_seconds,
             summary,

@@ -41,9 +41,9 @@ pub struct BroadPhase {
     pub(crate) hit: Vec<bool>,
     pub(crate) hit_geom: Vec<ContactPoint>,
     /// Positions and wall centres when the list was built.
-    built_pos: Vec<DVec2>,
-    built_walls: Vec<DVec2>,
-    built_bound: Vec<f64>,
+    pub(crate) built_pos: Vec<DVec2>,
+    pub(crate) built_walls: Vec<DVec2>,
+    pub(crate) built_bound: Vec<f64>,
     /// Force a rebuild (shapes changed, bodies added).
     pub dirty: bool,
     pub rebuilds: u64,

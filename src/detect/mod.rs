@@ -61,15 +61,22 @@ pub fn pack_bodies(
             b.material[i] = mat.0;
         }
     }
+    // The Verlet list depends on positions and bounding radii only: a
+    // changed shape forces a rebuild when its bounding radius changed (a
+    // shape re-inserted with the same value, as after a checkpoint restore,
+    // keeps the list).
     for (p, shape) in &shapes {
         let i = p.index as usize;
-        b.bound[i] = shape.0.bounding_radius();
+        let bound = shape.0.bounding_radius();
+        if bound.to_bits() != b.bound[i].to_bits() {
+            broad.dirty = true;
+        }
+        b.bound[i] = bound;
         b.disk_radius[i] = match shape.0 {
             Shape::Disk { radius } => radius,
             Shape::Polygon(_) => 0.0,
         };
         b.shape[i] = shape.0.clone();
-        broad.dirty = true;
     }
     let nw = wall_q.iter().len();
     if walls.len() != nw {
@@ -236,18 +243,17 @@ pub fn detect_contacts(
             Other::Wall(k) => w.material[k as usize],
         };
         let law = interactions.law_index(b.material[c.a as usize], mat_b);
-        let e = commands
-            .spawn((
-                ContactPair {
-                    a: c.a,
-                    b: c.b,
-                    law,
-                },
-                ContactGeometry(hit_geom[i]),
-                ContactHistory::default(),
-                ContactForce::default(),
-            ))
-            .id();
+        let bundle: ContactBundle = (
+            ContactPair {
+                a: c.a,
+                b: c.b,
+                law,
+            },
+            ContactGeometry(hit_geom[i]),
+            ContactHistory::default(),
+            ContactForce::default(),
+        );
+        let e = commands.spawn(bundle).id();
         c.contact = Some(e);
     }
 }

@@ -59,6 +59,9 @@ pub struct HistoryWriter {
     pub header: Vec<String>,
     pub rows: Vec<Row>,
     pub error: Option<String>,
+    /// Bytes written to the file so far (header included): a checkpoint
+    /// records it and a resume truncates the file back to it.
+    pub(crate) written: u64,
 }
 
 impl HistoryWriter {
@@ -73,7 +76,44 @@ impl HistoryWriter {
     pub fn open(&mut self, path: &Path) -> Result<(), String> {
         let f = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
         self.file = Some(BufWriter::new(f));
+        self.written = 0;
         Ok(())
+    }
+
+    /// Continue `path` after a checkpoint: cut it back to the `written`
+    /// bytes the checkpoint recorded (rows written after the checkpoint are
+    /// dropped; they will be computed again) and append from there.
+    pub fn open_append(&mut self, path: &Path) -> Result<(), String> {
+        let lines = self.rows.len() as u64 + u64::from(!self.header.is_empty());
+        self.file = Some(BufWriter::new(crate::output::reopen_truncated(
+            path,
+            self.written,
+            lines,
+        )?));
+        Ok(())
+    }
+
+    /// Flush and sync the file to disk (before a checkpoint refers to it).
+    pub fn sync(&mut self) -> Result<(), String> {
+        if let Some(f) = self.file.as_mut() {
+            f.flush()
+                .and_then(|_| f.get_ref().sync_data())
+                .map_err(|e| format!("history.csv: {e}"))?;
+        }
+        Ok(())
+    }
+
+    fn write_line(&mut self, line: &str) {
+        if let Some(f) = self.file.as_mut() {
+            let res = f
+                .write_all(line.as_bytes())
+                .and_then(|_| f.write_all(b"\n"))
+                .and_then(|_| f.flush());
+            match res {
+                Ok(()) => self.written += line.len() as u64 + 1,
+                Err(e) => self.error = Some(format!("history.csv: {e}")),
+            }
+        }
     }
 
     pub fn record(&mut self, clock: &Clock, obs: &Observables) {
@@ -84,9 +124,8 @@ impl HistoryWriter {
                     self.header.push(format!("{}_{s}", w.name));
                 }
             }
-            if let Some(f) = self.file.as_mut() {
-                let _ = writeln!(f, "{}", self.header.join(","));
-            }
+            let line = self.header.join(",");
+            self.write_line(&line);
         }
         let mut values = vec![
             obs.axial_strain,
@@ -119,16 +158,13 @@ impl HistoryWriter {
         } else {
             obs.phase.clone()
         };
-        if let Some(f) = self.file.as_mut() {
+        if self.file.is_some() {
             let mut line = format!("{},{:e},{}", clock.step, clock.time, phase);
             for v in &values {
                 line.push(',');
                 line.push_str(&format!("{v:e}"));
             }
-            let res = writeln!(f, "{line}").and_then(|_| f.flush());
-            if let Err(e) = res {
-                self.error = Some(format!("history.csv: {e}"));
-            }
+            self.write_line(&line);
         }
         self.rows.push(Row {
             step: clock.step,

@@ -50,3 +50,6 @@ pub struct ContactForce {
     pub force: DVec2,
     pub sliding: bool,
 }
+
+/// Every component of a contact entity (see [`crate::model::ParticleBundle`]).
+pub type ContactBundle = (ContactPair, ContactGeometry, ContactHistory, ContactForce);

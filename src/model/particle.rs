@@ -76,3 +76,19 @@ pub struct Rotation {
     /// Position when the counter was last reset (for displacements).
     pub origin: DVec2,
 }
+
+/// Every component a particle entity has, in one bundle: the scene builder
+/// spawns it and a checkpoint saves and restores exactly these (a new
+/// particle component must be added here, which makes the checkpoint code
+/// fail to compile until it handles it).
+pub type ParticleBundle = (
+    Particle,
+    ShapeComp,
+    Pose,
+    Velocity,
+    Load,
+    MassProps,
+    MaterialId,
+    SizeClass,
+    Rotation,
+);

@@ -73,3 +73,12 @@ pub struct WallLoad {
     pub sum_tangential: f64,
     pub samples: u32,
 }
+
+/// Every component of a wall entity (see [`crate::model::ParticleBundle`]).
+pub type WallBundle = (
+    Wall,
+    WallDrive,
+    WallMotion,
+    WallLoad,
+    crate::model::MaterialId,
+);

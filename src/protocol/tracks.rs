@@ -39,6 +39,12 @@ pub struct TracksWriter {
     pub rows: Vec<TrackRow>,
     pub next_frame: u32,
     pub error: Option<String>,
+    /// Bytes written to `tracks.csv` and `contacts.csv`, and the lines of
+    /// `contacts.csv` (headers included): a checkpoint records them and a
+    /// resume cuts the files back to them.
+    pub(crate) written: u64,
+    pub(crate) contacts_written: u64,
+    pub(crate) contact_lines: u64,
 }
 
 pub const CONTACT_HEADER: &str = "frame,deviatoric_strain,i,j,nx,ny,fn";
@@ -60,6 +66,7 @@ impl TracksWriter {
             .and_then(|_| f.flush())
             .map_err(|e| e.to_string())?;
         self.file = Some(f);
+        self.written = HEADER.len() as u64 + 1;
         let cpath = path.with_file_name("contacts.csv");
         let mut c = BufWriter::new(
             File::create(&cpath).map_err(|e| format!("cannot create {}: {e}", cpath.display()))?,
@@ -68,6 +75,32 @@ impl TracksWriter {
             .and_then(|_| c.flush())
             .map_err(|e| e.to_string())?;
         self.contacts = Some(c);
+        self.contacts_written = CONTACT_HEADER.len() as u64 + 1;
+        self.contact_lines = 1;
+        Ok(())
+    }
+
+    /// Continue `tracks.csv` (at `path`) and `contacts.csv` after a
+    /// checkpoint: cut both back to what the checkpoint recorded and append.
+    pub fn open_append(&mut self, path: &Path) -> Result<(), String> {
+        let f = crate::output::reopen_truncated(path, self.written, self.rows.len() as u64 + 1)?;
+        let cpath = path.with_file_name("contacts.csv");
+        let c = crate::output::reopen_truncated(&cpath, self.contacts_written, self.contact_lines)?;
+        self.file = Some(BufWriter::new(f));
+        self.contacts = Some(BufWriter::new(c));
+        Ok(())
+    }
+
+    /// Flush and sync both files (before a checkpoint refers to them).
+    pub fn sync(&mut self) -> Result<(), String> {
+        for f in [self.file.as_mut(), self.contacts.as_mut()]
+            .into_iter()
+            .flatten()
+        {
+            f.flush()
+                .and_then(|_| f.get_ref().sync_data())
+                .map_err(|e| format!("tracks.csv/contacts.csv: {e}"))?;
+        }
         Ok(())
     }
 }
@@ -134,8 +167,9 @@ pub fn record_tracks(
                 r.angle
             ));
         }
-        if let Err(e) = f.write_all(text.as_bytes()).and_then(|_| f.flush()) {
-            w.error = Some(format!("tracks.csv: {e}"));
+        match f.write_all(text.as_bytes()).and_then(|_| f.flush()) {
+            Ok(()) => w.written += text.len() as u64,
+            Err(e) => w.error = Some(format!("tracks.csv: {e}")),
         }
     }
     if let Some(f) = w.contacts.as_mut() {
@@ -147,12 +181,17 @@ pub fn record_tracks(
             })
             .collect();
         list.sort_by_key(|c| (c.0, c.1));
+        let n = list.len() as u64;
         let mut text = String::with_capacity(list.len() * 64);
         for (i, j, nx, ny, fnorm) in list {
             text.push_str(&format!("{frame},{es:e},{i},{j},{nx:e},{ny:e},{fnorm:e}\n"));
         }
-        if let Err(e) = f.write_all(text.as_bytes()).and_then(|_| f.flush()) {
-            w.error = Some(format!("contacts.csv: {e}"));
+        match f.write_all(text.as_bytes()).and_then(|_| f.flush()) {
+            Ok(()) => {
+                w.contacts_written += text.len() as u64;
+                w.contact_lines += n;
+            }
+            Err(e) => w.error = Some(format!("contacts.csv: {e}")),
         }
     }
     w.rows.extend(rows);

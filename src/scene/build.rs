@@ -62,7 +62,7 @@ pub fn spawn_particles(world: &mut World, list: Vec<NewParticle>, thickness: f64
         .enumerate()
         .map(|(k, p)| {
             let mass = MassProps::of(&p.shape, mats.list[p.material as usize].density, thickness);
-            (
+            let bundle: ParticleBundle = (
                 Particle {
                     index: start + k as u32,
                 },
@@ -83,7 +83,8 @@ pub fn spawn_particles(world: &mut World, list: Vec<NewParticle>, thickness: f64
                     cumulative: 0.0,
                     origin: p.pos,
                 },
-            )
+            );
+            bundle
         })
         .collect();
     world.spawn_batch(batch);
@@ -199,8 +200,22 @@ pub fn drive_of(d: &DriveSpec) -> WallDrive {
     }
 }
 
-/// Create the world's resources, walls and (unless generated) particles.
+/// Create the world's resources, walls and particles.
 pub fn build_world(scene: &Scene, base_dir: &Path, registry: &Registry) -> Result<World, String> {
+    build_world_with(scene, base_dir, registry, None)
+}
+
+/// [`build_world`], or with `restored` particles (a checkpoint's, in their
+/// table order) instead of the scene's source: then neither the packing file
+/// nor the generator is used, the start-inside-the-walls check and the time
+/// step estimate are skipped (the checkpoint carries the clock) and the
+/// Verlet skin is left to the checkpoint.
+pub fn build_world_with(
+    scene: &Scene,
+    base_dir: &Path,
+    registry: &Registry,
+    restored: Option<Vec<ParticleBundle>>,
+) -> Result<World, String> {
     let mut world = World::new();
     let materials = Materials {
         list: scene
@@ -268,7 +283,7 @@ pub fn build_world(scene: &Scene, base_dir: &Path, registry: &Registry) -> Resul
             (Some((wd, _)), "bottom" | "top") => wd,
             _ => w.length,
         };
-        world.spawn((
+        let bundle: WallBundle = (
             Wall {
                 name: w.name.clone(),
                 index: k as u32,
@@ -283,69 +298,75 @@ pub fn build_world(scene: &Scene, base_dir: &Path, registry: &Registry) -> Resul
                 ..Default::default()
             },
             MaterialId(mat),
-        ));
+        );
+        world.spawn(bundle);
     }
 
     // Particles.
     let mut mean_r = 0.0;
-    match &scene.particles {
-        ParticleSource::List(list) => {
-            let mut out = Vec::new();
-            for p in list {
-                let shape = shape_of(&p.shape)?;
-                mean_r += shape.equivalent_radius() / list.len() as f64;
-                out.push(NewParticle {
-                    shape,
-                    pos: DVec2::new(p.pos.0, p.pos.1),
-                    angle: p.angle,
-                    velocity: DVec2::new(p.velocity.0, p.velocity.1),
-                    spin: p.spin,
-                    material: materials.index_of(&p.material).unwrap_or(0),
-                    size_class: p.size_class,
-                });
+    let is_restore = restored.is_some();
+    if let Some(list) = restored {
+        world.spawn_batch(list);
+    } else {
+        match &scene.particles {
+            ParticleSource::List(list) => {
+                let mut out = Vec::new();
+                for p in list {
+                    let shape = shape_of(&p.shape)?;
+                    mean_r += shape.equivalent_radius() / list.len() as f64;
+                    out.push(NewParticle {
+                        shape,
+                        pos: DVec2::new(p.pos.0, p.pos.1),
+                        angle: p.angle,
+                        velocity: DVec2::new(p.velocity.0, p.velocity.1),
+                        spin: p.spin,
+                        material: materials.index_of(&p.material).unwrap_or(0),
+                        size_class: p.size_class,
+                    });
+                }
+                spawn_particles(&mut world, out, scene.thickness);
             }
-            spawn_particles(&mut world, out, scene.thickness);
-        }
-        ParticleSource::Packing {
-            file,
-            material,
-            size_split,
-        } => {
-            let path = base_dir.join(file);
-            let disks = read_packing(&path)?;
-            let (rmin, rmax) = disks.iter().fold((f64::INFINITY, 0.0f64), |(a, b), d| {
-                (a.min(d.1), b.max(d.1))
-            });
-            let split = size_split.unwrap_or(0.5 * (rmin + rmax));
-            let mat = materials.index_of(material).unwrap_or(0);
-            mean_r = disks.iter().map(|d| d.1).sum::<f64>() / disks.len() as f64;
-            let out = disks
-                .into_iter()
-                .map(|(pos, r)| NewParticle {
-                    shape: Shape::Disk { radius: r },
-                    pos,
-                    angle: 0.0,
-                    velocity: DVec2::ZERO,
-                    spin: 0.0,
-                    material: mat,
-                    size_class: u8::from(r > split),
-                })
-                .collect();
-            spawn_particles(&mut world, out, scene.thickness);
-        }
-        ParticleSource::Generate(g) => {
-            let (w, h) = box_dims.ok_or("particles: Generate needs walls: Box(...)")?;
-            let placed = crate::protocol::generate::place(g, &materials, w, h, scene.seed)?;
-            mean_r = placed
-                .iter()
-                .map(|p| p.shape.equivalent_radius())
-                .sum::<f64>()
-                / placed.len().max(1) as f64;
-            spawn_particles(&mut world, placed, scene.thickness);
+            ParticleSource::Packing {
+                file,
+                material,
+                size_split,
+            } => {
+                let path = base_dir.join(file);
+                let disks = read_packing(&path)?;
+                let (rmin, rmax) = disks.iter().fold((f64::INFINITY, 0.0f64), |(a, b), d| {
+                    (a.min(d.1), b.max(d.1))
+                });
+                let split = size_split.unwrap_or(0.5 * (rmin + rmax));
+                let mat = materials.index_of(material).unwrap_or(0);
+                mean_r = disks.iter().map(|d| d.1).sum::<f64>() / disks.len() as f64;
+                let out = disks
+                    .into_iter()
+                    .map(|(pos, r)| NewParticle {
+                        shape: Shape::Disk { radius: r },
+                        pos,
+                        angle: 0.0,
+                        velocity: DVec2::ZERO,
+                        spin: 0.0,
+                        material: mat,
+                        size_class: u8::from(r > split),
+                    })
+                    .collect();
+                spawn_particles(&mut world, out, scene.thickness);
+            }
+            ParticleSource::Generate(g) => {
+                let (w, h) = box_dims.ok_or("particles: Generate needs walls: Box(...)")?;
+                let placed = crate::protocol::generate::place(g, &materials, w, h, scene.seed)?;
+                mean_r = placed
+                    .iter()
+                    .map(|p| p.shape.equivalent_radius())
+                    .sum::<f64>()
+                    / placed.len().max(1) as f64;
+                spawn_particles(&mut world, placed, scene.thickness);
+            }
         }
     }
     // Every particle must start inside the walls.
-    {
+    if !is_restore {
         let walls: Vec<Wall> = world.query::<&Wall>().iter(&world).cloned().collect();
         let mut q = world.query::<(&Particle, &Pose, &ShapeComp)>();
         for (p, pose, shape) in q.iter(&world) {
@@ -390,8 +411,10 @@ pub fn build_world(scene: &Scene, base_dir: &Path, registry: &Registry) -> Resul
     world.insert_resource(interactions);
     world.insert_resource(BroadPhase::new(scene.schedule.skin * mean_r.max(1e-9)));
 
-    let dt = time_step(&mut world, &scene.time_step)?;
-    world.resource_mut::<Clock>().dt = dt;
+    if !is_restore {
+        let dt = time_step(&mut world, &scene.time_step)?;
+        world.resource_mut::<Clock>().dt = dt;
+    }
     Ok(world)
 }
 

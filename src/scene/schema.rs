@@ -343,6 +343,13 @@ fn default_every() -> u64 {
     100
 }
 
+/// Default checkpoint interval (steps): a few seconds of a full-size run.
+pub const DEFAULT_CHECKPOINT_EVERY: u64 = 10_000;
+
+fn default_checkpoint_every() -> Option<u64> {
+    Some(DEFAULT_CHECKPOINT_EVERY)
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSpec {
@@ -355,6 +362,11 @@ pub struct OutputSpec {
     /// Make plots and the HTML report at the end.
     #[serde(default = "yes")]
     pub report: bool,
+    /// Write `checkpoint.bin` (the complete state, for `grainbox run
+    /// --resume DIR`) every this many steps; `None` turns periodic
+    /// checkpoints off (SIGINT/SIGTERM still write one). Default 10 000.
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: Option<u64>,
 }
 
 impl Default for OutputSpec {
@@ -363,6 +375,7 @@ impl Default for OutputSpec {
             history_every: default_every(),
             tracks: true,
             report: true,
+            checkpoint_every: default_checkpoint_every(),
         }
     }
 }

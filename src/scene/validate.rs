@@ -257,6 +257,12 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), Vec<String>> {
     if scene.output.history_every == 0 {
         err("output.history_every: must be ≥ 1".into());
     }
+    if scene.output.checkpoint_every == Some(0) {
+        err(
+            "output.checkpoint_every: must be ≥ 1 step, or None to turn periodic checkpoints off"
+                .into(),
+        );
+    }
     if scene.schedule.threads == 0 {
         err("schedule.threads: must be ≥ 1".into());
     }
