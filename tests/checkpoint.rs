@@ -112,8 +112,8 @@ fn last_row(dir: &Path) -> Option<(u64, String)> {
     let h = std::fs::read_to_string(dir.join("history.csv")).ok()?;
     let l = h
         .lines()
-        .filter(|l| l.ends_with(|c: char| c.is_ascii_digit()))
-        .last()?;
+        .rev()
+        .find(|l| l.ends_with(|c: char| c.is_ascii_digit()))?;
     let mut f = l.split(',');
     let step = f.next()?.parse().ok()?;
     f.next()?;
