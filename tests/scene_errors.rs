@@ -503,3 +503,26 @@ fn unknown_fields_in_enum_variants_are_errors() {
         .expect_err("`protocol.stepz` was accepted");
     assert_contains(&e, &["protocol.stepz"]);
 }
+
+#[test]
+fn bad_checkpoint_interval_is_rejected() {
+    let with = |v: &str| {
+        broken(
+            "protocol: Run(steps: 100),",
+            &format!("protocol: Run(steps: 100),\n    output: (checkpoint_every: {v}),"),
+        )
+    };
+    let e = error_of(&with("0"));
+    eprintln!("{e}");
+    assert_contains(&e, &["output.checkpoint_every", "≥ 1", "None"]);
+    // Not a count of steps: a parse error with its position.
+    let e = error_of(&with("-5"));
+    eprintln!("{e}");
+    assert_contains(&e, &["test:"]);
+    let e = error_of(&with("\"often\""));
+    eprintln!("{e}");
+    assert_contains(&e, &["test:"]);
+    assert!(outcome(&with("None")).is_ok());
+    assert!(outcome(&with("500")).is_ok());
+    assert!(outcome(&with("Some(500)")).is_ok());
+}
