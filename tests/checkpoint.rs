@@ -215,7 +215,9 @@ fn sigterm_writes_a_checkpoint_exits_4_and_resumes() {
 #[test]
 fn resume_after_a_step_limit_drops_rows_written_after_the_checkpoint() {
     let dir = temp_dir("limit");
-    let stop = shear_start() + 1700;
+    // Stop between two checkpoints (every 1000 steps), ≥ 1500 steps into
+    // shear, so that history rows after the last checkpoint must be cut.
+    let stop = (shear_start() + 1500) / 1000 * 1000 + 1500;
     let mut args = run_args(&dir);
     args.extend(["--max-steps".into(), stop.to_string()]);
     let out = grainbox(&args);

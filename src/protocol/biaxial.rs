@@ -72,6 +72,15 @@ pub fn box_size(world: &World, walls: &[Entity; 4]) -> (f64, f64) {
     (c(RIGHT).x - c(LEFT).x, c(TOP).y - c(BOTTOM).y)
 }
 
+/// Servo speed cap (m/s) of the isotropic phases.
+pub const SERVO_MAX_SPEED: f64 = 0.05;
+
+/// Speed cap of the lateral servo during shear: four times the lateral wall
+/// speed ε̇1·W the test needs, and never below [`SERVO_MAX_SPEED`].
+pub fn lateral_servo_cap(axial_rate: f64, width: f64) -> f64 {
+    (4.0 * axial_rate * width).max(SERVO_MAX_SPEED)
+}
+
 fn set_drive(world: &mut World, e: Entity, d: WallDrive) {
     if let Some(mut drive) = world.get_mut::<WallDrive>(e) {
         *drive = d;
@@ -108,7 +117,7 @@ pub fn control(world: &mut World) {
     let servo = WallDrive::Servo {
         stress: b.confining_stress,
         gain: b.servo_gain,
-        max_speed: 0.05,
+        max_speed: SERVO_MAX_SPEED,
     };
     let st = world.resource::<ProtocolState>();
     let phase = st.phase;
@@ -203,6 +212,19 @@ fn start_shear(
         world,
         walls[TOP],
         WallDrive::Velocity(DVec2::new(0.0, -axial_rate * h)),
+    );
+    // The lateral servo must be able to follow the sample: at the critical
+    // state the right wall moves out at about ε̇1·W (more while it dilates).
+    // A cap below that saturates the servo and σ3 runs away (full box at
+    // I = 1e-3: 0.1 m/s needed, σ3 reached 1.2 MPa with the 0.05 m/s cap).
+    set_drive(
+        world,
+        walls[RIGHT],
+        WallDrive::Servo {
+            stress: b.confining_stress,
+            gain: b.servo_gain,
+            max_speed: lateral_servo_cap(axial_rate, w),
+        },
     );
     let mut st = world.resource_mut::<ProtocolState>();
     st.biaxial.h0 = h;
