@@ -84,15 +84,7 @@ impl Simulation {
         let ck = dir.join(checkpoint::FILE_NAME);
         let mut sim = Self::from_checkpoint(&loaded, registry, &bytes)
             .map_err(|e| format!("cannot resume from {}: {e}", ck.display()))?;
-        sim.world
-            .resource_mut::<HistoryWriter>()
-            .open_append(&dir.join("history.csv"))?;
-        if sim.writes_tracks() {
-            sim.world
-                .resource_mut::<TracksWriter>()
-                .open_append(&dir.join("tracks.csv"))?;
-        }
-        sim.out_dir = Some(dir.to_path_buf());
+        sim.open_outputs(dir, true)?;
         Ok(sim)
     }
 
@@ -200,13 +192,27 @@ impl Simulation {
             &dir.join("scene.ron"),
             scene::to_ron(&self.scene).as_bytes(),
         )?;
-        self.world
-            .resource_mut::<HistoryWriter>()
-            .open(&dir.join("history.csv"))?;
+        self.open_outputs(dir, false)
+    }
+
+    /// Open history.csv (and tracks.csv) in `dir`, new or (`append`) for a
+    /// resumed run, and make `dir` the run directory.
+    fn open_outputs(&mut self, dir: &Path, append: bool) -> Result<(), String> {
+        let history = dir.join("history.csv");
+        let mut h = self.world.resource_mut::<HistoryWriter>();
+        if append {
+            h.open_append(&history)?;
+        } else {
+            h.open(&history)?;
+        }
         if self.writes_tracks() {
-            self.world
-                .resource_mut::<TracksWriter>()
-                .open(&dir.join("tracks.csv"))?;
+            let tracks = dir.join("tracks.csv");
+            let mut t = self.world.resource_mut::<TracksWriter>();
+            if append {
+                t.open_append(&tracks)?;
+            } else {
+                t.open(&tracks)?;
+            }
         }
         self.out_dir = Some(dir.to_path_buf());
         Ok(())

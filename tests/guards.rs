@@ -2,10 +2,30 @@
 //! readable outputs and a snapshot of the failed state.
 use std::process::Command;
 
+/// Write `scene` to a fresh temp folder, run it with the CLI, and return the
+/// output, its stderr and the run directory.
+fn run_scene(tag: &str, scene: &str) -> (std::process::Output, String, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("grainbox_guard_{tag}_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{tag}.ron"));
+    std::fs::write(&path, scene).unwrap();
+    let out = dir.join("run");
+    let res = Command::new(env!("CARGO_BIN_EXE_grainbox"))
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&res.stderr).into_owned();
+    (res, stderr, out)
+}
+
 #[test]
 fn crushing_servo_stops_with_a_diagnosis_and_keeps_outputs() {
-    let dir = std::env::temp_dir().join(format!("grainbox_guard_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
     // A servo wall pushing with 1e11 Pa on soft disks: overlaps explode.
     let scene = r#"(
         name: "crush",
@@ -23,20 +43,7 @@ fn crushing_servo_stops_with_a_diagnosis_and_keeps_outputs() {
         protocol: Run(steps: 200000),
         output: (history_every: 10),
     )"#;
-    let path = dir.join("crush.ron");
-    std::fs::write(&path, scene).unwrap();
-    let out = dir.join("run");
-    let res = Command::new(env!("CARGO_BIN_EXE_grainbox"))
-        .args([
-            "run",
-            path.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&res.stderr);
+    let (res, stderr, out) = run_scene("crush", scene);
     assert_eq!(res.status.code(), Some(3), "stderr: {stderr}");
     assert!(
         stderr.contains("overlaps by") && stderr.contains("step "),
@@ -54,15 +61,13 @@ fn crushing_servo_stops_with_a_diagnosis_and_keeps_outputs() {
     assert!(out.join("summary.json").exists());
     let snap = std::fs::read_to_string(out.join("snapshots/failed_state.vtp")).unwrap();
     assert!(snap.contains("NumberOfPoints=\"2\""));
-    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(out.parent().unwrap());
 }
 
 /// Runaway motion (a kinetic-energy explosion) stops the run and names the
 /// particle: here a disk given a spin of 0.5 rad per step.
 #[test]
 fn runaway_spin_stops_with_the_particle_named() {
-    let dir = std::env::temp_dir().join(format!("grainbox_guard_spin_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
     let scene = r#"(
         name: "spin",
         materials: [(name: "al", density: 2710.0)],
@@ -78,20 +83,7 @@ fn runaway_spin_stops_with_the_particle_named() {
         protocol: Run(steps: 1000),
         output: (history_every: 10),
     )"#;
-    let path = dir.join("spin.ron");
-    std::fs::write(&path, scene).unwrap();
-    let out = dir.join("run");
-    let res = Command::new(env!("CARGO_BIN_EXE_grainbox"))
-        .args([
-            "run",
-            path.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&res.stderr);
+    let (res, stderr, out) = run_scene("spin", scene);
     assert_eq!(res.status.code(), Some(3), "stderr: {stderr}");
     assert!(
         stderr.contains("particle 1 runs away") && stderr.contains("0.50 rad per step"),
@@ -99,5 +91,5 @@ fn runaway_spin_stops_with_the_particle_named() {
     );
     assert!(stderr.contains("likely cause"), "no likely cause: {stderr}");
     assert!(out.join("snapshots/failed_state.vtp").exists());
-    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(out.parent().unwrap());
 }

@@ -298,11 +298,7 @@ impl ConvexPolygon {
 
     /// Area (m²).
     pub fn area(&self) -> f64 {
-        let n = self.vertices.len();
-        (0..n)
-            .map(|i| self.vertices[i].perp_dot(self.vertices[(i + 1) % n]))
-            .sum::<f64>()
-            * 0.5
+        polygon_area(&self.vertices)
     }
 
     /// Polar second moment of area about the centroid (the origin) divided by
