@@ -45,7 +45,8 @@ def replace(text, key, value):
 def main():
     run, out, name = sys.argv[1:4]
     scene = open(f"{run}/scene.ron").read()
-    measure = "Mean" if "overlap: Mean" in scene else "Deepest"
+    m = re.search(r"overlap: (\w+)", scene)
+    measure = m.group(1) if m else "Deepest"
     mats = re.findall(r'material: "([^"]+)"', scene[slice(*block(scene, "particles"))])
     material = mats[0]
     wall_material = re.search(r'walls: Box\(\(.*?material: "([^"]+)"', scene, re.S).group(1)

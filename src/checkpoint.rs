@@ -37,7 +37,7 @@ use crate::shape::{ContactPoint, ConvexPolygon, OverlapMeasure, Shape};
 /// Name of the checkpoint in a run directory.
 pub const FILE_NAME: &str = "checkpoint.bin";
 /// Version of the binary layout; a file of another version is refused.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const MAGIC: &[u8; 12] = b"GRAINBOXCKPT";
 /// Exit code of `grainbox run` stopped by SIGINT/SIGTERM after writing a
 /// checkpoint (0 done, 2 bad input, 3 failed run).
@@ -194,6 +194,8 @@ impl Enc {
                     OverlapMeasure::Deepest => 0,
                     OverlapMeasure::Mean => 1,
                     OverlapMeasure::Chord => 2,
+                    OverlapMeasure::Conservative => 3,
+                    OverlapMeasure::Winkler => 4,
                 });
                 self.v2s(vertices);
             }
@@ -218,12 +220,14 @@ impl Enc {
             point,
             curvature_a,
             curvature_b,
+            force_scale,
         } = *c;
         self.v2(normal);
         self.f64(overlap);
         self.v2(point);
         self.f64(curvature_a);
         self.f64(curvature_b);
+        self.f64(force_scale);
     }
 }
 
@@ -321,6 +325,8 @@ impl<'a> Dec<'a> {
                     0 => OverlapMeasure::Deepest,
                     1 => OverlapMeasure::Mean,
                     2 => OverlapMeasure::Chord,
+                    3 => OverlapMeasure::Conservative,
+                    4 => OverlapMeasure::Winkler,
                     v => return Err(format!("checkpoint: bad overlap measure {v}")),
                 };
                 let vertices = self.v2s()?;
@@ -346,6 +352,7 @@ impl<'a> Dec<'a> {
             point: self.v2()?,
             curvature_a: self.f64()?,
             curvature_b: self.f64()?,
+            force_scale: self.f64()?,
         })
     }
 }

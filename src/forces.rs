@@ -149,20 +149,21 @@ fn compute_rows(
         {
             let nrm = g.0.normal;
             let t = DVec2::new(-nrm.y, nrm.x);
-            let fv = nrm * res.normal + t * res.tangential;
+            // Potential-based polygon contacts scale the law's result by
+            // |∂δ/∂x| (1 otherwise); the stiffness along the normal by its square.
+            let s = g.0.force_scale;
+            let (fnorm, ftan, mroll) = (s * res.normal, s * res.tangential, s * res.rolling);
+            let fv = nrm * fnorm + t * ftan;
             *f = ContactForce {
-                normal: res.normal,
-                tangential: res.tangential,
-                rolling: res.rolling,
-                stiffness: res.stiffness,
+                normal: fnorm,
+                tangential: ftan,
+                rolling: mroll,
+                stiffness: s * s * res.stiffness,
                 force: fv,
                 sliding: res.sliding,
             };
             // Force fv and moment Mr act on b; −fv and −Mr on a.
-            *tq = [
-                -(ra.perp_dot(fv) + res.rolling),
-                rb.perp_dot(fv) + res.rolling,
-            ];
+            *tq = [-(ra.perp_dot(fv) + mroll), rb.perp_dot(fv) + mroll];
         }
     }
 }

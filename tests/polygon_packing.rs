@@ -1,9 +1,10 @@
 //! A dense hexagon packing under 39.2 kPa must come to equilibrium. With
 //! the separating-axis depth (`overlap: Deepest`) the contact feeds energy
-//! into the packing and it does not; with the mean depth (`overlap: Mean`,
-//! what the hexagon scenes use) it does. The chord contact (`overlap:
-//! Chord`) is borderline and not asserted here: smallest unbalanced ratio
-//! 3e-2 on one generated packing, 9.6e-4 on the next (systems_docs/shapes.md).
+//! into the packing and it does not; with the mean depth (`overlap: Mean`)
+//! and the two conservative contacts (`Conservative`, `Winkler` — what the
+//! hexagon scenes use) it does. The chord contact (`overlap: Chord`) is
+//! borderline and not asserted here: smallest unbalanced ratio 3e-2 on one
+//! generated packing, 9.6e-4 on the next (systems_docs/shapes.md).
 use std::path::PathBuf;
 
 use grainbox::Registry;
@@ -17,7 +18,7 @@ use grainbox::scene;
 fn equilibrium(overlap: &str) -> (f64, f64) {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/quick_hexagons_linear.ron");
     let mut text = std::fs::read_to_string(&path).unwrap();
-    for m in ["Deepest", "Mean", "Chord"] {
+    for m in ["Deepest", "Mean", "Chord", "Conservative", "Winkler"] {
         text = text.replace(&format!("overlap: {m}"), &format!("overlap: {overlap}"));
     }
     let mut sc = scene::parse(&text, "quick_hexagons_linear").unwrap();
@@ -53,7 +54,24 @@ fn equilibrium(overlap: &str) -> (f64, f64) {
 }
 
 #[test]
-fn dense_hexagon_packing_equilibrates_with_mean_depth_only() {
+fn dense_hexagon_packing_equilibrates_winkler() {
+    let (unb, ke) = equilibrium("Winkler");
+    eprintln!("Winkler: unbalanced {unb:.2e}, KE {ke:.2e} J");
+    assert!(unb < 1e-3, "Winkler packing did not equilibrate: {unb:e}");
+}
+
+#[test]
+fn dense_hexagon_packing_equilibrates_conservative() {
+    let (unb, ke) = equilibrium("Conservative");
+    eprintln!("Conservative: unbalanced {unb:.2e}, KE {ke:.2e} J");
+    assert!(
+        unb < 1e-3,
+        "conservative packing did not equilibrate: {unb:e}"
+    );
+}
+
+#[test]
+fn dense_hexagon_packing_equilibrates_with_mean_not_deepest() {
     let (mean_unb, mean_ke) = equilibrium("Mean");
     let (deep_unb, deep_ke) = equilibrium("Deepest");
     eprintln!(

@@ -68,7 +68,7 @@ const GRAVITY: &str = r#"(name: "gravity", stage: "Control", params: {"gy": -9.8
 /// mechanics tests run with. `Mean` is only measured by the collision
 /// battery and `tests/polygon_packing.rs` (it fails the 64-gon transition
 /// time by 3.3 % and creeps by 2e-8 rad in the 0.35 s offset stack).
-const MEASURES: [&str; 2] = ["Deepest", "Chord"];
+const MEASURES: [&str; 3] = ["Deepest", "Chord", "Winkler"];
 
 /// Tilt a `Chord` contact leaves free. The area potential is a uniform line
 /// load along the chord: a flat face pressed by δ (mean depth) has no
@@ -242,56 +242,69 @@ fn apply_torque(clock: Res<Clock>, t: Res<AppliedTorque>, mut q: Query<&mut Load
     }
 }
 
-#[test]
-fn hexagon_tips_under_torque_above_mg_s_over_2() {
+/// Ramp a torque of `factor`·mg·s/2 onto a hexagon resting on a face
+/// (sticky friction) and run 0.3 s: (largest |angle|, largest slip of the
+/// pivot corner while |angle| < 0.2).
+fn tip(overlap: &str, factor: f64) -> (f64, f64) {
     let r = 0.005;
     let s = 2.0 * r / 3f64.sqrt();
     let m = hex_mass(r);
     let tc = m * G * s / 2.0;
     let mut reg = Registry::default();
     reg.systems.register("torque", add_torque);
+    let parts = hex_part((0.0, r - m * G / 4e7), r, 0.0, (0.0, 0.0), 0.0, overlap);
+    let sys = format!(
+        r#"{GRAVITY}, (name: "torque", stage: "Control", params: {{"torque": {:e}, "ramp": 0.05}})"#,
+        factor * tc
+    );
+    let text = scene_text(LINEAR_STICKY, &parts, FLOOR, 0.2, "Auto(safety: 0.2)", &sys);
+    let mut sim = build(parse(&text), &reg);
+    let n = (0.3 / sim.clock().dt) as u64;
+    let mut max_slip: f64 = 0.0;
+    let mut max_angle: f64 = 0.0;
+    for k in 0..n {
+        sim.step();
+        if k % 100 == 0 {
+            let (p, _) = states(&mut sim)[0];
+            max_angle = max_angle.max(p.angle.abs());
+            // slip of the pivot corner (the right bottom corner for a CCW torque)
+            let corner = p.pos + DVec2::from_angle(p.angle).rotate(DVec2::new(s / 2.0, -r));
+            if p.angle.abs() < 0.2 {
+                max_slip = max_slip.max((corner.x - s / 2.0).abs());
+            }
+        }
+    }
+    let (p, v) = states(&mut sim)[0];
+    println!(
+        "[{overlap}] torque {factor:.2}·mg·s/2 = {:.4e} N·m: final angle {:.4e} rad (max {:.3e}), ω {:.3e}, corner slip {:.2e} m",
+        factor * tc,
+        p.angle,
+        max_angle,
+        v.ang,
+        max_slip
+    );
+    (max_angle, max_slip)
+}
+
+#[test]
+fn hexagon_tips_under_torque_above_mg_s_over_2() {
     let mut results = Vec::new();
     for (overlap, factor) in MEASURES
         .iter()
         .flat_map(|m| [0.5, 0.9, 0.97, 1.03, 1.1, 1.5].map(|f| (*m, f)))
     {
-        let parts = hex_part((0.0, r - m * G / 4e7), r, 0.0, (0.0, 0.0), 0.0, overlap);
-        let sys = format!(
-            r#"{GRAVITY}, (name: "torque", stage: "Control", params: {{"torque": {:e}, "ramp": 0.05}})"#,
-            factor * tc
-        );
-        let text = scene_text(LINEAR_STICKY, &parts, FLOOR, 0.2, "Auto(safety: 0.2)", &sys);
-        let mut sim = build(parse(&text), &reg);
-        let n = (0.3 / sim.clock().dt) as u64;
-        let mut max_slip: f64 = 0.0;
-        let mut max_angle: f64 = 0.0;
-        for k in 0..n {
-            sim.step();
-            if k % 100 == 0 {
-                let (p, _) = states(&mut sim)[0];
-                max_angle = max_angle.max(p.angle.abs());
-                // slip of the pivot corner (the right bottom corner for a CCW torque)
-                let corner = p.pos + DVec2::from_angle(p.angle).rotate(DVec2::new(s / 2.0, -r));
-                if p.angle.abs() < 0.2 {
-                    max_slip = max_slip.max((corner.x - s / 2.0).abs());
-                }
-            }
-        }
-        let (p, v) = states(&mut sim)[0];
-        println!(
-            "[{overlap}] torque {factor:.2}·mg·s/2 = {:.4e} N·m: final angle {:.4e} rad (max {:.3e}), ω {:.3e}, corner slip {:.2e} m",
-            factor * tc,
-            p.angle,
-            max_angle,
-            v.ang,
-            max_slip
-        );
+        let (max_angle, max_slip) = tip(overlap, factor);
         results.push((overlap, factor, max_angle, max_slip));
     }
     for (o, f, a, slip) in results {
-        if f < 1.0 {
+        // Winkler: the bed under the pivot corner is a triangle of length
+        // L at tipping, whose resultant sits L/3 inside the corner, so the
+        // hexagon tips a little below mg·s/2 (measured: holds 0.9, tips
+        // at 0.97 with this soft linear law).
+        let holds = if o == "Winkler" { f < 0.95 } else { f < 1.0 };
+        if holds {
             // Chord at 0.97: static tilt 2δ/ℓ with ℓ = 0.03 s (1.3e-3 rad).
-            let limit = if o == "Chord" { 2e-3 } else { 1e-3 };
+            let limit = if o == "Deepest" { 1e-3 } else { 2e-3 };
             assert!(
                 a < limit,
                 "[{o}] torque {f}·mg·s/2 turned the hexagon by {a} rad"
@@ -309,6 +322,25 @@ fn hexagon_tips_under_torque_above_mg_s_over_2() {
     }
 }
 
+/// The documented weakness of `Conservative` (systems_docs/shapes.md): its
+/// corner contact is soft (F ∝ d³ for the linear law), so the pivot corner
+/// sinks and the line of action stays inside the face: the hexagon tips
+/// well below mg·s/2. It still holds half of it. If this fails, update the
+/// note in `OverlapMeasure`.
+#[test]
+fn conservative_hexagon_tips_early() {
+    let (held, slip) = tip("Conservative", 0.5);
+    assert!(
+        held < 2e-3 && slip < 1e-6,
+        "0.5·mg·s/2 turned it by {held} rad, slip {slip} m"
+    );
+    let (tipped, _) = tip("Conservative", 0.9);
+    assert!(
+        tipped > 0.5,
+        "0.9·mg·s/2 no longer tips it ({tipped} rad): the note on Conservative is stale"
+    );
+}
+
 // ---------------------------------------------------------------------------
 // 3. Two hexagons stacked face to face on a floor.
 
@@ -317,9 +349,9 @@ fn stacked_hexagons_centred_contact_no_spurious_torque() {
     let r = 0.005;
     let s = 2.0 * r / 3f64.sqrt();
     let mg = hex_mass(r) * G;
-    // Deepest only: Chord fails this test (offset stacks: the chord midpoint
+    // Not Chord: it fails this test (offset stacks: the chord midpoint
     // sits 0.05 s off the upper centroid, the centred stack drifts at
-    // round-off level; systems_docs/shapes.md), and Chord is not used.
+    // round-off level; systems_docs/shapes.md).
     for (overlap, offset) in MEASURES
         .iter()
         .filter(|m| **m != "Chord")
@@ -332,7 +364,16 @@ fn stacked_hexagons_centred_contact_no_spurious_torque() {
         );
         let text = scene_text(HERTZ, &parts, FLOOR, 0.2, "Auto(safety: 0.2)", GRAVITY);
         let mut sim = build(parse(&text), &Registry::default());
-        steps(&mut sim, 40_000);
+        // The Winkler stack rocks down to its tilted equilibrium slowly
+        // (0.35 s offset: still 1e-6 rad per 2e4 steps after 4e4 steps).
+        steps(
+            &mut sim,
+            if overlap == "Winkler" {
+                150_000
+            } else {
+                40_000
+            },
+        );
         let before = states(&mut sim);
         steps(&mut sim, 20_000);
         let after = states(&mut sim);
@@ -394,7 +435,14 @@ fn stacked_hexagons_centred_contact_no_spurious_torque() {
             max_dtheta < 1e-8 && max_dx < 1e-10,
             "[{overlap}] offset {offset}: creeping Δθ {max_dtheta}, Δx {max_dx}"
         );
-        let tilt_limit = if offset == 0.0 { 1e-9 } else { 1e-3 };
+        // Winkler: at 0.35 s the load sits 0.27 of the contact length off
+        // its middle, outside the kern (1/6), so part of the bed lifts off
+        // and the stack tilts by ~2δ/L (measured 1.7e-3 rad, Hertz).
+        let tilt_limit = match (offset == 0.0, overlap) {
+            (true, _) => 1e-9,
+            (false, "Winkler") => 3e-3,
+            _ => 1e-3,
+        };
         assert!(
             max_angle < tilt_limit,
             "[{overlap}] offset {offset}: hexagons tilted by {max_angle} rad"
@@ -538,6 +586,27 @@ fn elastic_hexagon_collisions_gain_no_energy_chord() {
     );
 }
 
+#[test]
+fn elastic_hexagon_collisions_gain_no_energy_winkler() {
+    let (_, gain, case, loss) = collision_battery("Winkler");
+    assert!(
+        gain < 0.01 && -loss < 0.01,
+        "[Winkler] a collision gained {gain:.3e} / lost {:.3e} of its kinetic energy ({case})",
+        -loss
+    );
+}
+
+#[test]
+fn elastic_hexagon_collisions_gain_no_energy_conservative() {
+    // The exact gradient of δ = A/L: only the integration error is left.
+    let (_, gain, case, loss) = collision_battery("Conservative");
+    assert!(
+        gain < 0.01 && -loss < 0.01,
+        "[Conservative] a collision gained {gain:.3e} / lost {:.3e} of its kinetic energy ({case})",
+        -loss
+    );
+}
+
 /// The documented weakness of `Mean` (systems_docs/shapes.md): it does gain
 /// energy in corner–corner hits. If this fails, update the note.
 #[test]
@@ -640,7 +709,7 @@ fn sixty_four_gon_rolls_like_a_disk() {
     // 64-gon's own inertia: v_f = v0 / (1 + I/(m R²)).
     let poly = grainbox::shape::ConvexPolygon::regular(64, r * f).unwrap();
     let k = poly.inertia_per_mass() / (r * r);
-    for overlap in MEASURES {
+    for overlap in MEASURES.iter().chain(&["Conservative"]) {
         let gon = format!(
             "Regular(sides: 64, inscribed_radius: {:e}, overlap: {overlap})",
             r * f
@@ -662,8 +731,12 @@ fn sixty_four_gon_rolls_like_a_disk() {
             "disk: rolls at {vd}, theory {}",
             2.0 * v0 / 3.0
         );
+        // Winkler: a facet (0.1 R) flat on the floor carries its load
+        // anywhere along it, a small rolling resistance (≈ Fn·ℓ/4) that
+        // delays the end of slip: 4.3 % measured.
+        let t_tol = if *overlap == "Winkler" { 0.05 } else { 0.03 };
         assert!(
-            (tg / td - 1.0).abs() < 0.03,
+            (tg / td - 1.0).abs() < t_tol,
             "[{overlap}] 64-gon: transition {tg} s vs disk {td} s"
         );
         assert!(

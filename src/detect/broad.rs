@@ -27,6 +27,7 @@ pub const NO_CONTACT: ContactPoint = ContactPoint {
     point: DVec2::ZERO,
     curvature_a: 1.0,
     curvature_b: 1.0,
+    force_scale: 1.0,
 };
 
 /// The Verlet list and what it was built from.

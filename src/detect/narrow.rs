@@ -63,5 +63,6 @@ pub fn flip(c: ContactPoint) -> ContactPoint {
         point: c.point,
         curvature_a: c.curvature_b,
         curvature_b: c.curvature_a,
+        force_scale: c.force_scale,
     }
 }

@@ -77,8 +77,10 @@ pub enum ShapeSpec {
         sides: usize,
         inscribed_radius: f64,
         /// `Deepest` (separating-axis depth, default), `Mean` (area over
-        /// contact length) or `Chord` (chord normal and midpoint, area over
-        /// chord length); see [`crate::shape::OverlapMeasure`].
+        /// contact length), `Chord` (chord normal and midpoint, area over
+        /// chord length), `Conservative` (area potential) or `Winkler`
+        /// (elastic foundation along the chord, what the hexagon scenes
+        /// use); see [`crate::shape::OverlapMeasure`].
         #[serde(default)]
         overlap: crate::shape::OverlapMeasure,
     },

@@ -22,6 +22,7 @@ pub fn disk_disk(pa: DVec2, ra: f64, pb: DVec2, rb: f64) -> Option<ContactPoint>
         point: pa + normal * (ra - 0.5 * overlap),
         curvature_a: ra,
         curvature_b: rb,
+        force_scale: 1.0,
     })
 }
 
@@ -46,6 +47,7 @@ pub fn disk_wall(p: DVec2, r: f64, c: DVec2, n: DVec2, h: f64) -> Option<Contact
             point: p + normal * (r - 0.5 * overlap),
             curvature_a: r,
             curvature_b: f64::INFINITY,
+            force_scale: 1.0,
         });
     }
     // Beyond the ends: contact with the end point, if it lies inside the disk.
@@ -63,5 +65,6 @@ pub fn disk_wall(p: DVec2, r: f64, c: DVec2, n: DVec2, h: f64) -> Option<Contact
         point: p + normal * (r - 0.5 * overlap),
         curvature_a: r,
         curvature_b: f64::INFINITY,
+        force_scale: 1.0,
     })
 }

@@ -5,7 +5,9 @@
 //! contact laws never see the shape: they get a [`ContactPoint`].
 
 pub mod disk;
+pub mod dual;
 pub mod polygon;
+pub mod winkler;
 
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
@@ -19,6 +21,14 @@ pub use polygon::{ConvexPolygon, OverlapMeasure};
 /// opposite. `overlap` is positive when the bodies interpenetrate.
 /// `curvature_a`/`curvature_b` are the radii of curvature handed to the law
 /// (`f64::INFINITY` for a flat wall).
+///
+/// `force_scale` multiplies everything the law returns (forces, moment and
+/// stiffness) before it is applied. It is 1 except for contacts whose
+/// overlap is a potential of the configuration
+/// ([`OverlapMeasure::Conservative`]): there the elastic force must be
+/// f(δ)·|∂δ/∂x| along `normal` to be the exact gradient of the energy, and
+/// `force_scale` = |∂δ/∂x| (about ½ at a corner, 1 for a face). The laws
+/// never see it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ContactPoint {
     pub normal: DVec2,
@@ -26,6 +36,12 @@ pub struct ContactPoint {
     pub point: DVec2,
     pub curvature_a: f64,
     pub curvature_b: f64,
+    #[serde(default = "one")]
+    pub force_scale: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// The shape of a particle, in its body frame (centroid at the origin).

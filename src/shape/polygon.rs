@@ -56,7 +56,7 @@
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-use super::ContactPoint;
+use super::{ContactPoint, winkler};
 
 /// Largest number of vertices a [`ConvexPolygon`] may have (the narrow phase
 /// uses fixed buffers of this size).
@@ -127,14 +127,42 @@ pub struct ConvexPolygon {
 /// Polygon–wall: normal = wall normal, point = midpoint of the part of the
 /// wall line inside the polygon, overlap = A/L.
 ///
+/// `Conservative` is the area potential of Feng, Han & Owen (2012): the
+/// overlap handed to the law is δ = A/ℓ, with A the overlap area and ℓ a
+/// length fixed per pair (the shorter mean side of the two polygons; the
+/// polygon's mean side against a wall), so that δ is the depth of a face
+/// pressed on a face. δ is a C¹ function of the configuration, its
+/// gradient is the chord normal × L/ℓ acting through the chord midpoint,
+/// and the contact applies exactly that: normal = chord normal, point =
+/// chord midpoint, `ContactPoint::force_scale` = L/ℓ (L the chord length).
+/// The elastic force is then −f(δ)·∂δ/∂x: it has the potential energy
+/// ∫f dδ, and the force changes continuously (no jump when a face starts
+/// to tip onto a corner). Consequences of the choice: a corner entering a
+/// face (A = L·d/2, L ∝ d) is much softer than a face (F ∝ d³ for the
+/// linear law, d⁴ for Hertz), and a face resting fully on a face has no
+/// rotational stiffness until one end lifts (|θ| < 2δ/s), like `Chord`.
+/// Nested polygons (no chord) fall back to the `Mean` contact.
+///
+/// `Winkler` is an elastic-foundation potential (see [`super::winkler`]):
+/// the overlap region is a bed of springs along the chord, energy ∝
+/// W = ∫g² dX (g the region's thickness across the chord), δ = √(W/ℓ) with
+/// ℓ as for `Conservative`. It is C¹ and its gradient is computed exactly
+/// (dual numbers), so it conserves energy like `Conservative`, but a face
+/// on a face has the rotational stiffness of a real face (W gains s³θ²/12)
+/// and a corner is stiffer (F ∝ d² for the linear law). Degenerate regions
+/// (nested polygons, several chords) fall back to the `Mean` contact.
+///
 /// When the two polygons of a pair ask for different measures, the later
-/// one in the order `Deepest` < `Mean` < `Chord` is used.
+/// one in the order `Deepest` < `Mean` < `Chord` < `Conservative` <
+/// `Winkler` is used.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum OverlapMeasure {
     #[default]
     Deepest,
     Mean,
     Chord,
+    Conservative,
+    Winkler,
 }
 
 impl ConvexPolygon {
@@ -315,6 +343,16 @@ impl ConvexPolygon {
         num / (6.0 * den)
     }
 
+    /// Perimeter divided by the number of sides (the side of a regular
+    /// polygon): the length ℓ of [`OverlapMeasure::Conservative`].
+    pub fn mean_side(&self) -> f64 {
+        let n = self.vertices.len();
+        let per: f64 = (0..n)
+            .map(|i| self.vertices[i].distance(self.vertices[(i + 1) % n]))
+            .sum();
+        per / n as f64
+    }
+
     /// Circumradius about the centroid: the radius of the smallest centred
     /// circle enclosing the polygon. Also the radius of curvature the narrow
     /// phase reports for a polygon.
@@ -436,9 +474,14 @@ fn polygon_centroid(p: &[DVec2]) -> DVec2 {
 /// from: `true` if it lies on a clipping line (the boundary of the clipper),
 /// `false` if it is a piece of an edge of the subject. The chord of
 /// [`OverlapMeasure::Chord`] is read off these flags.
+///
+/// `edge[k]` is the index of the face that edge lies on: a face of the
+/// subject when `on_clip[k]` is false, of the clipper otherwise. The
+/// crossings of [`OverlapMeasure::Conservative`] are read off both.
 struct ClipBuf<const C: usize> {
     v: [DVec2; C],
     on_clip: [bool; C],
+    edge: [u16; C],
     len: usize,
 }
 
@@ -447,16 +490,25 @@ impl<const C: usize> ClipBuf<C> {
         Self {
             v: [DVec2::ZERO; C],
             on_clip: [false; C],
+            edge: [0; C],
             len: 0,
         }
     }
     #[inline]
-    fn push(&mut self, p: DVec2, on_clip: bool) {
+    fn push(&mut self, p: DVec2, on_clip: bool, edge: u16) {
         // Capacity cannot be exceeded for valid inputs (see above).
         if self.len < C {
             self.v[self.len] = p;
             self.on_clip[self.len] = on_clip;
+            self.edge[self.len] = edge;
             self.len += 1;
+        }
+    }
+    /// Load a subject polygon: edge k runs from vertex k to vertex k + 1.
+    fn load(&mut self, subject: impl IntoIterator<Item = DVec2>) {
+        self.len = 0;
+        for (k, p) in subject.into_iter().enumerate() {
+            self.push(p, false, k as u16);
         }
     }
     fn as_slice(&self) -> &[DVec2] {
@@ -464,32 +516,40 @@ impl<const C: usize> ClipBuf<C> {
     }
 }
 
-/// Sutherland–Hodgman step: keep the part of `input` with `nrm·x ≤ d`.
-/// Edge provenance: an entry point starts the rest of the entering edge, a
-/// kept vertex keeps its edge, an exit point starts an edge on the clip line.
-fn clip_half_plane<const C: usize>(input: &ClipBuf<C>, nrm: DVec2, d: f64, out: &mut ClipBuf<C>) {
+/// Sutherland–Hodgman step: keep the part of `input` with `nrm·x ≤ d`
+/// (clipper face `face`). Edge provenance: an entry point starts the rest
+/// of the entering edge, a kept vertex keeps its edge, an exit point starts
+/// an edge on the clip line.
+fn clip_half_plane<const C: usize>(
+    input: &ClipBuf<C>,
+    nrm: DVec2,
+    d: f64,
+    face: u16,
+    out: &mut ClipBuf<C>,
+) {
     out.len = 0;
     let k = input.len;
     if k == 0 {
         return;
     }
     let mut prev = input.v[k - 1];
-    let mut tag_prev = input.on_clip[k - 1];
+    let (mut tag_prev, mut edge_prev) = (input.on_clip[k - 1], input.edge[k - 1]);
     let mut dp = nrm.dot(prev) - d;
     for i in 0..k {
         let cur = input.v[i];
-        let tag_cur = input.on_clip[i];
+        let (tag_cur, edge_cur) = (input.on_clip[i], input.edge[i]);
         let dc = nrm.dot(cur) - d;
         if dc <= 0.0 {
             if dp > 0.0 {
-                out.push(prev + (cur - prev) * (dp / (dp - dc)), tag_prev);
+                out.push(prev + (cur - prev) * (dp / (dp - dc)), tag_prev, edge_prev);
             }
-            out.push(cur, tag_cur);
+            out.push(cur, tag_cur, edge_cur);
         } else if dp <= 0.0 {
-            out.push(prev + (cur - prev) * (dp / (dp - dc)), true);
+            out.push(prev + (cur - prev) * (dp / (dp - dc)), true, face);
         }
         prev = cur;
         tag_prev = tag_cur;
+        edge_prev = edge_cur;
         dp = dc;
     }
 }
@@ -505,10 +565,7 @@ fn clip_convex<'a, const C: usize>(
     b1: &'a mut ClipBuf<C>,
     b2: &'a mut ClipBuf<C>,
 ) -> &'a ClipBuf<C> {
-    b1.len = 0;
-    for p in subject {
-        b1.push(*p, false);
-    }
+    b1.load(subject.iter().copied());
     let n = clipper.len();
     let (mut src, mut dst) = (b1, b2);
     // Bounding circle of the region after the first (reference-face) clip;
@@ -522,7 +579,7 @@ fn clip_convex<'a, const C: usize>(
         if nrm.dot(centre) + rho <= d || src.as_slice().iter().all(|p| nrm.dot(*p) <= d) {
             continue;
         }
-        clip_half_plane(src, nrm, d, dst);
+        clip_half_plane(src, nrm, d, i as u16, dst);
         std::mem::swap(&mut src, &mut dst);
         if src.len == 0 {
             break;
@@ -711,6 +768,57 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
         clip_convex(av, wb, nb, best - n, &mut b1, &mut b2)
     };
     let measure = a.overlap.max(b.overlap);
+    if measure == OverlapMeasure::Winkler {
+        // The subject is the polygon that was clipped.
+        let (subject, clipper, clip_normals, centre) = if best < n {
+            (wb, av, na, off)
+        } else {
+            (av, wb, nb, DVec2::ZERO)
+        };
+        let mut lines = [(DVec2::ZERO, 0.0); N];
+        for (l, (nrm, v)) in lines.iter_mut().zip(clip_normals.iter().zip(clipper)) {
+            *l = (*nrm, nrm.dot(*v));
+        }
+        let reg = winkler::Region {
+            v: region.as_slice(),
+            on_clip: &region.on_clip[..region.len],
+            edge: &region.edge[..region.len],
+        };
+        let ell = a.mean_side().min(b.mean_side());
+        if let Some(pt) = winkler::potential(&reg, subject, centre, &lines[..clipper.len()], ell) {
+            // Force on the subject −f·grad: the normal (a → b) is −grad/|grad|
+            // when the subject is b, +grad/|grad| when it is a.
+            let s = pt.grad.length();
+            let nrm = if best < n { -pt.grad / s } else { pt.grad / s };
+            return Some(ContactPoint {
+                normal: rot_a.rotate(nrm),
+                overlap: pt.overlap,
+                point: pa + rot_a.rotate(pt.point),
+                curvature_a: ra,
+                curvature_b: rb,
+                force_scale: s,
+            });
+        }
+    }
+    if measure == OverlapMeasure::Conservative
+        && let Some(ch) = chord_of(region)
+    {
+        // The clipper is a when the reference face is a's: its outward
+        // normal then points from a to b.
+        let nl = if best < n { ch.n_len } else { -ch.n_len };
+        let len = nl.length();
+        if len > 0.0 {
+            let ell = a.mean_side().min(b.mean_side());
+            return Some(ContactPoint {
+                normal: rot_a.rotate(nl / len),
+                overlap: ch.area / ell,
+                point: pa + rot_a.rotate(ch.point),
+                curvature_a: ra,
+                curvature_b: rb,
+                force_scale: len / ell,
+            });
+        }
+    }
     if measure == OverlapMeasure::Chord
         && let Some(ch) = chord_of(region)
     {
@@ -730,6 +838,7 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
                 point: pa + rot_a.rotate(ch.point),
                 curvature_a: ra,
                 curvature_b: rb,
+                force_scale: 1.0,
             });
         }
     }
@@ -749,7 +858,11 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
             .unwrap_or_default();
         0.5 * (sa + sb)
     };
-    let depth = if measure == OverlapMeasure::Mean && region.len > 2 {
+    let depth = if matches!(
+        measure,
+        OverlapMeasure::Mean | OverlapMeasure::Conservative | OverlapMeasure::Winkler
+    ) && region.len > 2
+    {
         mean_depth(region.as_slice(), nrm).unwrap_or(depth)
     } else {
         depth
@@ -760,6 +873,7 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
         point: pa + rot_a.rotate(pt),
         curvature_a: ra,
         curvature_b: rb,
+        force_scale: 1.0,
     })
 }
 
@@ -937,12 +1051,10 @@ fn polygon_wall_n<const C: usize>(
     let rot = DVec2::from_angle(angle);
     let mut b1 = ClipBuf::<C>::new();
     let mut b2 = ClipBuf::<C>::new();
-    for v in &poly.vertices {
-        b1.push(p + rot.rotate(*v), false);
-    }
+    b1.load(poly.vertices.iter().map(|v| p + rot.rotate(*v)));
     let wn = wall_normal.dot(wall_point);
     let wt = wall_tangent.dot(wall_point);
-    clip_half_plane(&b1, wall_normal, wn, &mut b2);
+    clip_half_plane(&b1, wall_normal, wn, 0, &mut b2);
     // The chord: the part of the wall line inside the polygon (the edge the
     // wall clip created), limited to the segment, as a tangent range.
     let chord = (poly.overlap == OverlapMeasure::Chord)
@@ -957,8 +1069,57 @@ fn polygon_wall_n<const C: usize>(
         })
         .flatten();
     if wall_half_length.is_finite() {
-        clip_half_plane(&b2, wall_tangent, wt + wall_half_length, &mut b1);
-        clip_half_plane(&b1, -wall_tangent, -wt + wall_half_length, &mut b2);
+        clip_half_plane(&b2, wall_tangent, wt + wall_half_length, 1, &mut b1);
+        clip_half_plane(&b1, -wall_tangent, -wt + wall_half_length, 2, &mut b2);
+    }
+    if poly.overlap == OverlapMeasure::Winkler {
+        let n = poly.vertices.len();
+        let mut subject = [DVec2::ZERO; C];
+        for (w, v) in subject.iter_mut().zip(&poly.vertices) {
+            *w = p + rot.rotate(*v);
+        }
+        let lines = [
+            (wall_normal, wn),
+            (wall_tangent, wt + wall_half_length),
+            (-wall_tangent, -wt + wall_half_length),
+        ];
+        let reg = winkler::Region {
+            v: b2.as_slice(),
+            on_clip: &b2.on_clip[..b2.len],
+            edge: &b2.edge[..b2.len],
+        };
+        if let Some(pt) = winkler::potential(&reg, &subject[..n], p, &lines, poly.mean_side()) {
+            // The polygon is the subject and body a: the normal a → b is
+            // +grad/|grad|.
+            let s = pt.grad.length();
+            return Some(ContactPoint {
+                normal: pt.grad / s,
+                overlap: pt.overlap,
+                point: pt.point,
+                curvature_a: r,
+                curvature_b: f64::INFINITY,
+                force_scale: s,
+            });
+        }
+    }
+    if poly.overlap == OverlapMeasure::Conservative
+        && let Some(ch) = chord_of(&b2)
+    {
+        // The clipper is the wall (a strip with square ends): moving it by
+        // dx changes the area by n_len·dx, so the polygon (body a) is pushed
+        // along n_len; the normal a → b is −n_len/|n_len|.
+        let len = ch.n_len.length();
+        if len > 0.0 {
+            let ell = poly.mean_side();
+            return Some(ContactPoint {
+                normal: -ch.n_len / len,
+                overlap: ch.area / ell,
+                point: ch.point,
+                curvature_a: r,
+                curvature_b: f64::INFINITY,
+                force_scale: len / ell,
+            });
+        }
     }
     let region = b2.as_slice();
     let depth = region
@@ -973,17 +1134,23 @@ fn polygon_wall_n<const C: usize>(
     {
         // Exact area gradient for a wall: the normal is the wall's, the
         // line of action passes through the chord midpoint.
-        let len = (hi - lo).max(CHORD_EPS * r);
+        let point = wall_point + wall_tangent * (0.5 * (lo + hi) - wt);
         let area = polygon_area(region);
+        let len = (hi - lo).max(CHORD_EPS * r);
         return Some(ContactPoint {
             normal: -wall_normal,
             overlap: (area / len).min(depth),
-            point: wall_point + wall_tangent * (0.5 * (lo + hi) - wt),
+            point,
             curvature_a: r,
             curvature_b: f64::INFINITY,
+            force_scale: 1.0,
         });
     }
-    let depth = if poly.overlap == OverlapMeasure::Mean && region.len() > 2 {
+    let depth = if matches!(
+        poly.overlap,
+        OverlapMeasure::Mean | OverlapMeasure::Conservative | OverlapMeasure::Winkler
+    ) && region.len() > 2
+    {
         mean_depth(region, -wall_normal).unwrap_or(depth)
     } else {
         depth
@@ -994,6 +1161,7 @@ fn polygon_wall_n<const C: usize>(
         point: polygon_centroid(region),
         curvature_a: r,
         curvature_b: f64::INFINITY,
+        force_scale: 1.0,
     })
 }
 
@@ -1078,6 +1246,7 @@ pub fn polygon_disk(
         point: p + rot.rotate(pt),
         curvature_a: rp,
         curvature_b: radius,
+        force_scale: 1.0,
     })
 }
 
@@ -1730,6 +1899,135 @@ mod tests {
         }
     }
 
+    const POTENTIALS: [OverlapMeasure; 2] = [OverlapMeasure::Conservative, OverlapMeasure::Winkler];
+
+    /// Central difference of `f` at 0 with step h, or `None` across a kink
+    /// (the one-sided differences disagree: a crossing passed a vertex).
+    fn smooth_derivative(f: impl Fn(f64) -> Option<f64>, h: f64) -> Option<f64> {
+        let (m, z, p) = (f(-h)?, f(0.0)?, f(h)?);
+        let (fw, bw) = ((p - z) / h, (z - m) / h);
+        ((fw - bw).abs() <= 1e-4 * (fw.abs() + bw.abs()) + 1e-9).then_some(0.5 * (fw + bw))
+    }
+
+    #[test]
+    fn potential_forces_are_the_gradient_of_the_overlap() {
+        for m in POTENTIALS {
+            pair_force_is_the_gradient_of_the_overlap(m);
+        }
+    }
+
+    #[test]
+    fn potential_wall_forces_are_the_gradient_of_the_overlap() {
+        for m in POTENTIALS {
+            wall_force_is_the_gradient_of_the_overlap(m);
+        }
+    }
+
+    fn pair_force_is_the_gradient_of_the_overlap(measure: OverlapMeasure) {
+        let conservative = |p: &ConvexPolygon| p.clone().with_overlap(measure);
+        // The contact reports δ and a generalised force: moving b by dx
+        // changes δ by −s n·dx, turning b by dθ about its centroid by
+        // −(p − c_b) × s n dθ, turning a by +(p − c_a) × s n dθ (s the force
+        // scale, n the normal, p the point). Checked against finite
+        // differences of δ itself, for random convex pairs and hexagons.
+        let mut rng = Rng(0x5eed_cafe);
+        let (mut checked, mut worst) = (0, 0.0f64);
+        for k in 0..6000 {
+            let (a, b) = if k % 2 == 0 {
+                (
+                    conservative(&random_convex(&mut rng, 12)),
+                    conservative(&random_convex(&mut rng, 12)),
+                )
+            } else {
+                let h = conservative(&ConvexPolygon::regular(6, 1.0).unwrap());
+                (h.clone(), h)
+            };
+            let pa = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+            let reach = a.bounding_radius() + b.bounding_radius();
+            let pb = pa + DVec2::from_angle(rng.range(0.0, 2.0 * PI)) * rng.range(0.6, 1.0) * reach;
+            let (aa, ab) = (rng.range(-4.0, 4.0), rng.range(-4.0, 4.0));
+            let Some(c) = polygon_polygon(pa, aa, &a, pb, ab, &b, None) else {
+                continue;
+            };
+            if c.force_scale == 1.0 {
+                continue; // fallback (nested or degenerate)
+            }
+            let delta = |pa: DVec2, aa: f64, pb: DVec2, ab: f64| {
+                polygon_polygon(pa, aa, &a, pb, ab, &b, None)
+                    .filter(|c| c.force_scale != 1.0)
+                    .map(|c| c.overlap)
+            };
+            let h = 1e-7 * reach;
+            let g = c.normal * c.force_scale;
+            let expect = [
+                -g.x,
+                -g.y,
+                -(c.point - pb).perp_dot(g),
+                (c.point - pa).perp_dot(g),
+            ];
+            let got = [
+                smooth_derivative(|e| delta(pa, aa, pb + DVec2::X * e, ab), h),
+                smooth_derivative(|e| delta(pa, aa, pb + DVec2::Y * e, ab), h),
+                smooth_derivative(|e| delta(pa, aa, pb, ab + e), 1e-7),
+                smooth_derivative(|e| delta(pa, aa + e, pb, ab), 1e-7),
+            ];
+            if got.iter().any(|g| g.is_none()) {
+                continue;
+            }
+            for (i, (e, g)) in expect.iter().zip(got).enumerate() {
+                let g = g.unwrap();
+                let err = (e - g).abs() / (c.force_scale * reach.max(1.0));
+                worst = worst.max(err);
+                assert!(err < 1e-5, "component {i}: {e} vs {g} ({c:?})");
+            }
+            checked += 1;
+        }
+        println!("{measure:?} gradient: {checked} pairs, worst relative error {worst:.1e}");
+        assert!(checked > 1000, "{checked}");
+    }
+
+    fn wall_force_is_the_gradient_of_the_overlap(measure: OverlapMeasure) {
+        let conservative = |p: &ConvexPolygon| p.clone().with_overlap(measure);
+        let mut rng = Rng(0xa11_3a11);
+        let mut checked = 0;
+        for k in 0..3000 {
+            let poly = if k % 2 == 0 {
+                conservative(&random_convex(&mut rng, 12))
+            } else {
+                conservative(&ConvexPolygon::regular(6, 1.0).unwrap())
+            };
+            let r = poly.bounding_radius();
+            let p = DVec2::new(rng.range(-1.0, 1.0), rng.range(0.2, 1.0) * r);
+            let ang = rng.range(-4.0, 4.0);
+            let half = if k % 3 == 0 { 1.5 } else { f64::INFINITY };
+            let wall = |p: DVec2, ang: f64| {
+                polygon_wall(p, ang, &poly, DVec2::ZERO, DVec2::Y, DVec2::X, half)
+                    .filter(|c| c.force_scale != 1.0)
+            };
+            let Some(c) = wall(p, ang) else { continue };
+            let delta = |p: DVec2, ang: f64| wall(p, ang).map(|c| c.overlap);
+            let g = c.normal * c.force_scale;
+            let expect = [g.x, g.y, (c.point - p).perp_dot(g)];
+            let got = [
+                smooth_derivative(|e| delta(p + DVec2::X * e, ang), 1e-7),
+                smooth_derivative(|e| delta(p + DVec2::Y * e, ang), 1e-7),
+                smooth_derivative(|e| delta(p, ang + e), 1e-7),
+            ];
+            if got.iter().any(|g| g.is_none()) {
+                continue;
+            }
+            for (i, (e, g)) in expect.iter().zip(got).enumerate() {
+                let g = g.unwrap();
+                assert!(
+                    (e - g).abs() < 1e-5 * c.force_scale * r.max(1.0),
+                    "component {i}: {e} vs {g} ({c:?})"
+                );
+            }
+            checked += 1;
+        }
+        assert!(checked > 500, "{checked}");
+    }
+
     #[test]
     fn chord_force_is_the_area_gradient() {
         // Finite differences of the overlap area A: moving b by dx changes A
@@ -2061,10 +2359,8 @@ mod tests {
         let area = |y: f64, th: f64| {
             let mut b1 = ClipBuf::<12>::new();
             let mut b2 = ClipBuf::<12>::new();
-            for v in h.world_vertices_iter(DVec2::new(0.3, y), th) {
-                b1.push(v, false);
-            }
-            clip_half_plane(&b1, DVec2::Y, 0.0, &mut b2);
+            b1.load(h.world_vertices_iter(DVec2::new(0.3, y), th));
+            clip_half_plane(&b1, DVec2::Y, 0.0, 0, &mut b2);
             polygon_area(b2.as_slice())
         };
         let c = polygon_wall(

@@ -1,0 +1,244 @@
+//! The elastic-foundation (Winkler) potential of a polygon overlap, for
+//! [`super::OverlapMeasure::Winkler`].
+//!
+//! The overlap region of two convex bodies is cut by the chord q₁q₂ joining
+//! the two points where their boundaries cross. Let X run along the chord
+//! and g(X) be the thickness of the region across it. The contact is a bed
+//! of springs along the chord: its energy is proportional to
+//! W = ∫ g(X)² dX. The overlap handed to the law is δ = √(W/ℓ), ℓ a length
+//! fixed per pair, so that a face pressed flat on a face by d gives
+//! δ = d·√(L/ℓ) ≈ d, and the linear law's energy ½kδ² is exactly the bed's.
+//! A tilt θ of that face adds s³θ²/12 to W (the rotational stiffness of a
+//! real face contact), a corner entering a face gives F ∝ d² (linear law)
+//! and the force resultant sits where the bed pushes hardest.
+//!
+//! W is a C¹ function of the configuration, and its gradient with respect
+//! to the subject body's pose is computed exactly with dual numbers
+//! through the whole construction (crossings, chord frame, the thickness
+//! profile), so the force is the exact gradient of the energy.
+use glam::DVec2;
+
+use super::dual::{D3, V3};
+
+/// δ and its gradient with respect to the subject's pose.
+#[derive(Clone, Copy, Debug)]
+pub struct Potential {
+    /// δ = √(W/ℓ).
+    pub overlap: f64,
+    /// ∂δ/∂x of the subject.
+    pub grad: DVec2,
+    /// ∂δ/∂θ of the subject about its centroid.
+    pub grad_turn: f64,
+    /// The point on the line of action nearest to the chord midpoint.
+    pub point: DVec2,
+}
+
+/// The overlap region as the clipper left it: vertices (counter-clockwise),
+/// and for the edge leaving each vertex whether it lies on the clipper and
+/// the index of the face it lies on (subject face or clipper line).
+pub struct Region<'a> {
+    pub v: &'a [DVec2],
+    pub on_clip: &'a [bool],
+    pub edge: &'a [u16],
+}
+
+/// The Winkler potential of `region`; `subject` are the subject's vertices
+/// (same frame as the region), `centre` its centroid, `lines[f]` = (outward
+/// normal n, offset c) of clipper face f (n·x ≤ c inside), `ell` the
+/// reference length ℓ. `None` when the region has no single chord (nested
+/// bodies, several chords in deep overlaps) or is degenerate.
+pub fn potential(
+    region: &Region,
+    subject: &[DVec2],
+    centre: DVec2,
+    lines: &[(DVec2, f64)],
+    ell: f64,
+) -> Option<Potential> {
+    let k = region.v.len();
+    let m = subject.len();
+    if k < 3 || m < 3 {
+        return None;
+    }
+    const MAX: usize = 2 * super::polygon::MAX_VERTICES + 8;
+    if k > MAX {
+        return None;
+    }
+    let sv = |i: usize| V3::body_point(subject[i % m], centre);
+    // Region vertices as functions of the subject's pose.
+    let mut p = [V3::cst(DVec2::ZERO); MAX];
+    let (mut start, mut end, mut runs) = (None, None, 0);
+    for (j, pj) in p.iter_mut().enumerate().take(k) {
+        let h = if j == 0 { k - 1 } else { j - 1 };
+        let (cin, cout) = (region.on_clip[h], region.on_clip[j]);
+        let (ein, eout) = (region.edge[h] as usize, region.edge[j] as usize);
+        *pj = match (cin, cout) {
+            (false, false) => sv(eout),
+            (true, true) => V3::cst(region.v[j]),
+            _ => {
+                let (e, f) = if cin { (eout, ein) } else { (ein, eout) };
+                let (n, c) = *lines.get(f)?;
+                let (p0, p1) = (sv(e), sv(e + 1));
+                let den = (p1 - p0).dot_c(n);
+                if den.v.abs() < 1e-300 {
+                    return None;
+                }
+                let s = (D3::cst(c) - p0.dot_c(n)) / den;
+                if cout {
+                    start = Some(j);
+                    runs += 1;
+                } else {
+                    end = Some(j);
+                }
+                p0 + (p1 - p0).scale(s)
+            }
+        };
+    }
+    let (Some(a), Some(b), 1) = (start, end, runs) else {
+        return None;
+    };
+    let (q1, q2) = (p[a], p[b]);
+    let chord = q2 - q1;
+    let len = chord.length();
+    if !(len.v > 0.0) {
+        return None;
+    }
+    let t = chord.scale(D3::cst(1.0) / len);
+    let nn = t.perp();
+    // Chord-frame coordinates.
+    let mut xs = [D3::cst(0.0); MAX];
+    let mut ys = [D3::cst(0.0); MAX];
+    for ((x, y), pj) in xs.iter_mut().zip(ys.iter_mut()).zip(&p[..k]) {
+        let r = *pj - q1;
+        *x = r.dot(t);
+        *y = r.dot(nn);
+    }
+    let w = thickness_squared_integral(&xs[..k], &ys[..k])?;
+    if !(w.v > 0.0) {
+        return None;
+    }
+    let delta = (w * (1.0 / ell)).sqrt();
+    let grad = DVec2::new(delta.d[0], delta.d[1]);
+    let grad_turn = delta.d[2];
+    let g = grad.length();
+    if !(g > 0.0) || !grad.is_finite() || !grad_turn.is_finite() {
+        return None;
+    }
+    let mid = 0.5 * (q1.value() + q2.value());
+    // (point − centre) × grad = grad_turn, nearest to the chord midpoint.
+    let mu = ((mid - centre).perp_dot(grad) - grad_turn) / g;
+    Some(Potential {
+        overlap: delta.v,
+        grad,
+        grad_turn,
+        point: mid + (grad / g).perp() * mu,
+    })
+}
+
+/// ∫ g(X)² dX over a convex polygon given counter-clockwise in (X, Y),
+/// g(X) the length of its cut at abscissa X: a sweep over the lower chain
+/// (leftmost → rightmost, counter-clockwise) and the upper chain (the same
+/// ends, clockwise), g piecewise linear between breakpoints.
+fn thickness_squared_integral(xs: &[D3], ys: &[D3]) -> Option<D3> {
+    let k = xs.len();
+    let (mut lo, mut hi) = (0, 0);
+    for j in 1..k {
+        if xs[j].v < xs[lo].v {
+            lo = j;
+        }
+        if xs[j].v > xs[hi].v {
+            hi = j;
+        }
+    }
+    if lo == hi {
+        return None;
+    }
+    let next = |j: usize| if j + 1 == k { 0 } else { j + 1 };
+    let prev = |j: usize| if j == 0 { k - 1 } else { j - 1 };
+    // Chains as index walks from `lo` to `hi`.
+    let (mut a, mut b) = (lo, lo); // current vertex on the lower / upper chain
+    let x0v = xs[lo].v;
+    // Skip vertical edges at the left end.
+    while a != hi && xs[next(a)].v <= x0v {
+        a = next(a);
+    }
+    while b != hi && xs[prev(b)].v <= x0v {
+        b = prev(b);
+    }
+    let mut x0 = xs[lo];
+    let (mut yl0, mut yu0) = (ys[a], ys[b]);
+    let mut w = D3::cst(0.0);
+    let interp = |i: usize, j: usize, x: D3| -> D3 {
+        let dx = xs[j] - xs[i];
+        if dx.v <= 0.0 {
+            return ys[j];
+        }
+        ys[i] + (ys[j] - ys[i]) * ((x - xs[i]) / dx)
+    };
+    let mut guard = 0;
+    while a != hi && b != hi {
+        guard += 1;
+        if guard > 2 * k + 2 {
+            return None;
+        }
+        let (na, nb) = (next(a), prev(b));
+        let x1 = if xs[na].v <= xs[nb].v { xs[na] } else { xs[nb] };
+        let yl1 = if xs[na].v <= x1.v {
+            ys[na]
+        } else {
+            interp(a, na, x1)
+        };
+        let yu1 = if xs[nb].v <= x1.v {
+            ys[nb]
+        } else {
+            interp(b, nb, x1)
+        };
+        let (g0, g1) = (yu0 - yl0, yu1 - yl1);
+        w = w + (x1 - x0) * (g0 * g0 + g0 * g1 + g1 * g1) * (1.0 / 3.0);
+        x0 = x1;
+        yl0 = yl1;
+        yu0 = yu1;
+        if xs[na].v <= x1.v {
+            a = na;
+            while a != hi && xs[next(a)].v <= x1.v {
+                a = next(a);
+            }
+            yl0 = ys[a];
+        }
+        if xs[nb].v <= x1.v {
+            b = nb;
+            while b != hi && xs[prev(b)].v <= x1.v {
+                b = prev(b);
+            }
+            yu0 = ys[b];
+        }
+    }
+    Some(w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn d(v: f64) -> D3 {
+        D3::cst(v)
+    }
+
+    #[test]
+    fn thickness_integral_closed_forms() {
+        // Rectangle 3 × 2: ∫ 2² dX = 12.
+        let (xs, ys) = (
+            [d(0.0), d(3.0), d(3.0), d(0.0)],
+            [d(0.0), d(0.0), d(2.0), d(2.0)],
+        );
+        assert!((thickness_squared_integral(&xs, &ys).unwrap().v - 12.0).abs() < 1e-12);
+        // Triangle (0,0), (4,0), (0,3): g = 3(1 − X/4), ∫ g² = 9·4/3 = 12.
+        let (xs, ys) = ([d(0.0), d(4.0), d(0.0)], [d(0.0), d(0.0), d(3.0)]);
+        assert!((thickness_squared_integral(&xs, &ys).unwrap().v - 12.0).abs() < 1e-12);
+        // Rhombus with diagonals 4 (along X) and 2: g = 2(1 − |X−2|/2), ∫ g² = 2·(4·2/3) = 16/3.
+        let (xs, ys) = (
+            [d(0.0), d(2.0), d(4.0), d(2.0)],
+            [d(0.0), d(-1.0), d(0.0), d(1.0)],
+        );
+        assert!((thickness_squared_integral(&xs, &ys).unwrap().v - 16.0 / 3.0).abs() < 1e-12);
+    }
+}
