@@ -188,7 +188,7 @@ impl Enc {
                 self.f64(*radius);
             }
             Shape::Polygon(p) => {
-                let ConvexPolygon { vertices, overlap } = p;
+                let (vertices, overlap) = (&p.vertices, &p.overlap);
                 self.u8(1);
                 self.u8(match overlap {
                     OverlapMeasure::Deepest => 0,
@@ -333,7 +333,7 @@ impl<'a> Dec<'a> {
                 if vertices.len() < 3 {
                     return Err("checkpoint: a polygon with fewer than 3 vertices".into());
                 }
-                Ok(Shape::Polygon(ConvexPolygon { vertices, overlap }))
+                Ok(Shape::Polygon(ConvexPolygon::from_parts(vertices, overlap)))
             }
             v => Err(format!("checkpoint: bad shape tag {v}")),
         }

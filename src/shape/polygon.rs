@@ -87,12 +87,40 @@ const CHORD_EPS: f64 = 1e-9;
 const CHORD_DEPTH_CAP: f64 = 2.0;
 
 /// A convex polygon in its body frame: vertices counter-clockwise, centroid at the origin.
+///
+/// Built by [`ConvexPolygon::regular`], [`ConvexPolygon::from_vertices`] or
+/// [`ConvexPolygon::from_parts`], which also compute the face normals, the
+/// circumradius and the mean side once (the narrow phase reads them for
+/// every pair). `vertices` is read-only by convention: change the shape by
+/// building a new polygon.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(from = "PolygonParts")]
 pub struct ConvexPolygon {
     pub vertices: Vec<DVec2>,
     /// How the overlap handed to the contact law is measured.
     #[serde(default)]
     pub overlap: OverlapMeasure,
+    #[serde(skip)]
+    normals: Vec<DVec2>,
+    #[serde(skip)]
+    circumradius: f64,
+    #[serde(skip)]
+    mean_side: f64,
+}
+
+/// What a serialised [`ConvexPolygon`] holds; the rest is recomputed.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PolygonParts {
+    vertices: Vec<DVec2>,
+    #[serde(default)]
+    overlap: OverlapMeasure,
+}
+
+impl From<PolygonParts> for ConvexPolygon {
+    fn from(p: PolygonParts) -> Self {
+        ConvexPolygon::from_parts(p.vertices, p.overlap)
+    }
 }
 
 /// The overlap a polygon contact reports to the law.
@@ -166,6 +194,29 @@ pub enum OverlapMeasure {
 }
 
 impl ConvexPolygon {
+    /// A polygon from vertices that are already counter-clockwise, convex
+    /// and centred (not checked; use [`ConvexPolygon::from_vertices`] for
+    /// user input), with its derived geometry computed.
+    pub fn from_parts(vertices: Vec<DVec2>, overlap: OverlapMeasure) -> Self {
+        let n = vertices.len();
+        let normals = (0..n)
+            .map(|i| edge_normal(vertices[i], vertices[(i + 1) % n]))
+            .collect();
+        let circumradius = vertices
+            .iter()
+            .map(|v| v.length_squared())
+            .fold(0.0, f64::max)
+            .sqrt();
+        let per: f64 = (0..n).map(|i| vertices[i].distance(vertices[(i + 1) % n])).sum();
+        Self {
+            vertices,
+            overlap,
+            normals,
+            circumradius,
+            mean_side: if n > 0 { per / n as f64 } else { 0.0 },
+        }
+    }
+
     /// The same polygon with another overlap measure.
     pub fn with_overlap(mut self, overlap: OverlapMeasure) -> Self {
         self.overlap = overlap;
@@ -199,10 +250,7 @@ impl ConvexPolygon {
         let vertices = (0..sides)
             .map(|i| DVec2::from_angle(start + 2.0 * half * i as f64) * circum)
             .collect();
-        Ok(Self {
-            vertices,
-            overlap: OverlapMeasure::Deepest,
-        })
+        Ok(Self::from_parts(vertices, OverlapMeasure::Deepest))
     }
 
     /// Polygon from vertices in any frame, counter-clockwise. Duplicate and
@@ -298,15 +346,11 @@ impl ConvexPolygon {
                     .to_string(),
             );
         }
-        let mut poly = Self {
-            vertices: v,
-            overlap: OverlapMeasure::Deepest,
-        };
-        let c = poly.centroid();
-        for p in &mut poly.vertices {
-            *p -= c;
-        }
-        Ok(poly)
+        let c = polygon_centroid(&v);
+        Ok(Self::from_parts(
+            v.into_iter().map(|p| p - c).collect(),
+            OverlapMeasure::Deepest,
+        ))
     }
 
     /// Number of vertices (= number of faces).
@@ -346,22 +390,14 @@ impl ConvexPolygon {
     /// Perimeter divided by the number of sides (the side of a regular
     /// polygon): the length ℓ of [`OverlapMeasure::Conservative`].
     pub fn mean_side(&self) -> f64 {
-        let n = self.vertices.len();
-        let per: f64 = (0..n)
-            .map(|i| self.vertices[i].distance(self.vertices[(i + 1) % n]))
-            .sum();
-        per / n as f64
+        self.mean_side
     }
 
     /// Circumradius about the centroid: the radius of the smallest centred
     /// circle enclosing the polygon. Also the radius of curvature the narrow
     /// phase reports for a polygon.
     pub fn bounding_radius(&self) -> f64 {
-        self.vertices
-            .iter()
-            .map(|v| v.length_squared())
-            .fold(0.0, f64::max)
-            .sqrt()
+        self.circumradius
     }
 
     /// Inscribed radius about the centroid: the smallest distance from the
@@ -375,23 +411,19 @@ impl ConvexPolygon {
 
     /// Copy with every length scaled by `f`.
     pub fn scaled(&self, f: f64) -> Self {
-        Self {
-            vertices: self.vertices.iter().map(|v| *v * f).collect(),
-            overlap: self.overlap,
-        }
+        Self::from_parts(self.vertices.iter().map(|v| *v * f).collect(), self.overlap)
     }
 
     /// Outward unit normal of face `i` (from vertex `i` to vertex `i + 1`),
     /// body frame.
     pub fn face_normal(&self, i: usize) -> DVec2 {
-        let n = self.vertices.len();
-        edge_normal(self.vertices[i], self.vertices[(i + 1) % n])
+        self.normals[i]
     }
 
     /// Outward unit face normals in the body frame, face `i` from vertex `i`
     /// to vertex `i + 1`.
     pub fn face_normals(&self) -> impl Iterator<Item = DVec2> + '_ {
-        (0..self.vertices.len()).map(|i| self.face_normal(i))
+        self.normals.iter().copied()
     }
 
     /// World-frame vertices of the body at `pos` rotated by `angle`, without
@@ -697,14 +729,10 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
         *w = off + rel.rotate(*v);
     }
     let wb = &wb[..m];
-    let mut na = [DVec2::ZERO; N];
-    for (i, x) in na.iter_mut().enumerate().take(n) {
-        *x = edge_normal(av[i], av[(i + 1) % n]);
-    }
-    let na = &na[..n];
+    let na = &a.normals[..];
     let mut nb = [DVec2::ZERO; N];
-    for (k, x) in nb.iter_mut().enumerate().take(m) {
-        *x = edge_normal(wb[k], wb[(k + 1) % m]);
+    for (x, nrm) in nb.iter_mut().zip(&b.normals) {
+        *x = rel.rotate(*nrm);
     }
     let nb = &nb[..m];
 
@@ -785,7 +813,7 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
             edge: &region.edge[..region.len],
         };
         let ell = a.mean_side().min(b.mean_side());
-        if let Some(pt) = winkler::potential(&reg, subject, centre, &lines[..clipper.len()], ell) {
+        if let Some(pt) = winkler::potential::<C>(&reg, subject, centre, &lines[..clipper.len()], ell) {
             // Force on the subject −f·grad: the normal (a → b) is −grad/|grad|
             // when the subject is b, +grad/|grad| when it is a.
             let s = pt.grad.length();
@@ -1088,7 +1116,7 @@ fn polygon_wall_n<const C: usize>(
             on_clip: &b2.on_clip[..b2.len],
             edge: &b2.edge[..b2.len],
         };
-        if let Some(pt) = winkler::potential(&reg, &subject[..n], p, &lines, poly.mean_side()) {
+        if let Some(pt) = winkler::potential::<C>(&reg, &subject[..n], p, &lines, poly.mean_side()) {
             // The polygon is the subject and body a: the normal a → b is
             // +grad/|grad|.
             let s = pt.grad.length();

@@ -46,8 +46,9 @@ pub struct Region<'a> {
 /// (same frame as the region), `centre` its centroid, `lines[f]` = (outward
 /// normal n, offset c) of clipper face f (n·x ≤ c inside), `ell` the
 /// reference length ℓ. `None` when the region has no single chord (nested
-/// bodies, several chords in deep overlaps) or is degenerate.
-pub fn potential(
+/// bodies, several chords in deep overlaps) or is degenerate. `C` bounds
+/// the number of region vertices (the clip buffer's capacity).
+pub fn potential<const C: usize>(
     region: &Region,
     subject: &[DVec2],
     centre: DVec2,
@@ -59,13 +60,12 @@ pub fn potential(
     if k < 3 || m < 3 {
         return None;
     }
-    const MAX: usize = 2 * super::polygon::MAX_VERTICES + 8;
-    if k > MAX {
+    if k > C {
         return None;
     }
     let sv = |i: usize| V3::body_point(subject[i % m], centre);
     // Region vertices as functions of the subject's pose.
-    let mut p = [V3::cst(DVec2::ZERO); MAX];
+    let mut p = [V3::cst(DVec2::ZERO); C];
     let (mut start, mut end, mut runs) = (None, None, 0);
     for (j, pj) in p.iter_mut().enumerate().take(k) {
         let h = if j == 0 { k - 1 } else { j - 1 };
@@ -105,8 +105,8 @@ pub fn potential(
     let t = chord.scale(D3::cst(1.0) / len);
     let nn = t.perp();
     // Chord-frame coordinates.
-    let mut xs = [D3::cst(0.0); MAX];
-    let mut ys = [D3::cst(0.0); MAX];
+    let mut xs = [D3::cst(0.0); C];
+    let mut ys = [D3::cst(0.0); C];
     for ((x, y), pj) in xs.iter_mut().zip(ys.iter_mut()).zip(&p[..k]) {
         let r = *pj - q1;
         *x = r.dot(t);
