@@ -22,6 +22,14 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use crate::scene::{ParticleSource, Protocol, Scene, ShapeSpec, WallsSpec};
+use crate::shape::OverlapMeasure;
+
+/// Polygon overlap measure of the shapes `particle_shape` makes. The one place it is named:
+/// switching the diagnosis to another measure (e.g. an energy-conserving one) is this line.
+/// `scenes/diagnose_truth_hexagons.ron` writes the same name (a scene cannot use a const);
+/// the hidden-shape test in `tests/diagnose.rs` sets its polygons to this const anyway, so
+/// truth and candidate cannot drift apart.
+pub const SHAPE_OVERLAP: OverlapMeasure = OverlapMeasure::Mean;
 
 /// A bounded parameter of an extension.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -429,7 +437,7 @@ pub fn builtins() -> Vec<Extension> {
                         // Through serde so that optional fields of `Regular` keep their
                         // scene defaults.
                         sp.shape = serde_json::from_value(serde_json::json!({
-                            "Regular": {"sides": sides, "inscribed_radius": radius, "overlap": "Mean"}
+                            "Regular": {"sides": sides, "inscribed_radius": radius, "overlap": SHAPE_OVERLAP}
                         }))
                         .map_err(|e| format!("cannot build a Regular shape: {e}"))?;
                         changed = true;
