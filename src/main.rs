@@ -68,6 +68,25 @@ enum Command {
         model: PathBuf,
         #[arg(long)]
         out: PathBuf,
+        /// Candidate extensions, comma-separated (default: every built-in not marked slow;
+        /// `particle_shape` is slow and runs only when named or with --include-slow).
+        #[arg(long, value_delimiter = ',', value_name = "NAME,...")]
+        candidates: Option<Vec<String>>,
+        /// With the default candidates, also try the slow ones (particle_shape).
+        #[arg(long)]
+        include_slow: bool,
+        /// Override a field of the model scene first: path.to.field=value (repeatable).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+        /// Calibration runs per free parameter of a candidate.
+        #[arg(long)]
+        runs_per_parameter: Option<usize>,
+        /// Simulations at a time.
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// No progress on stderr.
+        #[arg(long)]
+        quiet: bool,
     },
     /// List the registered contact laws, shapes, systems and stages.
     List,
@@ -108,8 +127,23 @@ fn main() -> ExitCode {
             measured,
             model,
             out,
+            candidates,
+            include_slow,
+            sets,
+            runs_per_parameter,
+            jobs,
+            quiet,
         } => {
-            let opts = grainbox::diagnose::DiagnoseOptions::default();
+            let d = grainbox::diagnose::DiagnoseOptions::default();
+            let opts = grainbox::diagnose::DiagnoseOptions {
+                candidates,
+                include_slow,
+                sets,
+                runs_per_parameter: runs_per_parameter.unwrap_or(d.runs_per_parameter),
+                jobs: jobs.unwrap_or(d.jobs),
+                quiet,
+                ..d
+            };
             match grainbox::diagnose::diagnose(&measured, &model, &out, &opts) {
                 Ok(_) => {
                     println!("diagnosis: {}", out.join("diagnosis.json").display());
