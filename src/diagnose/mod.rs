@@ -29,7 +29,7 @@ use serde::Serialize;
 
 pub use calibrate::{Calibration, Evaluation, minimise};
 pub use dataset::{Dataset, Scalar, TestData, load_dataset};
-pub use extensions::{Extension, ExtensionRegistry, Param};
+pub use extensions::{Extension, ExtensionRegistry, Param, SHAPE_OVERLAP};
 pub use misfit::{Misfit, Mismatch, Uncertainties};
 pub use observables::{ObsMap, Spec, Value};
 pub use rank::{Ambiguity, Cause};
@@ -58,8 +58,12 @@ pub struct DiagnoseOptions {
     /// Penalty on the χ² per free parameter when ranking (2 = Akaike).
     pub penalty_per_parameter: f64,
     /// Causes whose scores differ by less than this fraction of the initial misfit are
-    /// reported as indistinguishable.
+    /// reported as indistinguishable …
     pub ambiguity: f64,
+    /// … and so are those whose scores differ by less than this many standard noises of the
+    /// score difference (the realisation scatter of the two χ², see
+    /// [`rank::ambiguity_margin`]).
+    pub ambiguity_sigmas: f64,
     /// A cause must explain at least this fraction of the misfit to be chosen.
     pub min_explained: f64,
     /// Tests calibrated on (indices into the dataset's tests); None: the one with the median
@@ -85,6 +89,7 @@ impl Default for DiagnoseOptions {
             jobs: 2,
             penalty_per_parameter: 2.0,
             ambiguity: 0.1,
+            ambiguity_sigmas: 2.0,
             min_explained: 0.2,
             calibration_tests: None,
             sets: Vec::new(),
@@ -692,7 +697,8 @@ pub fn diagnose(
         .flat_map(|o| o.keys().cloned())
         .chain(ctx.global_obs.keys().cloned())
         .collect();
-    let ambiguities = rank::ambiguities(&causes, opts.ambiguity, &data_names);
+    let ambiguities =
+        rank::ambiguities(&causes, opts.ambiguity, opts.ambiguity_sigmas, &data_names);
     for a in &ambiguities {
         ctx.say(&a.sentence);
     }

@@ -47,6 +47,10 @@ pub struct Ambiguity {
     pub candidates: Vec<String>,
     pub explained_fractions: Vec<f64>,
     pub sentence: String,
+    /// Score differences from the first candidate and the margins they fell within
+    /// (per candidate after the first).
+    pub score_differences: Vec<f64>,
+    pub margins: Vec<f64>,
     /// Observables the data lack that would separate them, with the two calibrated values.
     pub would_separate: Vec<String>,
 }
@@ -78,13 +82,33 @@ pub fn rank(causes: &mut [Cause], penalty: f64) {
     }
 }
 
-/// Candidates whose penalised scores are within `threshold` × misfit_before of the best one,
-/// and which explain at least half the misfit, are indistinguishable with these data.
+/// One-standard noise of a χ² over `n` observables: a χ² of `n` unit-variance z-scores with
+/// non-centrality λ has variance 2(n + 2λ); λ is estimated as max(χ² − n, 0). This is the
+/// scatter another realisation of the same sample would give (the dataset's uncertainties
+/// are meant as sample-to-sample scatter), and it does not shrink with the initial misfit.
+pub fn chi2_noise(chi2: f64, n: usize) -> f64 {
+    let n = n as f64;
+    (2.0 * (n + 2.0 * (chi2 - n).max(0.0))).sqrt()
+}
+
+/// The score margin within which `c` cannot be told from `best`: the larger of
+/// `threshold` × misfit_before and `sigmas` × the noise of the score difference,
+/// √(noise_best² + noise_c²) ([`chi2_noise`] of each calibrated χ² over its observables; the
+/// two taken as independent, which over-estimates the noise of runs sharing a seed).
+pub fn ambiguity_margin(best: &Cause, c: &Cause, threshold: f64, sigmas: f64) -> f64 {
+    let nb = chi2_noise(best.misfit_after, best.mismatches_after.len());
+    let nc = chi2_noise(c.misfit_after, c.mismatches_after.len());
+    (threshold * best.misfit_before.max(1e-12)).max(sigmas * (nb * nb + nc * nc).sqrt())
+}
+
+/// Candidates that explain at least half the misfit and whose penalised scores are within
+/// [`ambiguity_margin`] of the best one are indistinguishable with these data.
 /// `data_observables` are the ones the data have; among the rest, those where the calibrated
 /// candidates differ by more than three default uncertainties are listed as separating.
 pub fn ambiguities(
     causes: &[Cause],
     threshold: f64,
+    sigmas: f64,
     data_observables: &[String],
 ) -> Vec<Ambiguity> {
     let ok: Vec<&Cause> = causes.iter().filter(|c| c.rank > 0).collect();
@@ -98,7 +122,7 @@ pub fn ambiguities(
         .iter()
         .filter(|c| {
             c.explained_fraction >= 0.5
-                && (c.score - best.score) < threshold * best.misfit_before.max(1e-12)
+                && (c.score - best.score) < ambiguity_margin(best, c, threshold, sigmas)
         })
         .collect();
     if close.is_empty() {
@@ -107,9 +131,12 @@ pub fn ambiguities(
     let mut names = vec![best.name.clone()];
     let mut fr = vec![best.explained_fraction];
     let mut sep = Vec::new();
+    let (mut diffs, mut margins) = (Vec::new(), Vec::new());
     for c in &close {
         names.push(c.name.clone());
         fr.push(c.explained_fraction);
+        diffs.push(c.score - best.score);
+        margins.push(ambiguity_margin(best, c, threshold, sigmas));
         for (k, a) in &best.model_scalars {
             if data_observables.contains(k) {
                 continue;
@@ -131,9 +158,16 @@ pub fn ambiguities(
     }
     let list = names.join(" and ");
     let pct: Vec<String> = fr.iter().map(|f| format!("{:.0} %", 100.0 * f)).collect();
+    let dm: Vec<String> = diffs
+        .iter()
+        .zip(&margins)
+        .map(|(d, m)| format!("{d:.1} < {m:.1}"))
+        .collect();
     let mut sentence = format!(
-        "{list} cannot be told apart with the data given: calibrated, they explain {} of the misfit",
-        pct.join(" and ")
+        "{list} cannot be told apart with the data given: calibrated, they explain {} of the misfit (score difference {} = the larger of {:.0} % of the initial χ² and {sigmas} noises of the difference)",
+        pct.join(" and "),
+        dm.join(", "),
+        100.0 * threshold
     );
     if sep.is_empty() {
         sentence
@@ -151,6 +185,77 @@ pub fn ambiguities(
         candidates: names,
         explained_fractions: fr,
         sentence,
+        score_differences: diffs,
+        margins,
         would_separate: sep,
     }]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnose::Mismatch;
+
+    fn cause(name: &str, before: f64, after: f64, n: usize, rm: f64) -> Cause {
+        let item = Mismatch {
+            observable: "peak_stress_ratio".into(),
+            test: "t".into(),
+            data: 0.0,
+            model: 0.0,
+            uncertainty: 1.0,
+            z: 0.0,
+            points: 1,
+            sentence: String::new(),
+        };
+        Cause {
+            rank: 0,
+            name: name.into(),
+            description: String::new(),
+            params: BTreeMap::new(),
+            parameters: 1,
+            misfit_before: before,
+            misfit_after: after,
+            explained_fraction: 0.0,
+            score: 0.0,
+            runs: 1,
+            evaluations: Vec::new(),
+            error: None,
+            model_scalars: [("rm_total_deg".to_string(), rm)].into_iter().collect(),
+            run_dirs: Vec::new(),
+            mismatches_after: vec![item; n],
+            obs: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn chi2_noise_grows_with_the_misfit_left() {
+        assert!((chi2_noise(0.0, 7) - 14f64.sqrt()).abs() < 1e-12);
+        assert!((chi2_noise(7.0, 7) - 14f64.sqrt()).abs() < 1e-12);
+        assert!((chi2_noise(17.0, 7) - 54f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_small_initial_misfit_is_judged_by_the_noise_not_by_ten_percent() {
+        // χ² 32 → 0 and → 12 on 7 observables: 10 % of 32 is 3.2, but two noises of the
+        // difference are 2·√(14 + 2(7 + 2·5)) ≈ 13.9: not separable.
+        let mut c = vec![
+            cause("a", 32.0, 0.0, 7, 5.0),
+            cause("b", 32.0, 12.0, 7, 17.0),
+        ];
+        rank(&mut c, 2.0);
+        let a = ambiguities(&c, 0.1, 2.0, &[]);
+        assert_eq!(a.len(), 1, "{a:?}");
+        assert_eq!(a[0].candidates, vec!["a".to_string(), "b".to_string()]);
+        assert!((a[0].margins[0] - 2.0 * (14.0f64 + 34.0).sqrt()).abs() < 1e-9);
+        assert!(a[0].would_separate[0].starts_with("rm_total_deg"));
+        // Without the noise term the old 10 % rule separates them.
+        assert!(ambiguities(&c, 0.1, 0.0, &[]).is_empty());
+        // A large gap is not noise.
+        let mut c = vec![
+            cause("a", 290.0, 0.2, 15, 5.0),
+            cause("b", 290.0, 75.0, 15, 17.0),
+        ];
+        rank(&mut c, 2.0);
+        assert!(ambiguities(&c, 0.1, 2.0, &[]).is_empty());
+    }
 }
