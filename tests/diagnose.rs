@@ -5,7 +5,9 @@
 //! Scenes: `scenes/diagnose_model.ron` (about 140 disks in an 80 mm box, εs to 0.12,
 //! I = 1e-3, ~1 s a run) and `scenes/diagnose_truth_rolling.ron`; the other truths are the
 //! model with `--set` overrides. Same seed everywhere (common random numbers).
+//! The hidden-shape truth is `scenes/diagnose_truth_hexagons.ron` (hexagons, ~7 s a run).
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 use std::time::Instant;
 
 use grainbox::Registry;
@@ -29,8 +31,11 @@ fn temp_dir(name: &str) -> PathBuf {
 /// Run a scene (with overrides) into `dir`: a run directory, hence a valid dataset.
 fn make_data(scene_file: &str, sets: &[&str], dir: &Path) {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let loaded = scene::load(&scene_path(scene_file), &sets).unwrap();
-    let mut sim = Simulation::new(&loaded, &Registry::default()).unwrap();
+    run_into(&scene::load(&scene_path(scene_file), &sets).unwrap(), dir);
+}
+
+fn run_into(loaded: &scene::LoadedScene, dir: &Path) {
+    let mut sim = Simulation::new(loaded, &Registry::default()).unwrap();
     sim.attach_output(dir).unwrap();
     let r = sim.run(Some(2_000_000), |_| {});
     assert!(!r.failed, "truth run failed: {}", r.stop);
@@ -268,6 +273,155 @@ fn curves_alone_leave_rolling_and_friction_ambiguous() {
         "{:?}",
         a.would_separate
     );
+}
+
+/// The preparation overrides of `diagnose_truth_hexagons.ron` (see its header: polygons with
+/// the `Mean` overlap never reach the default equilibrium ratios, so every phase would run to
+/// its step limit), given to the model too so that truth and model share the protocol.
+const HEX_PREP: &[&str] = &[
+    "particles.equilibrium_ratio=0.2",
+    "protocol.equilibrium_ratio=0.02",
+    "protocol.max_phase_steps=20000",
+];
+
+/// The hexagon truth scene with `seed`, its polygons set to `diagnose::SHAPE_OVERLAP` (the
+/// scene file writes the same name; the const wins, so switching it is one line).
+fn hexagon_truth(seed: u64) -> scene::LoadedScene {
+    let mut t = scene::load(&scene_path("diagnose_truth_hexagons.ron"), &[]).unwrap();
+    t.scene.seed = seed;
+    let scene::ParticleSource::Generate(g) = &mut t.scene.particles else {
+        panic!("the truth generates its particles")
+    };
+    for sp in &mut g.species {
+        if let scene::ShapeSpec::Regular { overlap, .. } = &mut sp.shape {
+            *overlap = diagnose::SHAPE_OVERLAP;
+        }
+    }
+    t
+}
+
+/// The truth scene is exactly `particle_shape` at sides = 6 applied to the model with the
+/// preparation overrides (so the test checks the extension, not a hand-made look-alike).
+#[test]
+fn hexagon_truth_is_the_shape_extension_of_the_model() {
+    let sets: Vec<String> = HEX_PREP.iter().map(|s| s.to_string()).collect();
+    let model = scene::load(&scene_path("diagnose_model.ron"), &sets)
+        .unwrap()
+        .scene;
+    let ext = diagnose::ExtensionRegistry::default();
+    let mut made = ext
+        .get("particle_shape")
+        .unwrap()
+        .apply(&model, &[6.0])
+        .unwrap();
+    let truth = hexagon_truth(model.seed).scene;
+    made.name = truth.name.clone();
+    assert_eq!(made, truth);
+}
+
+/// Hexagon truth data with tracks (made once, shared by the shape tests).
+fn hexagon_data() -> &'static Path {
+    static DATA: OnceLock<PathBuf> = OnceLock::new();
+    DATA.get_or_init(|| {
+        let t = Instant::now();
+        let d = temp_dir("hex-data");
+        run_into(&hexagon_truth(7), &d);
+        tiny_sample_dataset(&d, 39200.0);
+        eprintln!("hexagon truth run: {:.1} s", t.elapsed().as_secs_f64());
+        d
+    })
+}
+
+fn shape_opts() -> DiagnoseOptions {
+    DiagnoseOptions {
+        sets: HEX_PREP.iter().map(|s| s.to_string()).collect(),
+        ..opts(&[
+            "particle_shape",
+            "rolling_resistance",
+            "interparticle_friction",
+        ])
+    }
+}
+
+fn print_evaluations(d: &Diagnosis, name: &str) {
+    let c = d.causes.iter().find(|c| c.name == name).unwrap();
+    let ev: Vec<String> = c
+        .evaluations
+        .iter()
+        .map(|e| format!("{:?} → {:.1}", e.values, e.misfit))
+        .collect();
+    eprintln!("  {name} evaluations: {}", ev.join("; "));
+}
+
+/// Hidden particle shape: the truth is made of regular hexagons (the model of disks), data
+/// with tracks. Same seed as the model, like the other hidden effects: the calibration run at
+/// sides = 6 *is* the truth run (χ² = 0 exactly), so first rank, sides and the halved misfit
+/// follow by construction once the extension works. What can fail: another candidate coming
+/// within the realisation noise of it (the ambiguity check), i.e. the tracks must tell
+/// hexagons from rolling resistance on disks. With an independent realisation the shape is
+/// not found reliably: see `hidden_shape_with_another_seed`.
+#[test]
+fn hidden_shape_is_found_with_tracks() {
+    let data = hexagon_data();
+    let out = temp_dir("shape-out");
+    let d = run_diag(data, &out, &shape_opts());
+    print_evaluations(&d, "particle_shape");
+    check_first(&d, "particle_shape", "sides", 5.0, 7.0);
+    assert!(d.ambiguities.is_empty(), "{:?}", d.ambiguities);
+}
+
+/// Macro curves alone: hexagons and rolling resistance on disks both raise the stress ratio
+/// and the dilatancy; the diagnosis must say it cannot tell them apart and that the rotations
+/// would.
+#[test]
+fn curves_alone_leave_shape_and_rolling_ambiguous() {
+    let src = hexagon_data();
+    let data = temp_dir("shape-macro-data");
+    for e in std::fs::read_dir(src).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_str().unwrap().to_string();
+        // Curves only: no tracks, no summary (its rotation numbers would give them away).
+        if p.is_file() && name != "tracks.csv" && name != "summary.json" {
+            std::fs::copy(&p, data.join(&name)).unwrap();
+        }
+    }
+    let out = temp_dir("shape-macro-out");
+    let d = run_diag(&data, &out, &shape_opts());
+    print_evaluations(&d, "particle_shape");
+    let a = d.ambiguities.first().expect("an ambiguity");
+    assert!(
+        a.candidates.contains(&"particle_shape".to_string()),
+        "{a:?}"
+    );
+    assert!(
+        a.candidates.contains(&"rolling_resistance".to_string()),
+        "{a:?}"
+    );
+    assert!(
+        a.would_separate.iter().any(|s| s.starts_with("rm_")),
+        "{:?}",
+        a.would_separate
+    );
+}
+
+/// The known limit, kept as a test that fails: truth hexagons from another seed (an
+/// independent realisation, as real data would be). Measured (seed 8): particle_shape first
+/// (χ² 178.9 → 39.0) but at sides = 8 (6: 41.9, 7: 39.4 — flat within the noise) and
+/// rolling_resistance (μr 0.19, χ² 48.8) within the noise of it: reported ambiguous. The
+/// rotations of ~140 hexagons and of disks with μr ≈ 0.2 are alike (r_m 5.6° vs 5.1°); the
+/// stress ratio scatter of such a sample of hexagons (peak 4.0 at seed 7, 5.3 at seed 8)
+/// exceeds the dataset's ±0.4.
+#[test]
+#[ignore = "known limit: an independent realisation of 140 hexagons is not identified (sides 8, ambiguous with rolling resistance)"]
+fn hidden_shape_with_another_seed() {
+    let data = temp_dir("hex8-data");
+    run_into(&hexagon_truth(8), &data);
+    tiny_sample_dataset(&data, 39200.0);
+    let out = temp_dir("hex8-out");
+    let d = run_diag(&data, &out, &shape_opts());
+    print_evaluations(&d, "particle_shape");
+    check_first(&d, "particle_shape", "sides", 5.0, 7.0);
+    assert!(d.ambiguities.is_empty(), "{:?}", d.ambiguities);
 }
 
 fn write(dir: &Path, name: &str, text: &str) {
