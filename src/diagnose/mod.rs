@@ -609,17 +609,29 @@ pub fn diagnose(
         let root = out.join("runs").join(sanitize(&ext.name));
         let mut k = 0usize;
         let best: Mutex<Option<(f64, Eval)>> = Mutex::new(None);
+        let mut failures = Vec::new();
         let cal = minimise(&ext.params, budgets[ci], |v| {
             k += 1;
-            let scene = ext.apply(&ctx.base, v)?;
-            let e = ctx.evaluate(&scene, &calib, &root.join(format!("e{k:02}")), false)?;
-            let m = e.misfit.total;
             let pv: Vec<String> = ext
                 .params
                 .iter()
                 .zip(v)
                 .map(|(p, x)| format!("{} = {x:.4}", p.name))
                 .collect();
+            let e = ext.apply(&ctx.base, v).and_then(|scene| {
+                ctx.evaluate(&scene, &calib, &root.join(format!("e{k:02}")), false)
+            });
+            let e = match e {
+                Ok(e) => e,
+                Err(err) => {
+                    // Counted as an infinite misfit; said and kept, not swallowed.
+                    let msg = format!("run {k} ({}): {err}", pv.join(", "));
+                    ctx.say(&format!("[{}] {msg}", ext.name));
+                    failures.push(msg);
+                    return Err(err);
+                }
+            };
+            let m = e.misfit.total;
             ctx.say(&format!(
                 "[{}] run {k}: {} → χ² = {m:.1}",
                 ext.name,
@@ -651,6 +663,7 @@ pub fn diagnose(
                 runs: c.evaluations.len(),
                 evaluations: c.evaluations,
                 error: None,
+                failed_runs: failures,
                 model_scalars: e.obs.first().map(scalars_of).unwrap_or_default(),
                 run_dirs: e.dirs,
                 mismatches_after: e.misfit.ranked(),
@@ -669,6 +682,7 @@ pub fn diagnose(
                 runs: k,
                 evaluations: Vec::new(),
                 error: Some(r.err().unwrap_or_else(|| "no successful run".into())),
+                failed_runs: failures,
                 model_scalars: BTreeMap::new(),
                 run_dirs: Vec::new(),
                 mismatches_after: Vec::new(),

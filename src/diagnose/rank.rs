@@ -29,6 +29,8 @@ pub struct Cause {
     pub evaluations: Vec<Evaluation>,
     /// Why it could not be evaluated.
     pub error: Option<String>,
+    /// Calibration runs that failed (counted as an infinite misfit), with the reason.
+    pub failed_runs: Vec<String>,
     /// Scalar observables of the calibrated run(s) (first calibration test), including those
     /// the data lack: used to say what would separate ambiguous causes.
     pub model_scalars: BTreeMap<String, f64>,
@@ -220,6 +222,7 @@ mod tests {
             runs: 1,
             evaluations: Vec::new(),
             error: None,
+            failed_runs: Vec::new(),
             model_scalars: [("rm_total_deg".to_string(), rm)].into_iter().collect(),
             run_dirs: Vec::new(),
             mismatches_after: vec![item; n],

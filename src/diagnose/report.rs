@@ -170,6 +170,14 @@ pub fn write(out: &Path, d: &Diagnosis) -> Result<(), String> {
         );
     }
     h.push_str("</table>\n");
+    for c in d.causes.iter().filter(|c| !c.failed_runs.is_empty()) {
+        let _ = writeln!(
+            h,
+            "<p>{}: failed calibration runs (counted as infinite misfit): {}</p>",
+            esc(&c.name),
+            esc(&c.failed_runs.join("; "))
+        );
+    }
     for a in &d.ambiguities {
         let _ = writeln!(h, "<p><strong>Ambiguous:</strong> {}</p>", esc(&a.sentence));
         if !a.would_separate.is_empty() {
