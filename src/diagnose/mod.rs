@@ -29,7 +29,7 @@ use serde::Serialize;
 
 pub use calibrate::{Calibration, Evaluation, minimise};
 pub use dataset::{Dataset, Scalar, TestData, load_dataset};
-pub use extensions::{Extension, ExtensionRegistry, Param};
+pub use extensions::{Extension, ExtensionRegistry, Param, SHAPE_OVERLAP};
 pub use misfit::{Misfit, Mismatch, Uncertainties};
 pub use observables::{ObsMap, Spec, Value};
 pub use rank::{Ambiguity, Cause};
@@ -58,8 +58,12 @@ pub struct DiagnoseOptions {
     /// Penalty on the χ² per free parameter when ranking (2 = Akaike).
     pub penalty_per_parameter: f64,
     /// Causes whose scores differ by less than this fraction of the initial misfit are
-    /// reported as indistinguishable.
+    /// reported as indistinguishable …
     pub ambiguity: f64,
+    /// … and so are those whose scores differ by less than this many standard noises of the
+    /// score difference (the realisation scatter of the two χ², see
+    /// [`rank::ambiguity_margin`]).
+    pub ambiguity_sigmas: f64,
     /// A cause must explain at least this fraction of the misfit to be chosen.
     pub min_explained: f64,
     /// Tests calibrated on (indices into the dataset's tests); None: the one with the median
@@ -85,6 +89,7 @@ impl Default for DiagnoseOptions {
             jobs: 2,
             penalty_per_parameter: 2.0,
             ambiguity: 0.1,
+            ambiguity_sigmas: 2.0,
             min_explained: 0.2,
             calibration_tests: None,
             sets: Vec::new(),
@@ -604,17 +609,29 @@ pub fn diagnose(
         let root = out.join("runs").join(sanitize(&ext.name));
         let mut k = 0usize;
         let best: Mutex<Option<(f64, Eval)>> = Mutex::new(None);
+        let mut failures = Vec::new();
         let cal = minimise(&ext.params, budgets[ci], |v| {
             k += 1;
-            let scene = ext.apply(&ctx.base, v)?;
-            let e = ctx.evaluate(&scene, &calib, &root.join(format!("e{k:02}")), false)?;
-            let m = e.misfit.total;
             let pv: Vec<String> = ext
                 .params
                 .iter()
                 .zip(v)
                 .map(|(p, x)| format!("{} = {x:.4}", p.name))
                 .collect();
+            let e = ext.apply(&ctx.base, v).and_then(|scene| {
+                ctx.evaluate(&scene, &calib, &root.join(format!("e{k:02}")), false)
+            });
+            let e = match e {
+                Ok(e) => e,
+                Err(err) => {
+                    // Counted as an infinite misfit; said and kept, not swallowed.
+                    let msg = format!("run {k} ({}): {err}", pv.join(", "));
+                    ctx.say(&format!("[{}] {msg}", ext.name));
+                    failures.push(msg);
+                    return Err(err);
+                }
+            };
+            let m = e.misfit.total;
             ctx.say(&format!(
                 "[{}] run {k}: {} → χ² = {m:.1}",
                 ext.name,
@@ -646,6 +663,7 @@ pub fn diagnose(
                 runs: c.evaluations.len(),
                 evaluations: c.evaluations,
                 error: None,
+                failed_runs: failures,
                 model_scalars: e.obs.first().map(scalars_of).unwrap_or_default(),
                 run_dirs: e.dirs,
                 mismatches_after: e.misfit.ranked(),
@@ -664,6 +682,7 @@ pub fn diagnose(
                 runs: k,
                 evaluations: Vec::new(),
                 error: Some(r.err().unwrap_or_else(|| "no successful run".into())),
+                failed_runs: failures,
                 model_scalars: BTreeMap::new(),
                 run_dirs: Vec::new(),
                 mismatches_after: Vec::new(),
@@ -692,7 +711,8 @@ pub fn diagnose(
         .flat_map(|o| o.keys().cloned())
         .chain(ctx.global_obs.keys().cloned())
         .collect();
-    let ambiguities = rank::ambiguities(&causes, opts.ambiguity, &data_names);
+    let ambiguities =
+        rank::ambiguities(&causes, opts.ambiguity, opts.ambiguity_sigmas, &data_names);
     for a in &ambiguities {
         ctx.say(&a.sentence);
     }
