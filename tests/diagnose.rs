@@ -370,21 +370,34 @@ fn hidden_shape_is_found_with_tracks() {
     assert!(d.ambiguities.is_empty(), "{:?}", d.ambiguities);
 }
 
-/// Macro curves alone: hexagons and rolling resistance on disks both raise the stress ratio
-/// and the dilatancy; the diagnosis must say it cannot tell them apart and that the rotations
-/// would.
+/// Macro strength alone (the peak stress ratio, the kind of number the study reports for its
+/// hexagons; this short test has no critical-state window): hexagons, rolling resistance and a
+/// higher friction on disks all reach it, so the diagnosis must say it cannot tell them apart
+/// and that the rotations would. With the whole σ1/σ3 and εn curves of this sample the
+/// `Winkler` hexagons *are* told apart from rolling resistance (measured: shape χ² 0, rolling
+/// μr 0.22 χ² 159 of 328, neighbouring 5 and 7 sides 87–136): the curves' shape differs, not
+/// only their level; systems_docs/diagnose.md.
 #[test]
-fn curves_alone_leave_shape_and_rolling_ambiguous() {
+fn macro_strength_alone_leaves_shape_and_rolling_ambiguous() {
     let src = hexagon_data();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(src.join("summary.json")).unwrap()).unwrap();
+    let peak = summary["peak_stress_ratio"].as_f64().unwrap();
     let data = temp_dir("shape-macro-data");
-    for e in std::fs::read_dir(src).unwrap() {
-        let p = e.unwrap().path();
-        let name = p.file_name().unwrap().to_str().unwrap().to_string();
-        // Curves only: no tracks, no summary (its rotation numbers would give them away).
-        if p.is_file() && name != "tracks.csv" && name != "summary.json" {
-            std::fs::copy(&p, data.join(&name)).unwrap();
-        }
-    }
+    write(
+        &data,
+        "dataset.ron",
+        &format!(
+            r#"(
+    name: "hexagon_peak",
+    source: "grainbox hexagon truth run (tests/diagnose.rs), peak stress ratio only",
+    tests: [(name: "truth", confining_stress: 39200.0)],
+    scalars: {{
+        "peak_stress_ratio": (value: {peak:e}, uncertainty: 0.4, source: "truth summary.json"),
+    }},
+)"#
+        ),
+    );
     let out = temp_dir("shape-macro-out");
     let d = run_diag(&data, &out, &shape_opts());
     print_evaluations(&d, "particle_shape");

@@ -887,25 +887,41 @@ fn frictionless_hexagon_pile_comes_to_rest_with(overlap: &str) {
 // ---------------------------------------------------------------------------
 // 8. The quick biaxial scene with 64-gons gives the disks' (σ1/σ3)cs.
 
+/// (σ1/σ3)cs of the quick scenes over seeds 1–5, 64-gons (`overlap: Winkler`)
+/// against disks. One quick sample is too small for a 5 % comparison: the
+/// disk scene alone gives 2.00–3.20 over these seeds (±17 %), so the means of
+/// five seeds are compared, within 5 %. About 10 minutes of CPU (a 64-gon
+/// step costs ~50 disk steps), hence ignored in the suite; measured in
+/// session 3: disks 2.59 (2.66, 2.66, 3.20, 2.42, 2.00), 64-gons in
+/// systems_docs/shapes.md.
 #[test]
-#[ignore = "fails today: 64-gons with the one-point polygon contact spin up in the frictionless settle phase (runaway guard at step 9 100, systems_docs/shapes.md); also minutes long. Run with --ignored"]
+#[ignore = "about 10 minutes of CPU (5 seeds × 64-gons); run with --ignored"]
 fn quick_biaxial_64gon_matches_disks() {
-    let run = |file: &str| {
-        let loaded = scene::load(std::path::Path::new(file), &[]).unwrap();
+    let run = |file: &str, seed: u64| {
+        let loaded = scene::load(std::path::Path::new(file), &[format!("seed={seed}")]).unwrap();
         let mut sim = Simulation::new(&loaded, &Registry::default()).unwrap();
         let rep = sim.run(None, |_| {});
+        assert!(!rep.failed, "{file} seed {seed}: {}", rep.stop);
         rep.summary["critical_stress_ratio"]
             .as_f64()
             .unwrap_or(f64::NAN)
     };
-    let disk = run("scenes/quick_disks_hertz.ron");
-    let gon = run("scenes/quick_disks_64gon.ron");
+    let seeds = 1..=5u64;
+    let disk: Vec<f64> = seeds
+        .clone()
+        .map(|s| run("scenes/quick_disks_hertz.ron", s))
+        .collect();
+    let gon: Vec<f64> = seeds
+        .map(|s| run("scenes/quick_disks_64gon.ron", s))
+        .collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (md, mg) = (mean(&disk), mean(&gon));
     println!(
-        "(σ1/σ3)cs: disks {disk:.4}, 64-gons {gon:.4}, ratio {:.4}",
-        gon / disk
+        "(σ1/σ3)cs: disks {disk:.3?} mean {md:.4}; 64-gons {gon:.3?} mean {mg:.4}; ratio {:.4}",
+        mg / md
     );
     assert!(
-        (gon / disk - 1.0).abs() < 0.05,
-        "64-gon {gon} vs disk {disk}"
+        (mg / md - 1.0).abs() < 0.05,
+        "64-gon mean {mg} vs disk mean {md}"
     );
 }

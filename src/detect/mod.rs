@@ -78,6 +78,11 @@ pub fn pack_bodies(
         };
         b.shape[i] = shape.0.clone();
     }
+    for i in 0..n {
+        if b.disk_radius[i] == 0.0 {
+            b.rot[i] = DVec2::from_angle(b.angle[i]);
+        }
+    }
     let nw = wall_q.iter().len();
     if walls.len() != nw {
         walls.resize(nw);
@@ -277,10 +282,10 @@ fn narrow_phase(
             }
             narrow::particle_particle(
                 bodies.pos[a],
-                bodies.angle[a],
+                bodies.rot[a],
                 &bodies.shape[a],
                 bodies.pos[j],
-                bodies.angle[j],
+                bodies.rot[j],
                 &bodies.shape[j],
                 prev,
             )

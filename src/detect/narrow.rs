@@ -3,14 +3,15 @@ use glam::DVec2;
 
 use crate::shape::{ContactPoint, Shape, disk, polygon};
 
-/// Contact between particle a and particle b, if they touch.
+/// Contact between particle a and particle b, if they touch. `rot_a`,
+/// `rot_b` are (cos, sin) of the bodies' angles (`DVec2::from_angle`).
 #[inline]
 pub fn particle_particle(
     pa: DVec2,
-    angle_a: f64,
+    rot_a: DVec2,
     a: &Shape,
     pb: DVec2,
-    angle_b: f64,
+    rot_b: DVec2,
     b: &Shape,
     prev: Option<DVec2>,
 ) -> Option<ContactPoint> {
@@ -19,13 +20,13 @@ pub fn particle_particle(
             disk::disk_disk(pa, *ra, pb, *rb)
         }
         (Shape::Polygon(pa_), Shape::Polygon(pb_)) => {
-            polygon::polygon_polygon(pa, angle_a, pa_, pb, angle_b, pb_, prev)
+            polygon::polygon_polygon_rot(pa, rot_a, pa_, pb, rot_b, pb_, prev)
         }
         (Shape::Polygon(poly), Shape::Disk { radius }) => {
-            polygon::polygon_disk(pa, angle_a, poly, pb, *radius)
+            polygon::polygon_disk_rot(pa, rot_a, poly, pb, *radius)
         }
         (Shape::Disk { radius }, Shape::Polygon(poly)) => {
-            polygon::polygon_disk(pb, angle_b, poly, pa, *radius).map(flip)
+            polygon::polygon_disk_rot(pb, rot_b, poly, pa, *radius).map(flip)
         }
     }
 }

@@ -29,7 +29,7 @@ use crate::shape::OverlapMeasure;
 /// `scenes/diagnose_truth_hexagons.ron` writes the same name (a scene cannot use a const);
 /// the hidden-shape test in `tests/diagnose.rs` sets its polygons to this const anyway, so
 /// truth and candidate cannot drift apart.
-pub const SHAPE_OVERLAP: OverlapMeasure = OverlapMeasure::Mean;
+pub const SHAPE_OVERLAP: OverlapMeasure = OverlapMeasure::Winkler;
 
 /// A bounded parameter of an extension.
 #[derive(Clone, Debug, Serialize, PartialEq)]

@@ -175,12 +175,17 @@ pub fn ambiguities(
         sentence
             .push_str("; none of the observables computed from the runs separates them either.");
     } else {
+        // One name per observable, even when it separates several pairs.
+        let mut names: Vec<String> = Vec::new();
+        for s in &sep {
+            let k = s.split(':').next().unwrap_or("").to_string();
+            if !names.contains(&k) {
+                names.push(k);
+            }
+        }
         sentence.push_str(&format!(
             "; measuring {} would separate them.",
-            sep.iter()
-                .map(|s| s.split(':').next().unwrap_or("").to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
+            names.join(", ")
         ));
     }
     vec![Ambiguity {

@@ -11,6 +11,9 @@ use crate::shape::Shape;
 pub struct Bodies {
     pub pos: Vec<DVec2>,
     pub angle: Vec<f64>,
+    /// (cos, sin) of `angle` for polygons (packed each step, so that the
+    /// narrow phase needs no trigonometry per pair); unused for disks.
+    pub rot: Vec<DVec2>,
     pub vel: Vec<DVec2>,
     pub spin: Vec<f64>,
     pub mass: Vec<f64>,
@@ -36,6 +39,7 @@ impl Bodies {
     pub fn resize(&mut self, n: usize) {
         self.pos.resize(n, DVec2::ZERO);
         self.angle.resize(n, 0.0);
+        self.rot.resize(n, DVec2::X);
         self.vel.resize(n, DVec2::ZERO);
         self.spin.resize(n, 0.0);
         self.mass.resize(n, 0.0);

@@ -207,7 +207,9 @@ impl ConvexPolygon {
             .map(|v| v.length_squared())
             .fold(0.0, f64::max)
             .sqrt();
-        let per: f64 = (0..n).map(|i| vertices[i].distance(vertices[(i + 1) % n])).sum();
+        let per: f64 = (0..n)
+            .map(|i| vertices[i].distance(vertices[(i + 1) % n]))
+            .sum();
         Self {
             vertices,
             overlap,
@@ -689,15 +691,38 @@ pub fn polygon_polygon(
     b: &ConvexPolygon,
     prev: Option<DVec2>,
 ) -> Option<ContactPoint> {
+    polygon_polygon_rot(
+        pa,
+        DVec2::from_angle(angle_a),
+        a,
+        pb,
+        DVec2::from_angle(angle_b),
+        b,
+        prev,
+    )
+}
+
+/// [`polygon_polygon`] with the bodies' rotations given as (cos, sin)
+/// (`DVec2::from_angle`), as the narrow phase packs them once per step.
+#[allow(clippy::too_many_arguments)]
+pub fn polygon_polygon_rot(
+    pa: DVec2,
+    rot_a: DVec2,
+    a: &ConvexPolygon,
+    pb: DVec2,
+    rot_b: DVec2,
+    b: &ConvexPolygon,
+    prev: Option<DVec2>,
+) -> Option<ContactPoint> {
     a.check_size();
     b.check_size();
     // Buffer sizes by polygon size, so that hexagons do not pay for
     // initialising 64-gon buffers.
     match a.vertices.len().max(b.vertices.len()) {
-        0..=8 => polygon_polygon_n::<8, 18>(pa, angle_a, a, pb, angle_b, b, prev),
-        9..=16 => polygon_polygon_n::<16, 34>(pa, angle_a, a, pb, angle_b, b, prev),
+        0..=8 => polygon_polygon_n::<8, 18>(pa, rot_a, a, pb, rot_b, b, prev),
+        9..=16 => polygon_polygon_n::<16, 34>(pa, rot_a, a, pb, rot_b, b, prev),
         _ => polygon_polygon_n::<MAX_VERTICES, { 2 * MAX_VERTICES + 2 }>(
-            pa, angle_a, a, pb, angle_b, b, prev,
+            pa, rot_a, a, pb, rot_b, b, prev,
         ),
     }
 }
@@ -705,10 +730,10 @@ pub fn polygon_polygon(
 #[allow(clippy::too_many_arguments)]
 fn polygon_polygon_n<const N: usize, const C: usize>(
     pa: DVec2,
-    angle_a: f64,
+    rot_a: DVec2,
     a: &ConvexPolygon,
     pb: DVec2,
-    angle_b: f64,
+    rot_b: DVec2,
     b: &ConvexPolygon,
     prev: Option<DVec2>,
 ) -> Option<ContactPoint> {
@@ -720,9 +745,9 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
     let (n, m) = (a.vertices.len(), b.vertices.len());
     let av = &a.vertices[..];
     // Work in a's body frame.
-    let rot_a = DVec2::from_angle(angle_a);
     let rot_a_inv = inv(rot_a);
-    let rel = DVec2::from_angle(angle_b - angle_a);
+    // Rotation of b relative to a: rot_b · conj(rot_a).
+    let rel = rot_a_inv.rotate(rot_b);
     let off = rot_a_inv.rotate(d);
     let mut wb = [DVec2::ZERO; N];
     for (w, v) in wb.iter_mut().zip(&b.vertices) {
@@ -736,6 +761,41 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
     }
     let nb = &nb[..m];
 
+    let measure = a.overlap.max(b.overlap);
+    if measure == OverlapMeasure::Winkler {
+        // No separating-axis test: the clip of b by a is empty when they
+        // are apart, and the potential needs no reference face.
+        let mut b1 = ClipBuf::<C>::new();
+        let mut b2 = ClipBuf::<C>::new();
+        let region = clip_convex(wb, av, na, 0, &mut b1, &mut b2);
+        if region.len < 3 {
+            return None;
+        }
+        let mut lines = [(DVec2::ZERO, 0.0); N];
+        for (l, (nrm, v)) in lines.iter_mut().zip(na.iter().zip(av)) {
+            *l = (*nrm, nrm.dot(*v));
+        }
+        let reg = winkler::Region {
+            v: region.as_slice(),
+            on_clip: &region.on_clip[..region.len],
+            edge: &region.edge[..region.len],
+        };
+        let ell = a.mean_side().min(b.mean_side());
+        if let Some(pt) = winkler::potential::<C>(&reg, wb, off, &lines[..n], ell) {
+            // b is the subject; the force on it is −f·grad, so the normal
+            // (a → b) is −grad/|grad|.
+            let s = pt.grad.length();
+            return Some(ContactPoint {
+                normal: rot_a.rotate(-pt.grad / s),
+                overlap: pt.overlap,
+                point: pa + rot_a.rotate(pt.point),
+                curvature_a: ra,
+                curvature_b: rb,
+                force_scale: s,
+            });
+        }
+        // Degenerate region: the separating-axis contact below (Mean).
+    }
     let mut da = [0.0; N];
     let mut db = [0.0; N];
     if !face_depths(av, na, wb, &mut da) || !face_depths(wb, nb, av, &mut db) {
@@ -795,39 +855,6 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
     } else {
         clip_convex(av, wb, nb, best - n, &mut b1, &mut b2)
     };
-    let measure = a.overlap.max(b.overlap);
-    if measure == OverlapMeasure::Winkler {
-        // The subject is the polygon that was clipped.
-        let (subject, clipper, clip_normals, centre) = if best < n {
-            (wb, av, na, off)
-        } else {
-            (av, wb, nb, DVec2::ZERO)
-        };
-        let mut lines = [(DVec2::ZERO, 0.0); N];
-        for (l, (nrm, v)) in lines.iter_mut().zip(clip_normals.iter().zip(clipper)) {
-            *l = (*nrm, nrm.dot(*v));
-        }
-        let reg = winkler::Region {
-            v: region.as_slice(),
-            on_clip: &region.on_clip[..region.len],
-            edge: &region.edge[..region.len],
-        };
-        let ell = a.mean_side().min(b.mean_side());
-        if let Some(pt) = winkler::potential::<C>(&reg, subject, centre, &lines[..clipper.len()], ell) {
-            // Force on the subject −f·grad: the normal (a → b) is −grad/|grad|
-            // when the subject is b, +grad/|grad| when it is a.
-            let s = pt.grad.length();
-            let nrm = if best < n { -pt.grad / s } else { pt.grad / s };
-            return Some(ContactPoint {
-                normal: rot_a.rotate(nrm),
-                overlap: pt.overlap,
-                point: pa + rot_a.rotate(pt.point),
-                curvature_a: ra,
-                curvature_b: rb,
-                force_scale: s,
-            });
-        }
-    }
     if measure == OverlapMeasure::Conservative
         && let Some(ch) = chord_of(region)
     {
@@ -1116,7 +1143,8 @@ fn polygon_wall_n<const C: usize>(
             on_clip: &b2.on_clip[..b2.len],
             edge: &b2.edge[..b2.len],
         };
-        if let Some(pt) = winkler::potential::<C>(&reg, &subject[..n], p, &lines, poly.mean_side()) {
+        if let Some(pt) = winkler::potential::<C>(&reg, &subject[..n], p, &lines, poly.mean_side())
+        {
             // The polygon is the subject and body a: the normal a → b is
             // +grad/|grad|.
             let s = pt.grad.length();
@@ -1220,13 +1248,23 @@ pub fn polygon_disk(
     c: DVec2,
     radius: f64,
 ) -> Option<ContactPoint> {
+    polygon_disk_rot(p, DVec2::from_angle(angle), poly, c, radius)
+}
+
+/// [`polygon_disk`] with the polygon's rotation given as (cos, sin).
+pub fn polygon_disk_rot(
+    p: DVec2,
+    rot: DVec2,
+    poly: &ConvexPolygon,
+    c: DVec2,
+    radius: f64,
+) -> Option<ContactPoint> {
     poly.check_size();
     let rp = poly.bounding_radius();
     let d = c - p;
     if d.length_squared() >= (rp + radius) * (rp + radius) {
         return None;
     }
-    let rot = DVec2::from_angle(angle);
     let cl = inv(rot).rotate(d);
     let v = &poly.vertices;
     let n = v.len();
