@@ -423,7 +423,7 @@ pub fn builtins() -> Vec<Extension> {
         ),
         Extension::new(
             "particle_shape",
-            "regular polygons instead of disks (Disk(radius) → Regular(sides, inscribed_radius = radius)); slow: polygon packings cost several times more per step, and hexagon stress ratios are suspect in this engine",
+            "regular polygons instead of disks (Disk(radius) → Regular(sides, inscribed_radius = radius)); slow: polygon packings cost several times more per step",
             vec![Param::integer("sides", 4.0, 8.0)],
             |s, p| {
                 let mut s = s.clone();
