@@ -765,9 +765,17 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
     if measure == OverlapMeasure::Winkler {
         // No separating-axis test: the clip of b by a is empty when they
         // are apart, and the potential needs no reference face.
+        // Start with the face of a that looks most towards b: when they
+        // are apart, that clip usually empties b at once.
+        let mut start = 0;
+        for (i, x) in na.iter().enumerate() {
+            if x.dot(off) > na[start].dot(off) {
+                start = i;
+            }
+        }
         let mut b1 = ClipBuf::<C>::new();
         let mut b2 = ClipBuf::<C>::new();
-        let region = clip_convex(wb, av, na, 0, &mut b1, &mut b2);
+        let region = clip_convex(wb, av, na, start, &mut b1, &mut b2);
         if region.len < 3 {
             return None;
         }
