@@ -887,15 +887,16 @@ fn frictionless_hexagon_pile_comes_to_rest_with(overlap: &str) {
 // ---------------------------------------------------------------------------
 // 8. The quick biaxial scene with 64-gons gives the disks' (σ1/σ3)cs.
 
-/// (σ1/σ3)cs of the quick scenes over seeds 1–5, 64-gons (`overlap: Winkler`)
-/// against disks. One quick sample is too small for a 5 % comparison: the
-/// disk scene alone gives 2.00–3.20 over these seeds (±17 %), so the means of
-/// five seeds are compared, within 5 %. About 10 minutes of CPU (a 64-gon
-/// step costs ~50 disk steps), hence ignored in the suite; measured in
-/// session 3: disks 2.59 (2.66, 2.66, 3.20, 2.42, 2.00), 64-gons in
-/// systems_docs/shapes.md.
+/// (σ1/σ3)cs of the quick scenes over seeds 1–30, 64-gons (`overlap: Winkler`)
+/// against disks. One quick sample is far too small for a 5 % comparison:
+/// the disk scene alone scatters by ±17 % between seeds, and even the same
+/// seed scatters by ±0.3 between builds (round-off changes the trajectory),
+/// so the means of thirty seeds are compared, within 5 %, and the standard
+/// errors printed (session 3: 64-gons 2.342 ± 0.051, disks 2.446 ± 0.059,
+/// ratio 0.958 ± 0.031). About 30 minutes of CPU (a 64-gon step costs ~50
+/// disk steps), hence ignored in the suite; systems_docs/shapes.md.
 #[test]
-#[ignore = "about 10 minutes of CPU (5 seeds × 64-gons); run with --ignored"]
+#[ignore = "about 30 minutes of CPU (30 seeds × 64-gons); run with --ignored"]
 fn quick_biaxial_64gon_matches_disks() {
     let run = |file: &str, seed: u64| {
         let loaded = scene::load(std::path::Path::new(file), &[format!("seed={seed}")]).unwrap();
@@ -906,7 +907,7 @@ fn quick_biaxial_64gon_matches_disks() {
             .as_f64()
             .unwrap_or(f64::NAN)
     };
-    let seeds = 1..=5u64;
+    let seeds = 1..=30u64;
     let disk: Vec<f64> = seeds
         .clone()
         .map(|s| run("scenes/quick_disks_hertz.ron", s))
