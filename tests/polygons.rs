@@ -926,3 +926,30 @@ fn quick_biaxial_64gon_matches_disks() {
         "64-gon mean {mg} vs disk mean {md}"
     );
 }
+
+/// A scene that names no overlap measure gets `Winkler` (regular and
+/// vertex-list polygons); the Rust constructors keep `Deepest`.
+#[test]
+fn scenes_default_to_the_winkler_contact() {
+    let parts = r#"(pos: (0.0, 0.01), shape: Regular(sides: 6, inscribed_radius: 0.005), material: "al"),
+        (pos: (0.03, 0.01), shape: Vertices([(-0.004, -0.004), (0.004, -0.004), (0.0, 0.004)]), material: "al"),"#;
+    let text = scene_text(LINEAR_STICKY, parts, FLOOR, 0.2, "Auto(safety: 0.2)", "");
+    let mut sim = build(parse(&text), &Registry::default());
+    let mut q = sim.world.query::<&ShapeComp>();
+    let measures: Vec<_> = q
+        .iter(&sim.world)
+        .map(|s| match &s.0 {
+            grainbox::shape::Shape::Polygon(p) => p.overlap,
+            grainbox::shape::Shape::Disk { .. } => panic!("a disk"),
+        })
+        .collect();
+    assert_eq!(measures.len(), 2);
+    assert!(
+        measures
+            .iter()
+            .all(|m| *m == grainbox::shape::OverlapMeasure::Winkler),
+        "{measures:?}"
+    );
+    let r = grainbox::shape::ConvexPolygon::regular(6, 0.005).unwrap();
+    assert_eq!(r.overlap, grainbox::shape::OverlapMeasure::Deepest);
+}

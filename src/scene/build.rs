@@ -36,7 +36,7 @@ pub fn shape_of(s: &ShapeSpec) -> Result<Shape, String> {
         }
         ShapeSpec::Vertices(v) => {
             ConvexPolygon::from_vertices(v.iter().map(|&(x, y)| DVec2::new(x, y)).collect())
-                .map(Shape::Polygon)
+                .map(|p| Shape::Polygon(p.with_overlap(super::schema::scene_overlap())))
         }
     }
 }

@@ -76,16 +76,25 @@ pub enum ShapeSpec {
     Regular {
         sides: usize,
         inscribed_radius: f64,
-        /// `Deepest` (separating-axis depth, default), `Mean` (area over
-        /// contact length), `Chord` (chord normal and midpoint, area over
-        /// chord length), `Conservative` (area potential) or `Winkler`
-        /// (elastic foundation along the chord, what the hexagon scenes
-        /// use); see [`crate::shape::OverlapMeasure`].
-        #[serde(default)]
+        /// `Winkler` (elastic foundation along the chord, energy
+        /// conserving; the default in scenes), `Conservative` (area
+        /// potential), `Deepest` (separating-axis depth), `Mean` (area over
+        /// contact length) or `Chord` (chord normal and midpoint, area over
+        /// chord length); see [`crate::shape::OverlapMeasure`].
+        #[serde(default = "scene_overlap")]
         overlap: crate::shape::OverlapMeasure,
     },
-    /// Convex polygon, vertices counter-clockwise in the body frame.
+    /// Convex polygon, vertices counter-clockwise in the body frame (overlap
+    /// measure: the scene default, `Winkler`).
     Vertices(Vec<(f64, f64)>),
+}
+
+/// The polygon overlap measure of a scene that does not name one:
+/// `Winkler`, the energy-conserving contact (systems_docs/shapes.md). The
+/// Rust constructors (`ConvexPolygon::regular`, `from_vertices`) keep
+/// `Deepest`, the enum default.
+pub fn scene_overlap() -> crate::shape::OverlapMeasure {
+    crate::shape::OverlapMeasure::Winkler
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
