@@ -587,24 +587,16 @@ fn elastic_hexagon_collisions_gain_no_energy_chord() {
 }
 
 #[test]
-fn elastic_hexagon_collisions_gain_no_energy_winkler() {
-    let (_, gain, case, loss) = collision_battery("Winkler");
-    assert!(
-        gain < 0.01 && -loss < 0.01,
-        "[Winkler] a collision gained {gain:.3e} / lost {:.3e} of its kinetic energy ({case})",
-        -loss
-    );
-}
-
-#[test]
-fn elastic_hexagon_collisions_gain_no_energy_conservative() {
-    // The exact gradient of δ = A/L: only the integration error is left.
-    let (_, gain, case, loss) = collision_battery("Conservative");
-    assert!(
-        gain < 0.01 && -loss < 0.01,
-        "[Conservative] a collision gained {gain:.3e} / lost {:.3e} of its kinetic energy ({case})",
-        -loss
-    );
+fn elastic_hexagon_collisions_potential_contacts_conserve_energy() {
+    // The exact gradient of a potential: only the integration error is left.
+    for m in ["Winkler", "Conservative"] {
+        let (_, gain, case, loss) = collision_battery(m);
+        assert!(
+            gain < 0.01 && -loss < 0.01,
+            "[{m}] a collision gained {gain:.3e} / lost {:.3e} of its kinetic energy ({case})",
+            -loss
+        );
+    }
 }
 
 /// The documented weakness of `Mean` (systems_docs/shapes.md): it does gain

@@ -511,7 +511,8 @@ fn polygon_centroid(p: &[DVec2]) -> DVec2 {
 ///
 /// `edge[k]` is the index of the face that edge lies on: a face of the
 /// subject when `on_clip[k]` is false, of the clipper otherwise. The
-/// crossings of [`OverlapMeasure::Conservative`] are read off both.
+/// provenance of each vertex of [`OverlapMeasure::Winkler`] (subject
+/// vertex, clipper vertex or face crossing) is read off both.
 struct ClipBuf<const C: usize> {
     v: [DVec2; C],
     on_clip: [bool; C],
@@ -547,6 +548,14 @@ impl<const C: usize> ClipBuf<C> {
     }
     fn as_slice(&self) -> &[DVec2] {
         &self.v[..self.len]
+    }
+    /// The region with its edge provenance, as [`winkler::potential`] reads it.
+    fn winkler_region(&self) -> winkler::Region<'_> {
+        winkler::Region {
+            v: self.as_slice(),
+            on_clip: &self.on_clip[..self.len],
+            edge: &self.edge[..self.len],
+        }
     }
 }
 
@@ -755,11 +764,6 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
     }
     let wb = &wb[..m];
     let na = &a.normals[..];
-    let mut nb = [DVec2::ZERO; N];
-    for (x, nrm) in nb.iter_mut().zip(&b.normals) {
-        *x = rel.rotate(*nrm);
-    }
-    let nb = &nb[..m];
 
     let measure = a.overlap.max(b.overlap);
     if measure == OverlapMeasure::Winkler {
@@ -783,12 +787,8 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
         for (l, (nrm, v)) in lines.iter_mut().zip(na.iter().zip(av)) {
             *l = (*nrm, nrm.dot(*v));
         }
-        let reg = winkler::Region {
-            v: region.as_slice(),
-            on_clip: &region.on_clip[..region.len],
-            edge: &region.edge[..region.len],
-        };
         let ell = a.mean_side().min(b.mean_side());
+        let reg = region.winkler_region();
         if let Some(pt) = winkler::potential::<C>(&reg, wb, off, &lines[..n], ell) {
             // b is the subject; the force on it is −f·grad, so the normal
             // (a → b) is −grad/|grad|.
@@ -804,6 +804,11 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
         }
         // Degenerate region: the separating-axis contact below (Mean).
     }
+    let mut nb = [DVec2::ZERO; N];
+    for (x, nrm) in nb.iter_mut().zip(&b.normals) {
+        *x = rel.rotate(*nrm);
+    }
+    let nb = &nb[..m];
     let mut da = [0.0; N];
     let mut db = [0.0; N];
     if !face_depths(av, na, wb, &mut da) || !face_depths(wb, nb, av, &mut db) {
@@ -1146,11 +1151,7 @@ fn polygon_wall_n<const C: usize>(
             (wall_tangent, wt + wall_half_length),
             (-wall_tangent, -wt + wall_half_length),
         ];
-        let reg = winkler::Region {
-            v: b2.as_slice(),
-            on_clip: &b2.on_clip[..b2.len],
-            edge: &b2.edge[..b2.len],
-        };
+        let reg = b2.winkler_region();
         if let Some(pt) = winkler::potential::<C>(&reg, &subject[..n], p, &lines, poly.mean_side())
         {
             // The polygon is the subject and body a: the normal a → b is
