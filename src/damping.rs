@@ -3,8 +3,11 @@
 //! `v + F/m·dt/2` (YADE) so that a body at rest under load is not locked.
 use bevy_ecs::prelude::*;
 
+use rayon::prelude::*;
+
+use crate::detect::CHUNK;
 use crate::model::*;
-use crate::schedule::SimSet;
+use crate::schedule::{SimSet, Workers};
 
 pub struct DampingPlugin;
 
@@ -24,21 +27,46 @@ fn damp(f: f64, v_half: f64, inv_m: f64, dt: f64, alpha: f64) -> f64 {
     }
 }
 
-/// Reads `Velocity`, `MassProps`, [`Settings`], [`Clock`]; writes `Load`
-/// and [`Energy::damped`].
+/// Reads `Velocity`, `MassProps`, [`Settings`], [`Clock`], [`Workers`];
+/// writes `Load` and [`Energy::damped`].
+///
+/// Runs in parallel chunks of [`CHUNK`] particles; the energy removed is
+/// summed per chunk and the chunks' sums in chunk order, so it does not
+/// depend on the thread count.
 pub fn local_damping(
     settings: Res<Settings>,
     clock: Res<Clock>,
+    workers: Res<Workers>,
     mut energy: ResMut<Energy>,
     mut q: Query<(&Velocity, &MassProps, &mut Load)>,
+    mut lost: Local<Vec<f64>>,
 ) {
     let alpha = settings.local_damping;
     if alpha <= 0.0 {
         return;
     }
     let dt = clock.dt;
+    for (vel, mass, mut load) in q
+        .contiguous_iter_mut()
+        .expect("particle components are table-stored")
+    {
+        // Nothing reads change ticks of the hot components: skip marking them.
+        let load: &mut [Load] = load.bypass_change_detection();
+        workers.install(|| {
+            vel.par_chunks(CHUNK)
+                .zip(mass.par_chunks(CHUNK))
+                .zip(load.par_chunks_mut(CHUNK))
+                .map(|((vel, mass), load)| damp_chunk(vel, mass, load, dt, alpha))
+                .collect_into_vec(&mut lost)
+        });
+        energy.damped += lost.iter().sum::<f64>();
+    }
+}
+
+/// Damp a chunk of particles; the energy it removes.
+fn damp_chunk(vel: &[Velocity], mass: &[MassProps], load: &mut [Load], dt: f64, alpha: f64) -> f64 {
     let mut lost = 0.0;
-    for (v, m, mut load) in &mut q {
+    for ((v, m), load) in vel.iter().zip(mass).zip(load) {
         let fx = damp(load.force.x, v.lin.x, m.inv_mass, dt, alpha);
         let fy = damp(load.force.y, v.lin.y, m.inv_mass, dt, alpha);
         let tz = damp(load.torque, v.ang, m.inv_inertia, dt, alpha);
@@ -51,5 +79,5 @@ pub fn local_damping(
         load.force.y = fy;
         load.torque = tz;
     }
-    energy.damped += lost;
+    lost
 }

@@ -10,6 +10,7 @@ use bevy_ecs::prelude::*;
 use glam::DVec2;
 use rayon::prelude::*;
 
+use crate::body_rows::{BodyRows, RowLoad};
 use crate::detect::CHUNK;
 use crate::law::{ContactInput, ContactOutput};
 use crate::model::*;
@@ -69,14 +70,14 @@ struct Env<'a> {
 /// Evaluate a run of contacts (rows of the contact table): gather the law
 /// inputs of up to [`BLOCK`] contacts into stack buffers, call each law once
 /// per run of equal law (on the contacts' history slice in place), and store
-/// the force and the torques on a and b.
+/// the force and what the row adds to its bodies ([`RowLoad`]).
 fn compute_rows(
     env: &Env,
     pairs: &[ContactPair],
     geom: &[ContactGeometry],
     hist: &mut [ContactHistory],
     force: &mut [ContactForce],
-    torque: &mut [[f64; 2]],
+    torque: &mut [RowLoad],
 ) {
     let b = env.bodies;
     let mut inp = [NO_INPUT; BLOCK];
@@ -154,16 +155,22 @@ fn compute_rows(
             let s = g.0.force_scale;
             let (fnorm, ftan, mroll) = (s * res.normal, s * res.tangential, s * res.rolling);
             let fv = nrm * fnorm + t * ftan;
+            let stiffness = s * s * res.stiffness;
             *f = ContactForce {
                 normal: fnorm,
                 tangential: ftan,
                 rolling: mroll,
-                stiffness: s * s * res.stiffness,
+                stiffness,
                 force: fv,
                 sliding: res.sliding,
             };
             // Force fv and moment Mr act on b; −fv and −Mr on a.
-            *tq = [-(ra.perp_dot(fv) + mroll), rb.perp_dot(fv) + mroll];
+            *tq = RowLoad {
+                force: fv,
+                torque_a: -(ra.perp_dot(fv) + mroll),
+                torque_b: rb.perp_dot(fv) + mroll,
+                stiffness,
+            };
         }
     }
 }
@@ -171,12 +178,13 @@ fn compute_rows(
 /// Reads `ContactPair`, `ContactGeometry`, [`Bodies`], [`WallBodies`],
 /// [`Interactions`], [`Clock`], [`Settings`], [`Workers`]; writes
 /// `ContactHistory`, `ContactForce` and the force accumulators of
-/// [`Bodies`]/[`WallBodies`] (cleared first).
+/// [`Bodies`]/[`WallBodies`] (overwritten).
 ///
 /// The laws run over the contiguous component slices of the contact table
 /// in parallel chunks; each contact's result depends only on its own row.
-/// The forces are then summed serially in table order, so the numbers do
-/// not depend on the thread count.
+/// Each body's forces are then summed in table order — serially on one
+/// thread, by a parallel gather over [`BodyRows`] on more — so the numbers
+/// do not depend on the thread count.
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn compute_contact_forces(
     mut bodies: ResMut<Bodies>,
@@ -191,8 +199,9 @@ pub fn compute_contact_forces(
         &mut ContactHistory,
         &mut ContactForce,
     )>,
-    mut torque: Local<Vec<[f64; 2]>>,
+    mut scratch: Local<(Vec<RowLoad>, BodyRows)>,
 ) {
+    let (loads, rows) = &mut *scratch;
     let env = Env {
         bodies: &bodies,
         walls: &walls,
@@ -202,34 +211,32 @@ pub fn compute_contact_forces(
     };
     let parallel = workers.threads() > 1;
     let n: usize = contacts.iter().len();
-    torque.resize(n, [0.0; 2]);
+    loads.resize(n, RowLoad::default());
     let mut row0 = 0usize;
+    let mut tables = 0;
     for (pairs, geom, mut hist, mut force) in contacts
         .contiguous_iter_mut()
         .expect("contact components are table-stored")
     {
         let n = pairs.len();
-        let (hist, force): (&mut [ContactHistory], &mut [ContactForce]) = (&mut hist, &mut force);
-        let torque = &mut torque[row0..row0 + n];
-        if parallel {
-            workers.install(|| {
-                pairs
-                    .par_chunks(CHUNK)
-                    .zip(geom.par_chunks(CHUNK))
-                    .zip(hist.par_chunks_mut(CHUNK).zip(force.par_chunks_mut(CHUNK)))
-                    .zip(torque.par_chunks_mut(CHUNK))
-                    .for_each(|(((p, g), (h, f)), t)| compute_rows(&env, p, g, h, f, t))
-            });
-        } else {
-            compute_rows(&env, pairs, geom, hist, force, torque);
-        }
+        let (hist, force): (&mut [ContactHistory], &mut [ContactForce]) = (
+            hist.bypass_change_detection(),
+            force.bypass_change_detection(),
+        );
+        let loads = &mut loads[row0..row0 + n];
+        workers.install(|| {
+            pairs
+                .par_chunks(CHUNK)
+                .zip(geom.par_chunks(CHUNK))
+                .zip(hist.par_chunks_mut(CHUNK).zip(force.par_chunks_mut(CHUNK)))
+                .zip(loads.par_chunks_mut(CHUNK))
+                .for_each(|(((p, g), (h, f)), l)| compute_rows(&env, p, g, h, f, l))
+        });
         row0 += n;
+        tables += 1;
     }
 
-    // Serial accumulation in table order (deterministic).
     let b = &mut *bodies;
-    b.force.iter_mut().for_each(|f| *f = DVec2::ZERO);
-    b.torque.iter_mut().for_each(|t| *t = 0.0);
     let w = &mut *walls;
     for i in 0..w.len() {
         w.force[i] = DVec2::ZERO;
@@ -238,42 +245,67 @@ pub fn compute_contact_forces(
         w.stiffness[i] = 0.0;
         w.contacts[i] = 0;
     }
+    let add_wall = |w: &mut WallBodies, k: usize, l: &RowLoad| {
+        w.force[k] += l.force;
+        w.normal_force[k] -= l.force.dot(w.normal[k]);
+        w.tangential_force[k] += l.force.dot(w.tangent(k));
+        w.stiffness[k] += l.stiffness;
+        w.contacts[k] += 1;
+    };
+    // Parallel gather (one table, the usual case): the same sums, per body.
+    if parallel && tables == 1 {
+        let (pairs, ..) = contacts
+            .contiguous_iter_mut()
+            .expect("contact components are table-stored")
+            .next()
+            .expect("one table");
+        let nb = b.len();
+        workers.install(|| {
+            if !rows.matches(pairs, nb) {
+                rows.build(pairs, nb);
+            }
+            rows.gather(loads, &mut b.force, &mut b.torque);
+        });
+        for &row in rows.wall_rows() {
+            let Other::Wall(k) = pairs[row as usize].b else {
+                unreachable!("wall rows hold wall contacts")
+            };
+            add_wall(w, k as usize, &loads[row as usize]);
+        }
+        return;
+    }
+    // Serial scatter in table order.
+    b.force.iter_mut().for_each(|f| *f = DVec2::ZERO);
+    b.torque.iter_mut().for_each(|t| *t = 0.0);
     let mut row0 = 0usize;
-    for (pairs, _, _, force) in contacts
+    for (pairs, ..) in contacts
         .contiguous_iter_mut()
         .expect("contact components are table-stored")
     {
         let n = pairs.len();
-        for ((p, cf), &[ta, tb]) in pairs.iter().zip(force.iter()).zip(&torque[row0..row0 + n]) {
-            let f = cf.force;
+        for (p, l) in pairs.iter().zip(&loads[row0..row0 + n]) {
             let a = p.a as usize;
-            b.force[a] -= f;
-            b.torque[a] += ta;
+            b.force[a] -= l.force;
+            b.torque[a] += l.torque_a;
             match p.b {
                 Other::Particle(j) => {
                     let j = j as usize;
-                    b.force[j] += f;
-                    b.torque[j] += tb;
+                    b.force[j] += l.force;
+                    b.torque[j] += l.torque_b;
                 }
-                Other::Wall(k) => {
-                    let k = k as usize;
-                    w.force[k] += f;
-                    w.normal_force[k] -= f.dot(w.normal[k]);
-                    w.tangential_force[k] += f.dot(w.tangent(k));
-                    w.stiffness[k] += cf.stiffness;
-                    w.contacts[k] += 1;
-                }
+                Other::Wall(k) => add_wall(w, k as usize, l),
             }
         }
         row0 += n;
     }
 }
 
-/// Reads the accumulators of [`Bodies`]/[`WallBodies`]; adds to `Load` and
-/// sets `WallLoad`.
+/// Reads the accumulators of [`Bodies`]/[`WallBodies`], [`Workers`]; adds
+/// to `Load` (in parallel chunks) and sets `WallLoad`.
 pub fn apply_contact_loads(
     bodies: Res<Bodies>,
     walls: Res<WallBodies>,
+    workers: Res<Workers>,
     mut loads: Query<(&Particle, &mut Load)>,
     mut wall_loads: Query<(&Wall, &mut WallLoad)>,
 ) {
@@ -281,12 +313,20 @@ pub fn apply_contact_loads(
         .contiguous_iter_mut()
         .expect("particle components are table-stored")
     {
-        let load: &mut [Load] = &mut load;
-        for (p, load) in particles.iter().zip(load) {
-            let i = p.index as usize;
-            load.force += bodies.force[i];
-            load.torque += bodies.torque[i];
-        }
+        // Nothing reads change ticks of the hot components: skip marking them.
+        let load: &mut [Load] = load.bypass_change_detection();
+        workers.install(|| {
+            particles
+                .par_chunks(CHUNK)
+                .zip(load.par_chunks_mut(CHUNK))
+                .for_each(|(particles, load)| {
+                    for (p, load) in particles.iter().zip(load) {
+                        let i = p.index as usize;
+                        load.force += bodies.force[i];
+                        load.torque += bodies.torque[i];
+                    }
+                })
+        });
     }
     for (wall, mut wl) in &mut wall_loads {
         let k = wall.index as usize;

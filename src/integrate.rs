@@ -3,8 +3,11 @@
 //! load accumulators are cleared for the next step and the clock advances.
 use bevy_ecs::prelude::*;
 
+use rayon::prelude::*;
+
+use crate::detect::CHUNK;
 use crate::model::*;
-use crate::schedule::SimSet;
+use crate::schedule::{SimSet, Workers};
 
 pub struct IntegratePlugin;
 
@@ -16,10 +19,11 @@ impl crate::schedule::StagePlugin for IntegratePlugin {
 
 /// Reads `MassProps`, [`Clock`]; writes `Velocity`, `Pose`, `Rotation`,
 /// clears `Load`. Runs over the contiguous component slices of the
-/// particle table(s).
+/// particle table(s), in parallel chunks on [`Workers`].
 #[allow(clippy::type_complexity)]
 pub fn leapfrog(
     clock: Res<Clock>,
+    workers: Res<Workers>,
     mut q: Query<(
         &MassProps,
         &mut Load,
@@ -33,16 +37,34 @@ pub fn leapfrog(
         .contiguous_iter_mut()
         .expect("particle components are table-stored")
     {
-        let (load, vel, pose, rot): (&mut [Load], &mut [Velocity], &mut [Pose], &mut [Rotation]) =
-            (&mut load, &mut vel, &mut pose, &mut rot);
-        for ((((m, load), v), pose), rot) in mass.iter().zip(load).zip(vel).zip(pose).zip(rot) {
-            v.lin += load.force * (m.inv_mass * dt);
-            v.ang += load.torque * m.inv_inertia * dt;
-            pose.pos += v.lin * dt;
-            pose.angle += v.ang * dt;
-            rot.cumulative += v.ang * dt;
-            *load = Load::default();
-        }
+        let (load, vel, pose, rot): (&mut [Load], &mut [Velocity], &mut [Pose], &mut [Rotation]) = (
+            load.bypass_change_detection(),
+            vel.bypass_change_detection(),
+            pose.bypass_change_detection(),
+            rot.bypass_change_detection(),
+        );
+        workers.install(|| {
+            (
+                mass.par_chunks(CHUNK),
+                load.par_chunks_mut(CHUNK),
+                vel.par_chunks_mut(CHUNK),
+                pose.par_chunks_mut(CHUNK),
+                rot.par_chunks_mut(CHUNK),
+            )
+                .into_par_iter()
+                .for_each(|(mass, load, vel, pose, rot)| {
+                    for ((((m, load), v), pose), rot) in
+                        mass.iter().zip(load).zip(vel).zip(pose).zip(rot)
+                    {
+                        v.lin += load.force * (m.inv_mass * dt);
+                        v.ang += load.torque * m.inv_inertia * dt;
+                        pose.pos += v.lin * dt;
+                        pose.angle += v.ang * dt;
+                        rot.cumulative += v.ang * dt;
+                        *load = Load::default();
+                    }
+                })
+        });
     }
 }
 

@@ -10,6 +10,7 @@
 //! laws and extra systems by registered name ([`registry`]).
 
 pub mod analysis;
+pub mod body_rows;
 pub mod checkpoint;
 pub mod cputime;
 pub mod damping;

@@ -220,20 +220,29 @@ impl Simulation {
 
     /// One step: the whole stage graph once.
     ///
-    /// With more than one worker thread the schedule runs *on* a pool thread,
-    /// so the serial stages and the parallel chunks share the pool's threads.
-    /// Run from outside, the calling thread would be one thread too many:
-    /// while it does the serial stages, the pool's idle workers spin on the
-    /// same cores (2 threads were slower than 1 on this 2-core machine).
+    /// The schedule runs *on* a thread of the worker pool
+    /// ([`Simulation::on_workers`]), so the serial stages and the parallel
+    /// chunks share the pool's threads. Run from outside, the calling thread
+    /// would be one thread too many: while it does the serial stages, the
+    /// pool's idle workers spin on the same cores (2 threads were slower
+    /// than 1 on this 2-core machine). Called from a pool thread (as
+    /// [`Simulation::run`] does) there is no hand-off at all; from outside,
+    /// one per step (a few µs) — loop inside `on_workers` to avoid it.
     pub fn step(&mut self) {
-        let pool = self
+        self.on_workers(|sim| sim.schedule.run(&mut sim.world));
+    }
+
+    /// Run `f` on a thread of the worker pool (inline when already on one):
+    /// the parallel passes of the systems then need no hand-off, and with
+    /// one thread they run serially on it.
+    pub fn on_workers<R: Send>(&mut self, f: impl FnOnce(&mut Simulation) -> R + Send) -> R {
+        match self
             .world
             .get_resource::<crate::schedule::Workers>()
-            .filter(|w| w.threads() > 1)
-            .map(|w| w.pool());
-        match pool {
-            Some(pool) => pool.install(|| self.schedule.run(&mut self.world)),
-            None => self.schedule.run(&mut self.world),
+            .map(|w| w.pool())
+        {
+            Some(pool) => pool.install(|| f(self)),
+            None => f(self),
         }
     }
 
@@ -255,6 +264,15 @@ impl Simulation {
     /// attached, a checkpoint is written every `output.checkpoint_every`
     /// steps and on a signal; it is removed when the protocol finishes.
     pub fn run(
+        &mut self,
+        max_steps: Option<u64>,
+        progress: impl FnMut(&Simulation) + Send,
+    ) -> RunReport {
+        self.on_workers(|sim| sim.run_here(max_steps, progress))
+    }
+
+    /// [`Simulation::run`] on the calling thread.
+    fn run_here(
         &mut self,
         max_steps: Option<u64>,
         mut progress: impl FnMut(&Simulation),

@@ -8,6 +8,7 @@
 //! reused, so neither stepping nor rebuilding allocates once warmed up.
 use bevy_ecs::prelude::*;
 use glam::DVec2;
+use rayon::prelude::*;
 
 use crate::model::{Bodies, Other, WallBodies};
 use crate::shape::ContactPoint;
@@ -66,7 +67,8 @@ impl BroadPhase {
     }
 
     /// Whether the list must be rebuilt: something moved more than half the
-    /// skin (walls count with particles: worst case both approach).
+    /// skin (walls count with particles: worst case both approach). The
+    /// particles are scanned in parallel on the current rayon pool.
     pub fn needs_rebuild(&self, bodies: &Bodies, walls: &WallBodies) -> bool {
         if self.dirty
             || self.built_pos.len() != bodies.len()
@@ -74,10 +76,18 @@ impl BroadPhase {
         {
             return true;
         }
-        let mut max_p = 0.0f64;
-        for (p, q) in bodies.pos.iter().zip(&self.built_pos) {
-            max_p = max_p.max(p.distance_squared(*q));
-        }
+        // In parallel chunks on the current pool (the maximum does not
+        // depend on the order).
+        let max_p = bodies
+            .pos
+            .par_chunks(4096)
+            .zip(self.built_pos.par_chunks(4096))
+            .map(|(p, q)| {
+                p.iter()
+                    .zip(q)
+                    .fold(0.0f64, |m, (p, q)| m.max(p.distance_squared(*q)))
+            })
+            .reduce(|| 0.0, f64::max);
         let mut max_w = 0.0f64;
         for (p, q) in walls.center.iter().zip(&self.built_walls) {
             max_w = max_w.max(p.distance_squared(*q));

@@ -39,6 +39,7 @@ pub fn pack_bodies(
     particles: Query<(&Particle, &Pose, &Velocity, &MassProps, &MaterialId)>,
     shapes: Query<(&Particle, &ShapeComp), Changed<ShapeComp>>,
     wall_q: Query<(&Wall, &WallMotion, &MaterialId)>,
+    workers: Res<Workers>,
 ) {
     let n = particles.iter().len();
     if bodies.len() != n {
@@ -46,19 +47,62 @@ pub fn pack_bodies(
         broad.dirty = true;
     }
     let b = &mut *bodies;
-    for (ps, poses, vels, masses, mats) in particles
+    let mut tables = particles
         .contiguous_iter()
-        .expect("particle components are table-stored")
-    {
-        for ((((p, pose), vel), mass), mat) in ps.iter().zip(poses).zip(vels).zip(masses).zip(mats)
+        .expect("particle components are table-stored");
+    let first = tables.next();
+    let rest = tables.next().is_some();
+    match first {
+        // One table whose rows are the particles 0..n in order (the usual
+        // case): copy in parallel chunks, no index lookups.
+        Some((ps, poses, vels, masses, mats))
+            if !rest && ps.len() == n && in_index_order(ps, &workers) =>
         {
-            let i = p.index as usize;
-            b.pos[i] = pose.pos;
-            b.angle[i] = pose.angle;
-            b.vel[i] = vel.lin;
-            b.spin[i] = vel.ang;
-            b.mass[i] = mass.mass;
-            b.material[i] = mat.0;
+            workers.install(|| {
+                (
+                    poses.par_chunks(PACK_CHUNK),
+                    vels.par_chunks(PACK_CHUNK),
+                    masses.par_chunks(PACK_CHUNK),
+                    mats.par_chunks(PACK_CHUNK),
+                    b.pos.par_chunks_mut(PACK_CHUNK),
+                    b.angle.par_chunks_mut(PACK_CHUNK),
+                    b.vel.par_chunks_mut(PACK_CHUNK),
+                    b.spin.par_chunks_mut(PACK_CHUNK),
+                    b.mass.par_chunks_mut(PACK_CHUNK),
+                    b.material.par_chunks_mut(PACK_CHUNK),
+                )
+                    .into_par_iter()
+                    .for_each(
+                        |(poses, vels, masses, mats, pos, angle, vel, spin, mass, mat)| {
+                            for k in 0..poses.len() {
+                                pos[k] = poses[k].pos;
+                                angle[k] = poses[k].angle;
+                                vel[k] = vels[k].lin;
+                                spin[k] = vels[k].ang;
+                                mass[k] = masses[k].mass;
+                                mat[k] = mats[k].0;
+                            }
+                        },
+                    )
+            });
+        }
+        _ => {
+            for (ps, poses, vels, masses, mats) in particles
+                .contiguous_iter()
+                .expect("particle components are table-stored")
+            {
+                for ((((p, pose), vel), mass), mat) in
+                    ps.iter().zip(poses).zip(vels).zip(masses).zip(mats)
+                {
+                    let i = p.index as usize;
+                    b.pos[i] = pose.pos;
+                    b.angle[i] = pose.angle;
+                    b.vel[i] = vel.lin;
+                    b.spin[i] = vel.ang;
+                    b.mass[i] = mass.mass;
+                    b.material[i] = mat.0;
+                }
+            }
         }
     }
     // The Verlet list depends on positions and bounding radii only: a
@@ -78,10 +122,28 @@ pub fn pack_bodies(
         };
         b.shape[i] = shape.0.clone();
     }
-    for i in 0..n {
-        if b.disk_radius[i] == 0.0 {
-            b.rot[i] = DVec2::from_angle(b.angle[i]);
-        }
+    if b.disk_radius.contains(&0.0) {
+        let Bodies {
+            angle,
+            disk_radius,
+            rot,
+            ..
+        } = b;
+        workers.install(|| {
+            rot.par_chunks_mut(PACK_CHUNK)
+                .zip(
+                    angle
+                        .par_chunks(PACK_CHUNK)
+                        .zip(disk_radius.par_chunks(PACK_CHUNK)),
+                )
+                .for_each(|(rot, (angle, radius))| {
+                    for ((r, &a), &d) in rot.iter_mut().zip(angle).zip(radius) {
+                        if d == 0.0 {
+                            *r = DVec2::from_angle(a);
+                        }
+                    }
+                })
+        });
     }
     let nw = wall_q.iter().len();
     if walls.len() != nw {
@@ -96,6 +158,20 @@ pub fn pack_bodies(
         walls.velocity[i] = motion.velocity;
         walls.material[i] = mat.0;
     }
+}
+
+/// Particles per parallel task of the packing.
+const PACK_CHUNK: usize = 1024;
+
+/// Are the rows of a particle table the particles 0, 1, 2, … in order?
+fn in_index_order(ps: &[Particle], workers: &Workers) -> bool {
+    workers.install(|| {
+        ps.par_chunks(PACK_CHUNK).enumerate().all(|(c, ps)| {
+            ps.iter()
+                .enumerate()
+                .all(|(k, p)| p.index as usize == c * PACK_CHUNK + k)
+        })
+    })
 }
 
 /// Items per parallel task of the narrow phase and the contact laws.
@@ -125,14 +201,14 @@ pub fn detect_contacts(
     let bp = &mut *broad;
     let (orphans, ended) = &mut *scratch;
     orphans.clear();
-    if bp.needs_rebuild(&bodies, &walls) {
+    if workers.install(|| bp.needs_rebuild(&bodies, &walls)) {
         bp.rebuild(&bodies, &walls, orphans);
     }
     let (b, w) = (&*bodies, &*walls);
-    let parallel = workers.threads() > 1;
 
     // 1. Existing contacts: refresh their geometry in place.
     ended.clear();
+    let mut any_ended = false;
     let mut row0 = 0usize;
     for (entities, pairs, mut geom) in contacts
         .contiguous_iter_mut()
@@ -140,33 +216,32 @@ pub fn detect_contacts(
     {
         let n = entities.len();
         ended.resize(row0 + n, false);
-        let geom: &mut [ContactGeometry] = &mut geom;
+        let geom: &mut [ContactGeometry] = geom.bypass_change_detection();
         let flags = &mut ended[row0..row0 + n];
         let task =
             |(pairs, (geom, flags)): (&[ContactPair], (&mut [ContactGeometry], &mut [bool]))| {
+                let mut any = false;
                 for ((p, g), e) in pairs.iter().zip(geom).zip(flags) {
                     match narrow_phase(p.a, p.b, b, w, Some(g.0.normal)) {
                         Some(cp) => {
                             g.0 = cp;
                             *e = false;
                         }
-                        None => *e = true,
+                        None => {
+                            *e = true;
+                            any = true;
+                        }
                     }
                 }
+                any
             };
-        if parallel {
-            workers.install(|| {
-                pairs
-                    .par_chunks(CHUNK)
-                    .zip(geom.par_chunks_mut(CHUNK).zip(flags.par_chunks_mut(CHUNK)))
-                    .for_each(task)
-            });
-        } else {
+        any_ended |= workers.install(|| {
             pairs
-                .chunks(CHUNK)
-                .zip(geom.chunks_mut(CHUNK).zip(flags.chunks_mut(CHUNK)))
-                .for_each(task);
-        }
+                .par_chunks(CHUNK)
+                .zip(geom.par_chunks_mut(CHUNK).zip(flags.par_chunks_mut(CHUNK)))
+                .map(task)
+                .reduce(|| false, |x, y| x | y)
+        });
         row0 += n;
     }
 
@@ -178,6 +253,7 @@ pub fn detect_contacts(
         ..
     } = &mut *bp;
     let task = |(cands, (geom, hit)): (&[Candidate], (&mut [ContactPoint], &mut [bool]))| {
+        let mut any = false;
         for ((c, g), h) in cands.iter().zip(geom).zip(hit) {
             *h = false;
             if c.contact.is_none()
@@ -185,26 +261,22 @@ pub fn detect_contacts(
             {
                 *g = cp;
                 *h = true;
+                any = true;
             }
         }
+        any
     };
-    if parallel {
-        workers.install(|| {
-            candidates
-                .par_chunks(CHUNK)
-                .zip(
-                    hit_geom
-                        .par_chunks_mut(CHUNK)
-                        .zip(hit.par_chunks_mut(CHUNK)),
-                )
-                .for_each(task)
-        });
-    } else {
+    let any_hit = workers.install(|| {
         candidates
-            .chunks(CHUNK)
-            .zip(hit_geom.chunks_mut(CHUNK).zip(hit.chunks_mut(CHUNK)))
-            .for_each(task);
-    }
+            .par_chunks(CHUNK)
+            .zip(
+                hit_geom
+                    .par_chunks_mut(CHUNK)
+                    .zip(hit.par_chunks_mut(CHUNK)),
+            )
+            .map(task)
+            .reduce(|| false, |x, y| x | y)
+    });
 
     // 3. Serial, in a fixed order: despawn orphans (pairs that left the
     // list) and separated contacts (table order), spawn new contacts
@@ -212,7 +284,7 @@ pub fn detect_contacts(
     for &e in orphans.iter() {
         commands.entity(e).despawn();
     }
-    if ended.iter().any(|&x| x) {
+    if any_ended {
         let mut row = 0usize;
         for (entities, pairs, _) in contacts
             .contiguous_iter_mut()
@@ -239,6 +311,9 @@ pub fn detect_contacts(
         hit_geom,
         ..
     } = &mut *bp;
+    if !any_hit {
+        return;
+    }
     for (i, c) in candidates.iter_mut().enumerate() {
         if !hit[i] {
             continue;
