@@ -9,6 +9,10 @@
 //! contact counts are those the shear phase pays for.
 //!
 //! `cargo bench --bench shapes`; it prints per-particle and per-contact costs and the ratio.
+//!
+//! `SHAPES_STEPS=n cargo bench --bench shapes` skips criterion and times `n` steps of each scene
+//! by process CPU time (robust on a loaded machine; also a fixed workload for `perf stat` or
+//! callgrind instruction counts); `SHAPES_ONLY=hexagons` keeps one scene.
 use std::hint::black_box;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -41,7 +45,39 @@ fn contacts(sim: &mut Simulation) -> usize {
         .len()
 }
 
+/// `SHAPES_STEPS` mode: `n` steps of each scene (those whose name contains `SHAPES_ONLY`), CPU time per step and the ratio.
+fn cpu_time_steps(n: u64) {
+    let only = std::env::var("SHAPES_ONLY").unwrap_or_default();
+    let mut per_step = Vec::new();
+    for name in ["shear_start_disks_hertz", "shear_start_hexagons_hertz"] {
+        if !name.contains(&only) {
+            continue;
+        }
+        let Some(mut sim) = prepared(name) else {
+            continue;
+        };
+        let t0 = grainbox::cputime::process_cpu_seconds().unwrap_or(0.0);
+        for _ in 0..n {
+            sim.step();
+        }
+        let t1 = grainbox::cputime::process_cpu_seconds().unwrap_or(0.0);
+        let s = (t1 - t0) / n as f64;
+        eprintln!("  {name}: {:.0} µs/step (CPU time, {n} steps)", s * 1e6);
+        per_step.push(s);
+    }
+    if let [d, h] = per_step[..] {
+        eprintln!("  hexagon/disk step cost ratio (CPU time): {:.2}", h / d);
+    }
+}
+
 fn bench_shapes(c: &mut Criterion) {
+    if let Some(n) = std::env::var("SHAPES_STEPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        cpu_time_steps(n);
+        return;
+    }
     let mut group = c.benchmark_group("shape");
     group
         .sample_size(15)

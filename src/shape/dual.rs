@@ -27,6 +27,7 @@ impl D3 {
         }
     }
 
+    #[inline(always)]
     fn map2(self, o: Self, v: f64, da: f64, db: f64) -> Self {
         Self {
             v,
@@ -63,8 +64,10 @@ impl Mul for D3 {
 impl Div for D3 {
     type Output = D3;
     fn div(self, o: D3) -> D3 {
+        // One division: d(a/b) = da/b − (a/b)·db/b.
+        let r = 1.0 / o.v;
         let q = self.v / o.v;
-        self.map2(o, q, 1.0 / o.v, -q / o.v)
+        self.map2(o, q, r, -q * r)
     }
 }
 

@@ -6,6 +6,7 @@
 
 pub mod disk;
 pub mod dual;
+mod fixed;
 pub mod polygon;
 pub mod winkler;
 

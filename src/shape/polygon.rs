@@ -53,9 +53,12 @@
 //!
 //! Frames: `angle` is the body rotation (counter-clockwise, radians); a body
 //! vertex `v` is at `pos + R(angle) v` in the world.
+use std::mem::MaybeUninit;
+
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
+use super::fixed::FixedVec;
 use super::{ContactPoint, winkler};
 
 /// Largest number of vertices a [`ConvexPolygon`] may have (the narrow phase
@@ -102,6 +105,9 @@ pub struct ConvexPolygon {
     pub overlap: OverlapMeasure,
     #[serde(skip)]
     normals: Vec<DVec2>,
+    /// Face lines (outward normal n, offset n·v): n·x ≤ offset inside.
+    #[serde(skip)]
+    lines: Vec<(DVec2, f64)>,
     #[serde(skip)]
     circumradius: f64,
     #[serde(skip)]
@@ -199,8 +205,13 @@ impl ConvexPolygon {
     /// user input), with its derived geometry computed.
     pub fn from_parts(vertices: Vec<DVec2>, overlap: OverlapMeasure) -> Self {
         let n = vertices.len();
-        let normals = (0..n)
+        let normals: Vec<DVec2> = (0..n)
             .map(|i| edge_normal(vertices[i], vertices[(i + 1) % n]))
+            .collect();
+        let lines = normals
+            .iter()
+            .zip(&vertices)
+            .map(|(nrm, v)| (*nrm, nrm.dot(*v)))
             .collect();
         let circumradius = vertices
             .iter()
@@ -214,6 +225,7 @@ impl ConvexPolygon {
             vertices,
             overlap,
             normals,
+            lines,
             circumradius,
             mean_side: if n > 0 { per / n as f64 } else { 0.0 },
         }
@@ -514,28 +526,31 @@ fn polygon_centroid(p: &[DVec2]) -> DVec2 {
 /// provenance of each vertex of [`OverlapMeasure::Winkler`] (subject
 /// vertex, clipper vertex or face crossing) is read off both.
 struct ClipBuf<const C: usize> {
-    v: [DVec2; C],
-    on_clip: [bool; C],
-    edge: [u16; C],
+    v: [MaybeUninit<DVec2>; C],
+    on_clip: [MaybeUninit<bool>; C],
+    edge: [MaybeUninit<u16>; C],
     len: usize,
 }
 
 impl<const C: usize> ClipBuf<C> {
+    /// An empty buffer; the storage is left uninitialised (only the first
+    /// `len` entries are ever read), so a pair does not pay for zeroing it.
+    #[inline(always)]
     fn new() -> Self {
         Self {
-            v: [DVec2::ZERO; C],
-            on_clip: [false; C],
-            edge: [0; C],
+            v: [const { MaybeUninit::uninit() }; C],
+            on_clip: [const { MaybeUninit::uninit() }; C],
+            edge: [const { MaybeUninit::uninit() }; C],
             len: 0,
         }
     }
-    #[inline]
+    #[inline(always)]
     fn push(&mut self, p: DVec2, on_clip: bool, edge: u16) {
         // Capacity cannot be exceeded for valid inputs (see above).
         if self.len < C {
-            self.v[self.len] = p;
-            self.on_clip[self.len] = on_clip;
-            self.edge[self.len] = edge;
+            self.v[self.len] = MaybeUninit::new(p);
+            self.on_clip[self.len] = MaybeUninit::new(on_clip);
+            self.edge[self.len] = MaybeUninit::new(edge);
             self.len += 1;
         }
     }
@@ -546,15 +561,33 @@ impl<const C: usize> ClipBuf<C> {
             self.push(p, false, k as u16);
         }
     }
+    /// The first `len` entries of `buf`.
+    #[inline(always)]
+    fn init<T>(buf: &[MaybeUninit<T>; C], len: usize) -> &[T] {
+        // SAFETY: `push` writes every entry below `len` (and `len ≤ C`);
+        // `MaybeUninit<T>` has the layout of `T`.
+        unsafe { std::slice::from_raw_parts(buf.as_ptr().cast::<T>(), len) }
+    }
+    #[inline(always)]
     fn as_slice(&self) -> &[DVec2] {
-        &self.v[..self.len]
+        Self::init(&self.v, self.len)
+    }
+    /// `on_clip` of each edge.
+    #[inline(always)]
+    fn tags(&self) -> &[bool] {
+        Self::init(&self.on_clip, self.len)
+    }
+    /// `edge` (face index) of each edge.
+    #[inline(always)]
+    fn edges(&self) -> &[u16] {
+        Self::init(&self.edge, self.len)
     }
     /// The region with its edge provenance, as [`winkler::potential`] reads it.
     fn winkler_region(&self) -> winkler::Region<'_> {
         winkler::Region {
             v: self.as_slice(),
-            on_clip: &self.on_clip[..self.len],
-            edge: &self.edge[..self.len],
+            on_clip: self.tags(),
+            edge: self.edges(),
         }
     }
 }
@@ -570,18 +603,36 @@ fn clip_half_plane<const C: usize>(
     face: u16,
     out: &mut ClipBuf<C>,
 ) {
+    let mut dist = FixedVec::<f64, C>::new();
+    for p in input.as_slice() {
+        dist.push(nrm.dot(*p) - d);
+    }
+    clip_half_plane_dist(input, &dist, face as usize, out);
+}
+
+/// [`clip_half_plane`] with the vertices' signed distances `dist` to the
+/// line given (positive outside).
+#[inline(always)]
+fn clip_half_plane_dist<const C: usize>(
+    input: &ClipBuf<C>,
+    dist: &[f64],
+    face: usize,
+    out: &mut ClipBuf<C>,
+) {
     out.len = 0;
     let k = input.len;
     if k == 0 {
         return;
     }
-    let mut prev = input.v[k - 1];
-    let (mut tag_prev, mut edge_prev) = (input.on_clip[k - 1], input.edge[k - 1]);
-    let mut dp = nrm.dot(prev) - d;
+    let face = face as u16;
+    let (v, tags, edges) = (input.as_slice(), input.tags(), input.edges());
+    let mut prev = v[k - 1];
+    let (mut tag_prev, mut edge_prev) = (tags[k - 1], edges[k - 1]);
+    let mut dp = dist[k - 1];
     for i in 0..k {
-        let cur = input.v[i];
-        let (tag_cur, edge_cur) = (input.on_clip[i], input.edge[i]);
-        let dc = nrm.dot(cur) - d;
+        let cur = v[i];
+        let (tag_cur, edge_cur) = (tags[i], edges[i]);
+        let dc = dist[i];
         if dc <= 0.0 {
             if dp > 0.0 {
                 out.push(prev + (cur - prev) * (dp / (dp - dc)), tag_prev, edge_prev);
@@ -597,32 +648,46 @@ fn clip_half_plane<const C: usize>(
     }
 }
 
-/// Intersection of convex `subject` with convex `clipper` (both CCW, same
-/// frame; `clip_normals[i]` the outward normal of clipper face i), starting
-/// with clipper face `start`. Returns the buffer holding the result.
+/// Intersection of convex `subject` with a convex clipper given by its
+/// face lines (`lines[i]` = (outward normal, offset) of clipper face i, same
+/// frame, counter-clockwise), starting with clipper face `start`. Returns
+/// the buffer holding the result.
 fn clip_convex<'a, const C: usize>(
     subject: &[DVec2],
-    clipper: &[DVec2],
-    clip_normals: &[DVec2],
+    lines: &[(DVec2, f64)],
     start: usize,
     b1: &'a mut ClipBuf<C>,
     b2: &'a mut ClipBuf<C>,
 ) -> &'a ClipBuf<C> {
     b1.load(subject.iter().copied());
-    let n = clipper.len();
+    let n = lines.len();
     let (mut src, mut dst) = (b1, b2);
     // Bounding circle of the region after the first (reference-face) clip;
     // the region only shrinks, so it stays valid and lets faces far from the
     // sliver be skipped with one dot product.
     let (mut centre, mut rho) = (DVec2::ZERO, f64::INFINITY);
     for s in 0..n {
-        let i = (start + s) % n;
-        let nrm = clip_normals[i];
-        let d = nrm.dot(clipper[i]);
-        if nrm.dot(centre) + rho <= d || src.as_slice().iter().all(|p| nrm.dot(*p) <= d) {
+        let i = if start + s >= n {
+            start + s - n
+        } else {
+            start + s
+        };
+        let (nrm, d) = lines[i];
+        if nrm.dot(centre) + rho <= d {
             continue;
         }
-        clip_half_plane(src, nrm, d, i as u16, dst);
+        // Signed distances of the vertices to the line, reused by the clip.
+        let mut dist = FixedVec::<f64, C>::new();
+        let mut outside = false;
+        for p in src.as_slice() {
+            let x = nrm.dot(*p) - d;
+            outside |= x > 0.0;
+            dist.push(x);
+        }
+        if !outside {
+            continue;
+        }
+        clip_half_plane_dist(src, &dist, i, dst);
         std::mem::swap(&mut src, &mut dst);
         if src.len == 0 {
             break;
@@ -779,17 +844,13 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
         }
         let mut b1 = ClipBuf::<C>::new();
         let mut b2 = ClipBuf::<C>::new();
-        let region = clip_convex(wb, av, na, start, &mut b1, &mut b2);
+        let region = clip_convex(wb, &a.lines, start, &mut b1, &mut b2);
         if region.len < 3 {
             return None;
         }
-        let mut lines = [(DVec2::ZERO, 0.0); N];
-        for (l, (nrm, v)) in lines.iter_mut().zip(na.iter().zip(av)) {
-            *l = (*nrm, nrm.dot(*v));
-        }
         let ell = a.mean_side().min(b.mean_side());
         let reg = region.winkler_region();
-        if let Some(pt) = winkler::potential::<C>(&reg, wb, off, &lines[..n], ell) {
+        if let Some(pt) = winkler::potential::<C>(&reg, wb, off, &a.lines, ell) {
             // b is the subject; the force on it is −f·grad, so the normal
             // (a → b) is −grad/|grad|.
             let s = pt.grad.length();
@@ -864,9 +925,13 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
     let mut b1 = ClipBuf::<C>::new();
     let mut b2 = ClipBuf::<C>::new();
     let region = if best < n {
-        clip_convex(wb, av, na, best, &mut b1, &mut b2)
+        clip_convex(wb, &a.lines, best, &mut b1, &mut b2)
     } else {
-        clip_convex(av, wb, nb, best - n, &mut b1, &mut b2)
+        let mut lines_b = [(DVec2::ZERO, 0.0); N];
+        for (l, (nrm, v)) in lines_b.iter_mut().zip(nb.iter().zip(wb)) {
+            *l = (*nrm, nrm.dot(*v));
+        }
+        clip_convex(av, &lines_b[..m], best - n, &mut b1, &mut b2)
     };
     if measure == OverlapMeasure::Conservative
         && let Some(ch) = chord_of(region)
@@ -976,7 +1041,7 @@ fn chord_of<const C: usize>(region: &ClipBuf<C>) -> Option<Chord> {
         return None;
     }
     let v = region.as_slice();
-    let tag = &region.on_clip[..k];
+    let tag = region.tags();
     let o = v[0];
     let (mut area2, mut c, mut ends, mut runs) = (0.0, DVec2::ZERO, DVec2::ZERO, 0usize);
     for i in 0..k {
@@ -1127,10 +1192,11 @@ fn polygon_wall_n<const C: usize>(
     // wall clip created), limited to the segment, as a tangent range.
     let chord = (poly.overlap == OverlapMeasure::Chord)
         .then(|| {
-            let k = (0..b2.len).find(|&i| b2.on_clip[i])?;
+            let k = b2.tags().iter().position(|&t| t)?;
+            let v = b2.as_slice();
             let (s1, s2) = (
-                wall_tangent.dot(b2.v[k]),
-                wall_tangent.dot(b2.v[(k + 1) % b2.len]),
+                wall_tangent.dot(v[k]),
+                wall_tangent.dot(v[(k + 1) % b2.len]),
             );
             let (lo, hi) = (s1.min(s2), s1.max(s2));
             Some((lo.max(wt - wall_half_length), hi.min(wt + wall_half_length)))
@@ -1961,12 +2027,15 @@ mod tests {
     ) -> f64 {
         let va: Vec<DVec2> = a.world_vertices_iter(pa, aa).collect();
         let vb: Vec<DVec2> = b.world_vertices_iter(pb, ab).collect();
-        let na: Vec<DVec2> = (0..va.len())
-            .map(|i| edge_normal(va[i], va[(i + 1) % va.len()]))
+        let lines: Vec<(DVec2, f64)> = (0..va.len())
+            .map(|i| {
+                let nrm = edge_normal(va[i], va[(i + 1) % va.len()]);
+                (nrm, nrm.dot(va[i]))
+            })
             .collect();
         let mut b1 = ClipBuf::<130>::new();
         let mut b2 = ClipBuf::<130>::new();
-        let r = clip_convex(&vb, &va, &na, 0, &mut b1, &mut b2);
+        let r = clip_convex(&vb, &lines, 0, &mut b1, &mut b2);
         if r.len < 3 {
             0.0
         } else {

@@ -19,6 +19,7 @@
 use glam::DVec2;
 
 use super::dual::{D3, V3};
+use super::fixed::FixedVec;
 
 /// δ and its gradient with respect to the subject's pose.
 #[derive(Clone, Copy, Debug)]
@@ -65,13 +66,13 @@ pub fn potential<const C: usize>(
     }
     let sv = |i: usize| V3::body_point(subject[i % m], centre);
     // Region vertices as functions of the subject's pose.
-    let mut p = [V3::cst(DVec2::ZERO); C];
+    let mut p = FixedVec::<V3, C>::new();
     let (mut start, mut end, mut runs) = (None, None, 0);
-    for (j, pj) in p.iter_mut().enumerate().take(k) {
+    for j in 0..k {
         let h = if j == 0 { k - 1 } else { j - 1 };
         let (cin, cout) = (region.on_clip[h], region.on_clip[j]);
         let (ein, eout) = (region.edge[h] as usize, region.edge[j] as usize);
-        *pj = match (cin, cout) {
+        p.push(match (cin, cout) {
             (false, false) => sv(eout),
             (true, true) => V3::cst(region.v[j]),
             _ => {
@@ -91,7 +92,7 @@ pub fn potential<const C: usize>(
                 }
                 p0 + (p1 - p0).scale(s)
             }
-        };
+        });
     }
     let (Some(a), Some(b), 1) = (start, end, runs) else {
         return None;
@@ -105,14 +106,14 @@ pub fn potential<const C: usize>(
     let t = chord.scale(D3::cst(1.0) / len);
     let nn = t.perp();
     // Chord-frame coordinates.
-    let mut xs = [D3::cst(0.0); C];
-    let mut ys = [D3::cst(0.0); C];
-    for ((x, y), pj) in xs.iter_mut().zip(ys.iter_mut()).zip(&p[..k]) {
+    let mut xs = FixedVec::<D3, C>::new();
+    let mut ys = FixedVec::<D3, C>::new();
+    for pj in p.iter() {
         let r = *pj - q1;
-        *x = r.dot(t);
-        *y = r.dot(nn);
+        xs.push(r.dot(t));
+        ys.push(r.dot(nn));
     }
-    let w = thickness_squared_integral(&xs[..k], &ys[..k])?;
+    let w = thickness_squared_integral(&xs, &ys)?;
     if !(w.v > 0.0) {
         return None;
     }
@@ -138,6 +139,7 @@ pub fn potential<const C: usize>(
 /// g(X) the length of its cut at abscissa X: a sweep over the lower chain
 /// (leftmost → rightmost, counter-clockwise) and the upper chain (the same
 /// ends, clockwise), g piecewise linear between breakpoints.
+#[inline]
 fn thickness_squared_integral(xs: &[D3], ys: &[D3]) -> Option<D3> {
     let k = xs.len();
     let (mut lo, mut hi) = (0, 0);
@@ -167,13 +169,7 @@ fn thickness_squared_integral(xs: &[D3], ys: &[D3]) -> Option<D3> {
     let mut x0 = xs[lo];
     let (mut yl0, mut yu0) = (ys[a], ys[b]);
     let mut w = D3::cst(0.0);
-    let interp = |i: usize, j: usize, x: D3| -> D3 {
-        let dx = xs[j] - xs[i];
-        if dx.v <= 0.0 {
-            return ys[j];
-        }
-        ys[i] + (ys[j] - ys[i]) * ((x - xs[i]) / dx)
-    };
+    let interp = |i: usize, j: usize, x: D3| interpolate(xs, ys, i, j, x);
     let mut guard = 0;
     while a != hi && b != hi {
         guard += 1;
@@ -213,6 +209,17 @@ fn thickness_squared_integral(xs: &[D3], ys: &[D3]) -> Option<D3> {
         }
     }
     Some(w)
+}
+
+/// The ordinate at abscissa `x` on the edge from vertex `i` to vertex `j`
+/// (that of `j` for a vertical edge).
+#[inline(always)]
+fn interpolate(xs: &[D3], ys: &[D3], i: usize, j: usize, x: D3) -> D3 {
+    let dx = xs[j] - xs[i];
+    if dx.v <= 0.0 {
+        return ys[j];
+    }
+    ys[i] + (ys[j] - ys[i]) * ((x - xs[i]) / dx)
 }
 
 #[cfg(test)]
