@@ -2,8 +2,9 @@
 //!
 //! `cases()` builds a deterministic set of polygon pairs: random convex pairs,
 //! random hexagon pairs (shallow and deep, with and without a previous normal)
-//! and every candidate hexagon pair and wall contact of the bench scene
-//! `benches/data/shear_start_hexagons_hertz.ron` after 200 steps. Every case
+//! and every candidate hexagon pair of the bench scene
+//! `benches/data/shear_start_hexagons_hertz.ron` (after one step, and with the
+//! hexagons slightly turned), plus polygon–wall cases. Every case
 //! records its `ContactPoint`. With `GRAINBOX_EQUIV_WRITE=path` the test
 //! writes them (reference, from the old code); with `GRAINBOX_EQUIV_READ=path`
 //! it compares the current code with that file (relative 1e-12).
@@ -99,31 +100,41 @@ fn cases() -> Vec<Option<ContactPoint>> {
     out
 }
 
-/// Every hexagon pair within reach in the bench scene after 200 steps.
+/// Every hexagon pair within reach in the bench scene after one step (the
+/// jammed start of shear, before round-off differences between versions of
+/// the narrow phase could grow), and again with every hexagon turned by a small
+/// pseudo-random angle.
 fn bench_scene_cases(out: &mut Vec<Option<ContactPoint>>) {
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/data/shear_start_hexagons_hertz.ron");
     let loaded = scene::load(&path, &[]).unwrap();
     let mut sim = Simulation::new(&loaded, &Registry::default()).unwrap();
-    for _ in 0..200 {
-        sim.step();
-    }
+    // One step fills the bodies; its round-off is far below the tolerance.
+    sim.step();
     let b = sim.world.resource::<grainbox::model::Bodies>();
     let n = b.len();
-    for i in 0..n {
-        for j in i + 1..n {
-            let (Shape::Polygon(pa), Shape::Polygon(pb)) = (&b.shape[i], &b.shape[j]) else {
-                continue;
-            };
-            let reach = pa.bounding_radius() + pb.bounding_radius();
-            if b.pos[i].distance_squared(b.pos[j]) >= reach * reach {
-                continue;
-            }
-            let d = (b.pos[j] - b.pos[i]).normalize();
-            for prev in [None, Some(d)] {
-                out.push(polygon_polygon_rot(
-                    b.pos[i], b.rot[i], pa, b.pos[j], b.rot[j], pb, prev,
-                ));
+    let mut rng = Rng(777);
+    for jitter in [0.0, 0.01] {
+        let rot: Vec<DVec2> = b
+            .angle
+            .iter()
+            .map(|a| DVec2::from_angle(a + jitter * rng.range(-1.0, 1.0)))
+            .collect();
+        for i in 0..n {
+            for j in i + 1..n {
+                let (Shape::Polygon(pa), Shape::Polygon(pb)) = (&b.shape[i], &b.shape[j]) else {
+                    continue;
+                };
+                let reach = pa.bounding_radius() + pb.bounding_radius();
+                if b.pos[i].distance_squared(b.pos[j]) >= reach * reach {
+                    continue;
+                }
+                let d = (b.pos[j] - b.pos[i]).normalize();
+                for prev in [None, Some(d)] {
+                    out.push(polygon_polygon_rot(
+                        b.pos[i], rot[i], pa, b.pos[j], rot[j], pb, prev,
+                    ));
+                }
             }
         }
     }

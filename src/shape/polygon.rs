@@ -65,6 +65,10 @@ use super::{ContactPoint, winkler};
 /// uses fixed buffers of this size).
 pub const MAX_VERTICES: usize = 64;
 
+/// Polygons with at most this many vertices keep an inline copy of their
+/// vertices and face lines (see [`ConvexPolygon::fast_vertices`]).
+const INLINE_VERTICES: usize = 8;
+
 /// Relative depth margin by which another SAT axis must be shallower than
 /// the previous contact's axis before the normal switches.
 pub const CONTACT_HYSTERESIS: f64 = 1e-2;
@@ -108,6 +112,13 @@ pub struct ConvexPolygon {
     /// Face lines (outward normal n, offset n·v): n·x ≤ offset inside.
     #[serde(skip)]
     lines: Vec<(DVec2, f64)>,
+    /// Copies of the vertices and face lines of a polygon with at most
+    /// [`INLINE_VERTICES`] vertices, stored in the polygon itself so that the
+    /// narrow phase reads them without chasing two heap pointers per pair.
+    #[serde(skip)]
+    inline_vertices: [DVec2; INLINE_VERTICES],
+    #[serde(skip)]
+    inline_lines: [(DVec2, f64); INLINE_VERTICES],
     #[serde(skip)]
     circumradius: f64,
     #[serde(skip)]
@@ -208,11 +219,17 @@ impl ConvexPolygon {
         let normals: Vec<DVec2> = (0..n)
             .map(|i| edge_normal(vertices[i], vertices[(i + 1) % n]))
             .collect();
-        let lines = normals
+        let lines: Vec<(DVec2, f64)> = normals
             .iter()
             .zip(&vertices)
             .map(|(nrm, v)| (*nrm, nrm.dot(*v)))
             .collect();
+        let mut inline_vertices = [DVec2::ZERO; INLINE_VERTICES];
+        let mut inline_lines = [(DVec2::ZERO, 0.0); INLINE_VERTICES];
+        if n <= INLINE_VERTICES {
+            inline_vertices[..n].copy_from_slice(&vertices);
+            inline_lines[..n].copy_from_slice(&lines);
+        }
         let circumradius = vertices
             .iter()
             .map(|v| v.length_squared())
@@ -226,6 +243,8 @@ impl ConvexPolygon {
             overlap,
             normals,
             lines,
+            inline_vertices,
+            inline_lines,
             circumradius,
             mean_side: if n > 0 { per / n as f64 } else { 0.0 },
         }
@@ -452,6 +471,29 @@ impl ConvexPolygon {
     pub fn world_vertices(&self, pos: DVec2, angle: f64, out: &mut Vec<DVec2>) {
         out.clear();
         out.extend(self.world_vertices_iter(pos, angle));
+    }
+
+    /// The vertices, from the inline copy when there is one.
+    #[inline(always)]
+    fn fast_vertices(&self) -> &[DVec2] {
+        let n = self.vertices.len();
+        if n <= INLINE_VERTICES {
+            &self.inline_vertices[..n]
+        } else {
+            &self.vertices
+        }
+    }
+
+    /// The face lines (outward normal, offset), from the inline copy when
+    /// there is one.
+    #[inline(always)]
+    fn face_lines(&self) -> &[(DVec2, f64)] {
+        let n = self.lines.len();
+        if n <= INLINE_VERTICES {
+            &self.inline_lines[..n]
+        } else {
+            &self.lines
+        }
     }
 
     fn check_size(&self) {
@@ -745,6 +787,22 @@ fn face_depths(reference: &[DVec2], normals: &[DVec2], other: &[DVec2], depth: &
     true
 }
 
+/// The face whose outward normal looks most towards `dir` (the first one on
+/// ties): when the bodies are apart, clipping by it usually empties the
+/// other body at once.
+#[inline(always)]
+fn facing_face(lines: &[(DVec2, f64)], dir: DVec2) -> usize {
+    let (mut start, mut best) = (0, f64::NEG_INFINITY);
+    for (i, (nrm, _)) in lines.iter().enumerate() {
+        let x = nrm.dot(dir);
+        if x > best {
+            start = i;
+            best = x;
+        }
+    }
+    start
+}
+
 /// Polygon–polygon contact, one point per pair.
 ///
 /// `a` at `pa` rotated by `angle_a`, `b` at `pb` rotated by `angle_b`.
@@ -823,34 +881,28 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
     // Rotation of b relative to a: rot_b · conj(rot_a).
     let rel = rot_a_inv.rotate(rot_b);
     let off = rot_a_inv.rotate(d);
-    let mut wb = [DVec2::ZERO; N];
-    for (w, v) in wb.iter_mut().zip(&b.vertices) {
-        *w = off + rel.rotate(*v);
+    let mut wb = FixedVec::<DVec2, N>::new();
+    for v in b.fast_vertices() {
+        wb.push(off + rel.rotate(*v));
     }
-    let wb = &wb[..m];
+    let wb = wb.as_slice();
     let na = &a.normals[..];
 
     let measure = a.overlap.max(b.overlap);
     if measure == OverlapMeasure::Winkler {
         // No separating-axis test: the clip of b by a is empty when they
         // are apart, and the potential needs no reference face.
-        // Start with the face of a that looks most towards b: when they
-        // are apart, that clip usually empties b at once.
-        let mut start = 0;
-        for (i, x) in na.iter().enumerate() {
-            if x.dot(off) > na[start].dot(off) {
-                start = i;
-            }
-        }
+        let lines = a.face_lines();
+        let start = facing_face(lines, off);
         let mut b1 = ClipBuf::<C>::new();
         let mut b2 = ClipBuf::<C>::new();
-        let region = clip_convex(wb, &a.lines, start, &mut b1, &mut b2);
+        let region = clip_convex(wb, lines, start, &mut b1, &mut b2);
         if region.len < 3 {
             return None;
         }
         let ell = a.mean_side().min(b.mean_side());
         let reg = region.winkler_region();
-        if let Some(pt) = winkler::potential::<C>(&reg, wb, off, &a.lines, ell) {
+        if let Some(pt) = winkler::potential::<C>(&reg, wb, off, lines, ell) {
             // b is the subject; the force on it is −f·grad, so the normal
             // (a → b) is −grad/|grad|.
             let s = pt.grad.length();

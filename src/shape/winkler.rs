@@ -64,7 +64,8 @@ pub fn potential<const C: usize>(
     if k > C {
         return None;
     }
-    let sv = |i: usize| V3::body_point(subject[i % m], centre);
+    // Subject vertex i (i ≤ m: face m − 1 ends at vertex 0).
+    let sv = |i: usize| V3::body_point(subject[if i >= m { i - m } else { i }], centre);
     // Region vertices as functions of the subject's pose.
     let mut p = FixedVec::<V3, C>::new();
     let (mut start, mut end, mut runs) = (None, None, 0);
@@ -78,19 +79,15 @@ pub fn potential<const C: usize>(
             _ => {
                 let (e, f) = if cin { (eout, ein) } else { (ein, eout) };
                 let (n, c) = *lines.get(f)?;
-                let (p0, p1) = (sv(e), sv(e + 1));
-                let den = (p1 - p0).dot_c(n);
-                if den.v.abs() < 1e-300 {
-                    return None;
-                }
-                let s = (D3::cst(c) - p0.dot_c(n)) / den;
+                let wrap = |i: usize| if i >= m { i - m } else { i };
+                let q = crossing(subject[wrap(e)], subject[wrap(e + 1)], centre, n, c)?;
                 if cout {
                     start = Some(j);
                     runs += 1;
                 } else {
                     end = Some(j);
                 }
-                p0 + (p1 - p0).scale(s)
+                q
             }
         });
     }
@@ -135,6 +132,49 @@ pub fn potential<const C: usize>(
     })
 }
 
+/// The crossing of the subject's edge p0 → p1 (body points, centroid
+/// `centre`) with the clipper line n·x = c, as a function of the subject's
+/// pose. The same arithmetic as the dual-number expression
+/// `p0 + (p1 − p0)·(c − n·p0)/(n·(p1 − p0))` with [`V3::body_point`]s,
+/// without the products by the zero partials (∂(p1 − p0)/∂x = ∂/∂y = 0).
+#[inline(always)]
+fn crossing(p0: DVec2, p1: DVec2, centre: DVec2, n: DVec2, c: f64) -> Option<V3> {
+    let (r0, r1) = (p0 - centre, p1 - centre);
+    let e = p1 - p0;
+    // ∂/∂θ of p0 and of e (a body point moves by perp(p − centre)).
+    let (t0, te) = (
+        DVec2::new(-r0.y, r0.x),
+        DVec2::new(-r1.y + r0.y, r1.x - r0.x),
+    );
+    let den = e.x * n.x + e.y * n.y;
+    if den.abs() < 1e-300 {
+        return None;
+    }
+    let den_t = te.x * n.x + te.y * n.y;
+    let num = c - (p0.x * n.x + p0.y * n.y);
+    let num_d = [-n.x, -n.y, -(t0.x * n.x + t0.y * n.y)];
+    let r = 1.0 / den;
+    let s = num / den;
+    let s_d = [num_d[0] * r, num_d[1] * r, num_d[2] * r + (-s * r) * den_t];
+    let x = D3 {
+        v: p0.x + e.x * s,
+        d: [
+            1.0 + e.x * s_d[0],
+            e.x * s_d[1],
+            t0.x + (te.x * s + e.x * s_d[2]),
+        ],
+    };
+    let y = D3 {
+        v: p0.y + e.y * s,
+        d: [
+            e.y * s_d[0],
+            1.0 + e.y * s_d[1],
+            t0.y + (te.y * s + e.y * s_d[2]),
+        ],
+    };
+    Some(V3 { x, y })
+}
+
 /// ∫ g(X)² dX over a convex polygon given counter-clockwise in (X, Y),
 /// g(X) the length of its cut at abscissa X: a sweep over the lower chain
 /// (leftmost → rightmost, counter-clockwise) and the upper chain (the same
@@ -169,7 +209,6 @@ fn thickness_squared_integral(xs: &[D3], ys: &[D3]) -> Option<D3> {
     let mut x0 = xs[lo];
     let (mut yl0, mut yu0) = (ys[a], ys[b]);
     let mut w = D3::cst(0.0);
-    let interp = |i: usize, j: usize, x: D3| interpolate(xs, ys, i, j, x);
     let mut guard = 0;
     while a != hi && b != hi {
         guard += 1;
@@ -181,12 +220,12 @@ fn thickness_squared_integral(xs: &[D3], ys: &[D3]) -> Option<D3> {
         let yl1 = if xs[na].v <= x1.v {
             ys[na]
         } else {
-            interp(a, na, x1)
+            interpolate(xs, ys, a, na, x1)
         };
         let yu1 = if xs[nb].v <= x1.v {
             ys[nb]
         } else {
-            interp(b, nb, x1)
+            interpolate(xs, ys, b, nb, x1)
         };
         let (g0, g1) = (yu0 - yl0, yu1 - yl1);
         w = w + (x1 - x0) * (g0 * g0 + g0 * g1 + g1 * g1) * (1.0 / 3.0);
