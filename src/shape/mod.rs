@@ -46,6 +46,11 @@ fn one() -> f64 {
 }
 
 /// The shape of a particle, in its body frame (centroid at the origin).
+///
+/// A polygon is much larger than a disk because it keeps inline copies of a
+/// small polygon's vertices and face lines for the narrow phase; shapes are
+/// stored once per body and only read per contact, so the size is harmless.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Shape {
     Disk { radius: f64 },
