@@ -25,10 +25,10 @@ pub struct RowLoad {
 }
 
 /// Bodies per parallel task of the gather.
-const BODY_CHUNK: usize = 256;
+const BODY_CHUNK: usize = 1024;
 
 /// Rows per parallel task of the validity check.
-const ROW_CHUNK: usize = 2048;
+const ROW_CHUNK: usize = 8192;
 
 /// The per-body contact rows of a contact table.
 #[derive(Default, Debug)]

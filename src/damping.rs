@@ -5,9 +5,8 @@ use bevy_ecs::prelude::*;
 
 use rayon::prelude::*;
 
-use crate::detect::CHUNK;
 use crate::model::*;
-use crate::schedule::{SimSet, Workers};
+use crate::schedule::{PARTICLE_CHUNK, SimSet, Workers};
 
 pub struct DampingPlugin;
 
@@ -30,7 +29,7 @@ fn damp(f: f64, v_half: f64, inv_m: f64, dt: f64, alpha: f64) -> f64 {
 /// Reads `Velocity`, `MassProps`, [`Settings`], [`Clock`], [`Workers`];
 /// writes `Load` and [`Energy::damped`].
 ///
-/// Runs in parallel chunks of [`CHUNK`] particles; the energy removed is
+/// Runs in parallel chunks of [`PARTICLE_CHUNK`] particles; the energy removed is
 /// summed per chunk and the chunks' sums in chunk order, so it does not
 /// depend on the thread count.
 pub fn local_damping(
@@ -53,9 +52,9 @@ pub fn local_damping(
         // Nothing reads change ticks of the hot components: skip marking them.
         let load: &mut [Load] = load.bypass_change_detection();
         workers.install(|| {
-            vel.par_chunks(CHUNK)
-                .zip(mass.par_chunks(CHUNK))
-                .zip(load.par_chunks_mut(CHUNK))
+            vel.par_chunks(PARTICLE_CHUNK)
+                .zip(mass.par_chunks(PARTICLE_CHUNK))
+                .zip(load.par_chunks_mut(PARTICLE_CHUNK))
                 .map(|((vel, mass), load)| damp_chunk(vel, mass, load, dt, alpha))
                 .collect_into_vec(&mut lost)
         });

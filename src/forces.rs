@@ -14,7 +14,7 @@ use crate::body_rows::{BodyRows, RowLoad};
 use crate::detect::CHUNK;
 use crate::law::{ContactInput, ContactOutput};
 use crate::model::*;
-use crate::schedule::{SimSet, Workers};
+use crate::schedule::{PARTICLE_CHUNK, SimSet, Workers};
 
 /// Adds the contact-force systems to `ContactLaw`.
 pub struct ContactLawPlugin;
@@ -317,8 +317,8 @@ pub fn apply_contact_loads(
         let load: &mut [Load] = load.bypass_change_detection();
         workers.install(|| {
             particles
-                .par_chunks(CHUNK)
-                .zip(load.par_chunks_mut(CHUNK))
+                .par_chunks(PARTICLE_CHUNK)
+                .zip(load.par_chunks_mut(PARTICLE_CHUNK))
                 .for_each(|(particles, load)| {
                     for (p, load) in particles.iter().zip(load) {
                         let i = p.index as usize;

@@ -5,9 +5,8 @@ use bevy_ecs::prelude::*;
 
 use rayon::prelude::*;
 
-use crate::detect::CHUNK;
 use crate::model::*;
-use crate::schedule::{SimSet, Workers};
+use crate::schedule::{PARTICLE_CHUNK, SimSet, Workers};
 
 pub struct IntegratePlugin;
 
@@ -45,11 +44,11 @@ pub fn leapfrog(
         );
         workers.install(|| {
             (
-                mass.par_chunks(CHUNK),
-                load.par_chunks_mut(CHUNK),
-                vel.par_chunks_mut(CHUNK),
-                pose.par_chunks_mut(CHUNK),
-                rot.par_chunks_mut(CHUNK),
+                mass.par_chunks(PARTICLE_CHUNK),
+                load.par_chunks_mut(PARTICLE_CHUNK),
+                vel.par_chunks_mut(PARTICLE_CHUNK),
+                pose.par_chunks_mut(PARTICLE_CHUNK),
+                rot.par_chunks_mut(PARTICLE_CHUNK),
             )
                 .into_par_iter()
                 .for_each(|(mass, load, vel, pose, rot)| {

@@ -77,6 +77,12 @@ pub enum Executor {
     MultiThreaded,
 }
 
+/// Particles per parallel task of the light per-particle passes (packing,
+/// contact loads, damping, leap-frog, the skin check): a few ns of work per
+/// particle, so a task must be large to pay for its fork-join (µs on this
+/// VM); below this size the pass runs on the calling thread.
+pub const PARTICLE_CHUNK: usize = 8192;
+
 /// A rayon pool for the data-parallel parts of heavy systems. Results are
 /// collected in input order, so the numbers do not depend on the thread
 /// count.

@@ -214,3 +214,48 @@ fn fast_narrow_phase_matches_reference_dump() {
     );
     assert_eq!(bad, 0);
 }
+
+/// Without a reference dump, the cases are checked against a fingerprint of
+/// the dump written with the session-3 code (0d6be51): the number of
+/// contacts and four sums over them (overlap, force scale, |point.x|,
+/// |normal.y|), to 1e-9 relative. A change of any contact beyond round-off
+/// (or a contact found or lost) moves them.
+#[test]
+fn narrow_phase_matches_the_session_3_fingerprint() {
+    let cs = cases();
+    let found: Vec<&ContactPoint> = cs.iter().flatten().collect();
+    assert_eq!(
+        found.len(),
+        23_309,
+        "contacts found among {} cases",
+        cs.len()
+    );
+    let sum = |f: &dyn Fn(&ContactPoint) -> f64| -> f64 {
+        found.iter().map(|c| f(c)).filter(|x| x.is_finite()).sum()
+    };
+    let expected = [
+        ("overlap", sum(&|c| c.overlap), 1.631_893_281_933_931_4e3),
+        (
+            "force_scale",
+            sum(&|c| c.force_scale),
+            1.379_035_157_943_982_1e4,
+        ),
+        (
+            "|point.x|",
+            sum(&|c| c.point.x.abs()),
+            1.467_379_471_480_742_2e4,
+        ),
+        (
+            "|normal.y|",
+            sum(&|c| c.normal.y.abs()),
+            1.474_740_508_621_959_6e4,
+        ),
+    ];
+    for (name, got, want) in expected {
+        let rel = (got - want).abs() / want;
+        assert!(
+            rel < 1e-9,
+            "Σ {name} = {got:e}, session 3: {want:e} (rel {rel:e})"
+        );
+    }
+}

@@ -80,8 +80,8 @@ impl BroadPhase {
         // depend on the order).
         let max_p = bodies
             .pos
-            .par_chunks(4096)
-            .zip(self.built_pos.par_chunks(4096))
+            .par_chunks(crate::schedule::PARTICLE_CHUNK)
+            .zip(self.built_pos.par_chunks(crate::schedule::PARTICLE_CHUNK))
             .map(|(p, q)| {
                 p.iter()
                     .zip(q)

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 pub use broad::{BroadPhase, Candidate};
 
 use crate::model::*;
-use crate::schedule::{SimSet, Workers};
+use crate::schedule::{PARTICLE_CHUNK, SimSet, Workers};
 use crate::shape::{ContactPoint, Shape};
 use glam::DVec2;
 
@@ -60,16 +60,16 @@ pub fn pack_bodies(
         {
             workers.install(|| {
                 (
-                    poses.par_chunks(PACK_CHUNK),
-                    vels.par_chunks(PACK_CHUNK),
-                    masses.par_chunks(PACK_CHUNK),
-                    mats.par_chunks(PACK_CHUNK),
-                    b.pos.par_chunks_mut(PACK_CHUNK),
-                    b.angle.par_chunks_mut(PACK_CHUNK),
-                    b.vel.par_chunks_mut(PACK_CHUNK),
-                    b.spin.par_chunks_mut(PACK_CHUNK),
-                    b.mass.par_chunks_mut(PACK_CHUNK),
-                    b.material.par_chunks_mut(PACK_CHUNK),
+                    poses.par_chunks(PARTICLE_CHUNK),
+                    vels.par_chunks(PARTICLE_CHUNK),
+                    masses.par_chunks(PARTICLE_CHUNK),
+                    mats.par_chunks(PARTICLE_CHUNK),
+                    b.pos.par_chunks_mut(PARTICLE_CHUNK),
+                    b.angle.par_chunks_mut(PARTICLE_CHUNK),
+                    b.vel.par_chunks_mut(PARTICLE_CHUNK),
+                    b.spin.par_chunks_mut(PARTICLE_CHUNK),
+                    b.mass.par_chunks_mut(PARTICLE_CHUNK),
+                    b.material.par_chunks_mut(PARTICLE_CHUNK),
                 )
                     .into_par_iter()
                     .for_each(
@@ -130,11 +130,11 @@ pub fn pack_bodies(
             ..
         } = b;
         workers.install(|| {
-            rot.par_chunks_mut(PACK_CHUNK)
+            rot.par_chunks_mut(PARTICLE_CHUNK)
                 .zip(
                     angle
-                        .par_chunks(PACK_CHUNK)
-                        .zip(disk_radius.par_chunks(PACK_CHUNK)),
+                        .par_chunks(PARTICLE_CHUNK)
+                        .zip(disk_radius.par_chunks(PARTICLE_CHUNK)),
                 )
                 .for_each(|(rot, (angle, radius))| {
                     for ((r, &a), &d) in rot.iter_mut().zip(angle).zip(radius) {
@@ -160,16 +160,13 @@ pub fn pack_bodies(
     }
 }
 
-/// Particles per parallel task of the packing.
-const PACK_CHUNK: usize = 1024;
-
 /// Are the rows of a particle table the particles 0, 1, 2, … in order?
 fn in_index_order(ps: &[Particle], workers: &Workers) -> bool {
     workers.install(|| {
-        ps.par_chunks(PACK_CHUNK).enumerate().all(|(c, ps)| {
+        ps.par_chunks(PARTICLE_CHUNK).enumerate().all(|(c, ps)| {
             ps.iter()
                 .enumerate()
-                .all(|(k, p)| p.index as usize == c * PACK_CHUNK + k)
+                .all(|(k, p)| p.index as usize == c * PARTICLE_CHUNK + k)
         })
     })
 }
