@@ -10,8 +10,7 @@ use bevy_ecs::prelude::*;
 use glam::DVec2;
 use rayon::prelude::*;
 
-use crate::body_rows::{BodyRows, RowLoad};
-use crate::detect::CHUNK;
+use crate::accumulate::{RowLoad, add_per_body};
 use crate::law::{ContactInput, ContactOutput};
 use crate::model::*;
 use crate::schedule::{PARTICLE_CHUNK, SimSet, Workers};
@@ -182,9 +181,9 @@ fn compute_rows(
 ///
 /// The laws run over the contiguous component slices of the contact table
 /// in parallel chunks; each contact's result depends only on its own row.
-/// Each body's forces are then summed in table order — serially on one
-/// thread, by a parallel gather over [`BodyRows`] on more — so the numbers
-/// do not depend on the thread count.
+/// Each body's forces are then summed in table order
+/// ([`add_per_body`]: tasks own ranges of bodies), so the numbers do not
+/// depend on the thread count.
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn compute_contact_forces(
     mut bodies: ResMut<Bodies>,
@@ -199,9 +198,8 @@ pub fn compute_contact_forces(
         &mut ContactHistory,
         &mut ContactForce,
     )>,
-    mut scratch: Local<(Vec<RowLoad>, BodyRows)>,
+    mut loads: Local<Vec<RowLoad>>,
 ) {
-    let (loads, rows) = &mut *scratch;
     let env = Env {
         bodies: &bodies,
         walls: &walls,
@@ -209,11 +207,9 @@ pub fn compute_contact_forces(
         dt: clock.dt,
         thickness: settings.thickness,
     };
-    let parallel = workers.threads() > 1;
     let n: usize = contacts.iter().len();
     loads.resize(n, RowLoad::default());
     let mut row0 = 0usize;
-    let mut tables = 0;
     for (pairs, geom, mut hist, mut force) in contacts
         .contiguous_iter_mut()
         .expect("contact components are table-stored")
@@ -224,20 +220,24 @@ pub fn compute_contact_forces(
             force.bypass_change_detection(),
         );
         let loads = &mut loads[row0..row0 + n];
+        let task = workers.rows_per_task(n);
         workers.install(|| {
             pairs
-                .par_chunks(CHUNK)
-                .zip(geom.par_chunks(CHUNK))
-                .zip(hist.par_chunks_mut(CHUNK).zip(force.par_chunks_mut(CHUNK)))
-                .zip(loads.par_chunks_mut(CHUNK))
+                .par_chunks(task)
+                .zip(geom.par_chunks(task))
+                .zip(hist.par_chunks_mut(task).zip(force.par_chunks_mut(task)))
+                .zip(loads.par_chunks_mut(task))
                 .for_each(|(((p, g), (h, f)), l)| compute_rows(&env, p, g, h, f, l))
         });
         row0 += n;
-        tables += 1;
     }
 
+    // Per body, in table order: bodies by ranges in parallel, walls
+    // alongside (serially: a few walls share many rows).
     let b = &mut *bodies;
     let w = &mut *walls;
+    b.force.fill(DVec2::ZERO);
+    b.torque.fill(0.0);
     for i in 0..w.len() {
         w.force[i] = DVec2::ZERO;
         w.normal_force[i] = 0.0;
@@ -245,58 +245,35 @@ pub fn compute_contact_forces(
         w.stiffness[i] = 0.0;
         w.contacts[i] = 0;
     }
-    let add_wall = |w: &mut WallBodies, k: usize, l: &RowLoad| {
-        w.force[k] += l.force;
-        w.normal_force[k] -= l.force.dot(w.normal[k]);
-        w.tangential_force[k] += l.force.dot(w.tangent(k));
-        w.stiffness[k] += l.stiffness;
-        w.contacts[k] += 1;
-    };
-    // Parallel gather (one table, the usual case): the same sums, per body.
-    if parallel && tables == 1 {
-        let (pairs, ..) = contacts
-            .contiguous_iter_mut()
-            .expect("contact components are table-stored")
-            .next()
-            .expect("one table");
-        let nb = b.len();
-        workers.install(|| {
-            if !rows.matches(pairs, nb) {
-                rows.build(pairs, nb);
-            }
-            rows.gather(loads, &mut b.force, &mut b.torque);
-        });
-        for &row in rows.wall_rows() {
-            let Other::Wall(k) = pairs[row as usize].b else {
-                unreachable!("wall rows hold wall contacts")
-            };
-            add_wall(w, k as usize, &loads[row as usize]);
-        }
-        return;
-    }
-    // Serial scatter in table order.
-    b.force.iter_mut().for_each(|f| *f = DVec2::ZERO);
-    b.torque.iter_mut().for_each(|t| *t = 0.0);
+    let tasks = workers.threads();
     let mut row0 = 0usize;
     for (pairs, ..) in contacts
         .contiguous_iter_mut()
         .expect("contact components are table-stored")
     {
-        let n = pairs.len();
-        for (p, l) in pairs.iter().zip(&loads[row0..row0 + n]) {
-            let a = p.a as usize;
-            b.force[a] -= l.force;
-            b.torque[a] += l.torque_a;
-            match p.b {
-                Other::Particle(j) => {
-                    let j = j as usize;
-                    b.force[j] += l.force;
-                    b.torque[j] += l.torque_b;
-                }
-                Other::Wall(k) => add_wall(w, k as usize, l),
-            }
+        let loads = &loads[row0..row0 + pairs.len()];
+        let (force, torque) = (&mut b.force, &mut b.torque);
+        workers.install(|| {
+            rayon::join(
+                || add_to_walls(w, pairs, loads),
+                || add_per_body(pairs, loads, force, torque, tasks),
+            )
+        });
+        row0 += pairs.len();
+    }
+}
+
+/// Add the wall rows' loads to their walls, in table order.
+fn add_to_walls(w: &mut WallBodies, pairs: &[ContactPair], loads: &[RowLoad]) {
+    for (p, l) in pairs.iter().zip(loads) {
+        if let Other::Wall(k) = p.b {
+            let k = k as usize;
+            w.force[k] += l.force;
+            w.normal_force[k] -= l.force.dot(w.normal[k]);
+            w.tangential_force[k] += l.force.dot(w.tangent(k));
+            w.stiffness[k] += l.stiffness;
+            w.contacts[k] += 1;
         }
-        row0 += n;
     }
 }
 

@@ -9,8 +9,8 @@
 //! Damping → Integrate → Measure`. Scenes ([`scene`]) choose shapes, contact
 //! laws and extra systems by registered name ([`registry`]).
 
+pub mod accumulate;
 pub mod analysis;
-pub mod body_rows;
 pub mod checkpoint;
 pub mod cputime;
 pub mod damping;

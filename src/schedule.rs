@@ -110,6 +110,15 @@ impl Workers {
     pub fn threads(&self) -> usize {
         self.pool.current_num_threads()
     }
+    /// Items per task of a contact pass over `n` items: one contiguous
+    /// range per thread (at least [`crate::detect::CHUNK`]), so that each
+    /// thread works on the same rows in every pass of a step and of the
+    /// next — the rows' data stay in its core's cache. (512-row tasks
+    /// handed out by work stealing moved the data between the cores in
+    /// every pass: 2 threads were barely faster than 1 on 2 676 disks.)
+    pub fn rows_per_task(&self, n: usize) -> usize {
+        n.div_ceil(self.threads()).max(crate::detect::CHUNK)
+    }
     pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
         self.pool.install(f)
     }

@@ -1,6 +1,7 @@
 //! A simulation: the world built from a scene, the stage graph, and the
 //! loop that runs it and writes the run directory.
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
@@ -235,15 +236,40 @@ impl Simulation {
     /// Run `f` on a thread of the worker pool (inline when already on one):
     /// the parallel passes of the systems then need no hand-off, and with
     /// one thread they run serially on it.
+    ///
+    /// With more threads, the other workers are kept awake while `f` runs
+    /// ([`keep_awake`]): a rayon worker that finds no work goes to sleep
+    /// within tens of µs, and waking it costs about as long as a whole
+    /// parallel pass of a 2 700-disk step on this VM (measured: the narrow
+    /// phase took 55 µs on 1 thread and 50 µs on 2). Busy workers are what
+    /// MPI ranks are between messages.
     pub fn on_workers<R: Send>(&mut self, f: impl FnOnce(&mut Simulation) -> R + Send) -> R {
-        match self
+        let Some(pool) = self
             .world
             .get_resource::<crate::schedule::Workers>()
             .map(|w| w.pool())
-        {
-            Some(pool) => pool.install(|| f(self)),
-            None => f(self),
-        }
+        else {
+            return f(self);
+        };
+        let others = pool.current_num_threads() - 1;
+        pool.install(|| {
+            if others == 0 || AWAKE.get() {
+                return f(self);
+            }
+            AWAKE.set(true);
+            let done = AtomicBool::new(false);
+            let here = rayon::current_thread_index();
+            let r = rayon::scope(|s| {
+                for _ in 0..others {
+                    s.spawn(|_| keep_awake(&done, here));
+                }
+                let r = f(self);
+                done.store(true, Ordering::Release);
+                r
+            });
+            AWAKE.set(false);
+            r
+        })
     }
 
     pub fn clock(&self) -> Clock {
@@ -513,4 +539,26 @@ pub fn write_summary(dir: &Path, summary: &serde_json::Value) -> Result<PathBuf,
     let text = serde_json::to_string_pretty(summary).map_err(|e| e.to_string())?;
     crate::output::write_atomic(&p, text.as_bytes())?;
     Ok(p)
+}
+
+thread_local! {
+    /// Set while this pool thread runs a [`Simulation::on_workers`] region
+    /// that keeps the other workers awake (nested regions add none).
+    static AWAKE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Poll the pool for work until `done`: the worker runs the parallel
+/// chunks as soon as they are split off, instead of sleeping between the
+/// passes of a step. Returns at once on the thread that started the region
+/// (`owner`), which may pick this job up itself while it waits: spinning
+/// there would never let it finish the region.
+fn keep_awake(done: &AtomicBool, owner: Option<usize>) {
+    if rayon::current_thread_index() == owner {
+        return;
+    }
+    while !done.load(Ordering::Acquire) {
+        if rayon::yield_now() != Some(rayon::Yield::Executed) {
+            std::hint::spin_loop();
+        }
+    }
 }

@@ -171,7 +171,7 @@ fn in_index_order(ps: &[Particle], workers: &Workers) -> bool {
     })
 }
 
-/// Items per parallel task of the narrow phase and the contact laws.
+/// Fewest items per parallel task of the narrow phase and the contact laws.
 pub const CHUNK: usize = 512;
 
 /// Reads [`Bodies`], [`WallBodies`], [`Interactions`], `ContactPair`;
@@ -232,10 +232,14 @@ pub fn detect_contacts(
                 }
                 any
             };
+        let per_task = workers.rows_per_task(n);
         any_ended |= workers.install(|| {
             pairs
-                .par_chunks(CHUNK)
-                .zip(geom.par_chunks_mut(CHUNK).zip(flags.par_chunks_mut(CHUNK)))
+                .par_chunks(per_task)
+                .zip(
+                    geom.par_chunks_mut(per_task)
+                        .zip(flags.par_chunks_mut(per_task)),
+                )
                 .map(task)
                 .reduce(|| false, |x, y| x | y)
         });
@@ -263,13 +267,14 @@ pub fn detect_contacts(
         }
         any
     };
+    let per_task = workers.rows_per_task(candidates.len());
     let any_hit = workers.install(|| {
         candidates
-            .par_chunks(CHUNK)
+            .par_chunks(per_task)
             .zip(
                 hit_geom
-                    .par_chunks_mut(CHUNK)
-                    .zip(hit.par_chunks_mut(CHUNK)),
+                    .par_chunks_mut(per_task)
+                    .zip(hit.par_chunks_mut(per_task)),
             )
             .map(task)
             .reduce(|| false, |x, y| x | y)

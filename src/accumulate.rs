@@ -1,0 +1,78 @@
+//! Summing the contact table's forces per body, in table order, on any
+//! number of threads with the same bits.
+//!
+//! The serial sum walks the table once and adds each row's force to its two
+//! bodies; per body the terms arrive in row order. In parallel, each task
+//! owns a range of body indices and walks the *whole* table, adding only to
+//! the bodies it owns: per body the same terms arrive in the same order, so
+//! the sums are bit-identical whatever the number of tasks. Each task reads
+//! the table (streamed, cheap) and does its share of the scattered
+//! read-modify-writes (the expensive part). A gather through a per-body
+//! index of rows (CSR) was tried first: its random reads of the rows made
+//! it 3× slower than this on 2 676 disks (systems_docs/performance.md).
+use glam::DVec2;
+use rayon::prelude::*;
+
+use crate::model::{ContactPair, Other};
+
+/// What one contact row adds to its bodies: the force on `b` (−force on
+/// `a`), the torques on `a` and `b`, and the normal stiffness (walls' servo).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RowLoad {
+    pub force: DVec2,
+    pub torque_a: f64,
+    pub torque_b: f64,
+    pub stiffness: f64,
+}
+
+/// Fewest bodies per task (below twice this, one task does the whole sum:
+/// on 2 676 disks two tasks were slower than one).
+const MIN_BODIES_PER_TASK: usize = 16_384;
+
+/// Add the rows' loads to `force` and `torque` (one entry per body), in
+/// table order per body; `tasks` tasks on the current rayon pool, each
+/// owning a range of bodies. Wall rows add to their particle only.
+pub fn add_per_body(
+    pairs: &[ContactPair],
+    loads: &[RowLoad],
+    force: &mut [DVec2],
+    torque: &mut [f64],
+    tasks: usize,
+) {
+    let n = force.len();
+    let tasks = tasks.clamp(1, n.div_ceil(MIN_BODIES_PER_TASK).max(1));
+    let per = n.div_ceil(tasks).max(1);
+    force
+        .par_chunks_mut(per)
+        .zip(torque.par_chunks_mut(per))
+        .enumerate()
+        .for_each(|(k, (force, torque))| {
+            add_range(pairs, loads, k * per, force, torque);
+        });
+}
+
+/// The bodies `lo..lo + force.len()` of [`add_per_body`].
+fn add_range(
+    pairs: &[ContactPair],
+    loads: &[RowLoad],
+    lo: usize,
+    force: &mut [DVec2],
+    torque: &mut [f64],
+) {
+    let len = force.len();
+    let local = |i: u32| (i as usize).wrapping_sub(lo);
+    for (p, l) in pairs.iter().zip(loads) {
+        let a = local(p.a);
+        if a < len {
+            force[a] -= l.force;
+            torque[a] += l.torque_a;
+        }
+        if let Other::Particle(j) = p.b {
+            let j = local(j);
+            if j < len {
+                force[j] += l.force;
+                torque[j] += l.torque_b;
+            }
+        }
+    }
+}
