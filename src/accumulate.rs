@@ -8,8 +8,11 @@
 //! the sums are bit-identical whatever the number of tasks. Each task reads
 //! the table (streamed, cheap) and does its share of the scattered
 //! read-modify-writes (the expensive part). A gather through a per-body
-//! index of rows (CSR) was tried first: its random reads of the rows made
-//! it 3× slower than this on 2 676 disks (systems_docs/performance.md).
+//! index of rows (CSR) was tried first: with its random reads of the rows
+//! it took ≈ 60 µs per step on 2 676 disks and 2 threads, against ≈ 21 µs
+//! for the serial sum (systems_docs/performance.md, session 4). On this VM
+//! even two ranges lose to one task at that size (the rows written by the
+//! other core must cross over), so small samples use one task.
 use glam::DVec2;
 use rayon::prelude::*;
 

@@ -238,7 +238,7 @@ fn narrow_phase_matches_the_session_3_fingerprint() {
         (
             "force_scale",
             sum(&|c| c.force_scale),
-            1.379_035_157_943_982_1e4,
+            1.379_035_157_943_982e4,
         ),
         (
             "|point.x|",
