@@ -333,7 +333,9 @@ impl<'a> Dec<'a> {
                 if vertices.len() < 3 {
                     return Err("checkpoint: a polygon with fewer than 3 vertices".into());
                 }
-                Ok(Shape::Polygon(ConvexPolygon::from_parts(vertices, overlap)))
+                Ok(Shape::Polygon(Box::new(ConvexPolygon::from_parts(
+                    vertices, overlap,
+                ))))
             }
             v => Err(format!("checkpoint: bad shape tag {v}")),
         }

@@ -32,11 +32,11 @@ pub fn shape_of(s: &ShapeSpec) -> Result<Shape, String> {
                 ));
             }
             ConvexPolygon::regular(*sides, *inscribed_radius)
-                .map(|p| Shape::Polygon(p.with_overlap(*overlap)))
+                .map(|p| Shape::Polygon(Box::new(p.with_overlap(*overlap))))
         }
         ShapeSpec::Vertices(v) => {
             ConvexPolygon::from_vertices(v.iter().map(|&(x, y)| DVec2::new(x, y)).collect())
-                .map(|p| Shape::Polygon(p.with_overlap(super::schema::scene_overlap())))
+                .map(|p| Shape::Polygon(Box::new(p.with_overlap(super::schema::scene_overlap()))))
         }
     }
 }

@@ -47,14 +47,14 @@ fn one() -> f64 {
 
 /// The shape of a particle, in its body frame (centroid at the origin).
 ///
-/// A polygon is much larger than a disk because it keeps inline copies of a
-/// small polygon's vertices and face lines for the narrow phase; shapes are
-/// stored once per body and only read per contact, so the size is harmless.
-#[allow(clippy::large_enum_variant)]
+/// A polygon is boxed: it keeps inline copies of a small polygon's vertices
+/// and face lines for the narrow phase (≈ 400 bytes), which would otherwise
+/// make every disk's `Shape` that large too (≈ 0.8 kB more per disk, in
+/// `ShapeComp` and `Bodies::shape`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Shape {
     Disk { radius: f64 },
-    Polygon(ConvexPolygon),
+    Polygon(Box<ConvexPolygon>),
 }
 
 impl Shape {
@@ -94,7 +94,7 @@ impl Shape {
             Shape::Disk { radius } => Shape::Disk {
                 radius: radius * factor,
             },
-            Shape::Polygon(p) => Shape::Polygon(p.scaled(factor)),
+            Shape::Polygon(p) => Shape::Polygon(Box::new(p.scaled(factor))),
         }
     }
 
