@@ -57,9 +57,7 @@ fn cpu_time_steps(n: u64) {
             continue;
         };
         let t0 = grainbox::cputime::process_cpu_seconds().unwrap_or(0.0);
-        for _ in 0..n {
-            sim.step();
-        }
+        sim.steps(n);
         let t1 = grainbox::cputime::process_cpu_seconds().unwrap_or(0.0);
         let s = (t1 - t0) / n as f64;
         eprintln!("  {name}: {:.0} µs/step (CPU time, {n} steps)", s * 1e6);
@@ -91,12 +89,16 @@ fn bench_shapes(c: &mut Criterion) {
         let n = sim.world.resource::<grainbox::model::Bodies>().len() as u64;
         let nc = contacts(&mut sim);
         group.throughput(Throughput::Elements(n));
-        group.bench_function(name, |b| b.iter(|| black_box(&mut sim).step()));
+        group.bench_function(name, |b| {
+            b.iter_custom(|iters| {
+                let t = Instant::now();
+                black_box(&mut sim).steps(iters);
+                t.elapsed()
+            })
+        });
         // A plain timing of 500 steps for the ratio line below.
         let t = Instant::now();
-        for _ in 0..500 {
-            sim.step();
-        }
+        sim.steps(500);
         let s = t.elapsed().as_secs_f64() / 500.0;
         eprintln!(
             "  {name}: {n} particles, {nc} contacts, {:.0} µs/step, {:.0} ns/particle, {:.0} ns/contact",

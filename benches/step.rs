@@ -16,7 +16,7 @@
 //! `cargo bench --bench step` takes about a minute. Missing packing file: prints a note, skips.
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use grainbox::registry::Registry;
@@ -91,7 +91,14 @@ fn bench_step(c: &mut Criterion) {
                 .resource::<grainbox::detect::BroadPhase>()
                 .rebuilds;
             let step0 = sim.clock().step;
-            group.bench_function(name, |b| b.iter(|| black_box(&mut sim).step()));
+            // All the timed steps in one hand-off to the worker pool, as a run does.
+            group.bench_function(name, |b| {
+                b.iter_custom(|iters| {
+                    let t = Instant::now();
+                    black_box(&mut sim).steps(iters);
+                    t.elapsed()
+                })
+            });
             let bp = sim.world.resource::<grainbox::detect::BroadPhase>();
             let steps = sim.clock().step - step0;
             eprintln!(

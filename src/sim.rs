@@ -233,6 +233,16 @@ impl Simulation {
         self.on_workers(|sim| sim.schedule.run(&mut sim.world));
     }
 
+    /// `n` steps with one hand-off to the worker pool (benchmarks, tests):
+    /// the same as calling [`Simulation::step`] `n` times.
+    pub fn steps(&mut self, n: u64) {
+        self.on_workers(|sim| {
+            for _ in 0..n {
+                sim.step();
+            }
+        });
+    }
+
     /// Run `f` on a thread of the worker pool (inline when already on one):
     /// the parallel passes of the systems then need no hand-off, and with
     /// one thread they run serially on it.
@@ -244,9 +254,14 @@ impl Simulation {
     /// phase took 55 µs on 1 thread and 50 µs on 2). Busy workers are what
     /// MPI ranks are between messages.
     pub fn on_workers<R: Send>(&mut self, f: impl FnOnce(&mut Simulation) -> R + Send) -> R {
+        // bevy's multi-threaded executor runs the systems on its own
+        // threads, which call into the pool: the schedule must not hold a
+        // pool thread while it waits for them (with one worker, a deadlock).
+        let multi = self.scene.schedule.executor == crate::schedule::Executor::MultiThreaded;
         let Some(pool) = self
             .world
             .get_resource::<crate::schedule::Workers>()
+            .filter(|_| !multi)
             .map(|w| w.pool())
         else {
             return f(self);
