@@ -76,17 +76,17 @@ fn compute_rows(
     geom: &[ContactGeometry],
     hist: &mut [ContactHistory],
     force: &mut [ContactForce],
-    torque: &mut [RowLoad],
+    row_loads: &mut [RowLoad],
 ) {
     let b = env.bodies;
     let mut inp = [NO_INPUT; BLOCK];
     let mut out = [NO_OUTPUT; BLOCK];
     let mut arm = [[DVec2::ZERO; 2]; BLOCK];
-    for (((pairs, geom), (hist, force)), torque) in pairs
+    for (((pairs, geom), (hist, force)), row_loads) in pairs
         .chunks(BLOCK)
         .zip(geom.chunks(BLOCK))
         .zip(hist.chunks_mut(BLOCK).zip(force.chunks_mut(BLOCK)))
-        .zip(torque.chunks_mut(BLOCK))
+        .zip(row_loads.chunks_mut(BLOCK))
     {
         let m = pairs.len();
         // Gather.
@@ -140,12 +140,12 @@ fn compute_rows(
             s = e;
         }
         // Store.
-        for ((((g, res), [ra, rb]), f), tq) in geom
+        for ((((g, res), [ra, rb]), f), row) in geom
             .iter()
             .zip(&out)
             .zip(&arm)
             .zip(force.iter_mut())
-            .zip(torque.iter_mut())
+            .zip(row_loads.iter_mut())
         {
             let nrm = g.0.normal;
             let t = DVec2::new(-nrm.y, nrm.x);
@@ -164,7 +164,7 @@ fn compute_rows(
                 sliding: res.sliding,
             };
             // Force fv and moment Mr act on b; −fv and −Mr on a.
-            *tq = RowLoad {
+            *row = RowLoad {
                 force: fv,
                 torque_a: -(ra.perp_dot(fv) + mroll),
                 torque_b: rb.perp_dot(fv) + mroll,

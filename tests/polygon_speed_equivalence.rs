@@ -161,16 +161,20 @@ fn encode(cs: &[Option<ContactPoint>]) -> String {
     s
 }
 
+/// A tool more than a test: it needs a dump written by another commit, so
+/// it is ignored by default (run with `--ignored` and one of the variables);
+/// the fingerprint test below is what the suite checks.
 #[test]
+#[ignore = "needs GRAINBOX_EQUIV_WRITE or GRAINBOX_EQUIV_READ (a dump of another commit)"]
 fn fast_narrow_phase_matches_reference_dump() {
     let cs = cases();
     if let Ok(p) = std::env::var("GRAINBOX_EQUIV_WRITE") {
         std::fs::write(p, encode(&cs)).unwrap();
         return;
     }
-    let Ok(p) = std::env::var("GRAINBOX_EQUIV_READ") else {
-        return;
-    };
+    let p = std::env::var("GRAINBOX_EQUIV_READ").expect(
+        "set GRAINBOX_EQUIV_READ=path of a dump (or GRAINBOX_EQUIV_WRITE=path to write one)",
+    );
     let text = std::fs::read_to_string(p).unwrap();
     let reference: Vec<&str> = text.lines().collect();
     assert_eq!(reference.len(), cs.len());
