@@ -37,7 +37,7 @@ use crate::shape::{ContactPoint, ConvexPolygon, OverlapMeasure, Shape};
 /// Name of the checkpoint in a run directory.
 pub const FILE_NAME: &str = "checkpoint.bin";
 /// Version of the binary layout; a file of another version is refused.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 const MAGIC: &[u8; 12] = b"GRAINBOXCKPT";
 /// Exit code of `grainbox run` stopped by SIGINT/SIGTERM after writing a
 /// checkpoint (0 done, 2 bad input, 3 failed run).
@@ -638,6 +638,7 @@ impl State {
         e.len(self.particles.len());
         for (p, s, pose, v, l, m, mat, c, r) in &self.particles {
             e.u32(p.index);
+            e.u32(p.id);
             e.shape(&s.0);
             e.v2(pose.pos);
             e.f64(pose.angle);
@@ -949,6 +950,7 @@ impl State {
         let mut particles = Vec::with_capacity(n);
         for _ in 0..n {
             let index = d.u32()?;
+            let id = d.u32()?;
             let shape = d.shape()?;
             let pose = Pose {
                 pos: d.v2()?,
@@ -975,7 +977,7 @@ impl State {
                 origin: d.v2()?,
             };
             particles.push((
-                Particle { index },
+                Particle { index, id },
                 ShapeComp(shape),
                 pose,
                 vel,

@@ -43,6 +43,10 @@ enum Command {
         /// Hide the progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Time each stage of the step and print µs per step per stage
+        /// (also `stage_timing` in summary.json).
+        #[arg(long)]
+        profile_stages: bool,
     },
     /// Validate a scene: syntax (line:column), names, physical values.
     Check {
@@ -179,6 +183,7 @@ fn main() -> ExitCode {
             resume,
             max_steps,
             quiet,
+            profile_stages,
         } => {
             let start = match (resume, scene) {
                 (Some(dir), _) => Start::Resume(dir),
@@ -188,7 +193,7 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
-            run(&registry, start, max_steps, quiet)
+            run(&registry, start, max_steps, quiet, profile_stages)
         }
     }
 }
@@ -202,7 +207,13 @@ enum Start {
     Resume(PathBuf),
 }
 
-fn run(registry: &Registry, start: Start, max_steps: Option<u64>, quiet: bool) -> ExitCode {
+fn run(
+    registry: &Registry,
+    start: Start,
+    max_steps: Option<u64>,
+    quiet: bool,
+    profile_stages: bool,
+) -> ExitCode {
     let (mut sim, out) = match start {
         Start::Scene { scene, out, sets } => {
             let mut sim = match Simulation::from_file(&scene, &sets, registry) {
@@ -235,6 +246,9 @@ fn run(registry: &Registry, start: Start, max_steps: Option<u64>, quiet: bool) -
             }
         },
     };
+    if profile_stages {
+        sim.profile_stages();
+    }
     grainbox::checkpoint::install_signal_handlers();
     let show = !quiet && std::io::stderr().is_terminal();
     let bar = if show {
@@ -378,6 +392,24 @@ fn run(registry: &Registry, start: Start, max_steps: Option<u64>, quiet: bool) -
         if let Some(v) = s.get(k).and_then(|v| v.as_f64()) {
             println!("  {k:28} {v:.4}");
         }
+    }
+    if let Some(t) = sim
+        .world
+        .get_resource::<grainbox::stage_timer::StageTimes>()
+    {
+        let per = t.micros_per_step();
+        let total: f64 = per.iter().map(|x| x.1).sum();
+        println!(
+            "  stage timing, µs per step ({} steps after the first):",
+            t.steps
+        );
+        for (name, us) in per {
+            println!(
+                "    {name:12} {us:10.1}  {:5.1} %",
+                100.0 * us / total.max(1e-300)
+            );
+        }
+        println!("    {:12} {total:10.1}", "step");
     }
     println!("  outputs in {}", out.display());
     if report.failed {

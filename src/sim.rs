@@ -287,6 +287,17 @@ impl Simulation {
         })
     }
 
+    /// Time each stage from now on ([`crate::stage_timer`]); the run's
+    /// summary then has `stage_timing` (µs per step of each stage).
+    pub fn profile_stages(&mut self) {
+        if !self
+            .world
+            .contains_resource::<crate::stage_timer::StageTimes>()
+        {
+            crate::stage_timer::add_stage_timers(&mut self.schedule, &mut self.world);
+        }
+    }
+
     pub fn clock(&self) -> Clock {
         *self.world.resource::<Clock>()
     }
@@ -382,6 +393,9 @@ impl Simulation {
             // CPU seconds of the stepping loop, all threads: the figure to
             // compare when other jobs share the machine.
             summary["cpu_seconds"] = json!(b - a);
+        }
+        if let Some(t) = self.world.get_resource::<crate::stage_timer::StageTimes>() {
+            summary["stage_timing"] = t.to_json();
         }
         RunReport {
             stop: rc.stop.unwrap_or_default(),
@@ -495,6 +509,7 @@ impl Simulation {
                 };
                 (
                     p.index,
+                    p.id,
                     pose.pos,
                     pose.angle,
                     v.lin,
@@ -506,15 +521,15 @@ impl Simulation {
             })
             .collect();
         rows.sort_by_key(|r| r.0);
-        let id: Vec<u64> = rows.iter().map(|r| r.0 as u64).collect();
-        let x: Vec<f64> = rows.iter().map(|r| r.1.x).collect();
-        let y: Vec<f64> = rows.iter().map(|r| r.1.y).collect();
-        let angle: Vec<f64> = rows.iter().map(|r| r.2).collect();
-        let vel: Vec<[f64; 2]> = rows.iter().map(|r| [r.3.x, r.3.y]).collect();
-        let radius: Vec<f64> = rows.iter().map(|r| r.4).collect();
-        let rotation: Vec<f64> = rows.iter().map(|r| r.5).collect();
-        let size_class: Vec<u8> = rows.iter().map(|r| r.6).collect();
-        let sides: Vec<u32> = rows.iter().map(|r| r.7).collect();
+        let id: Vec<u64> = rows.iter().map(|r| r.1 as u64).collect();
+        let x: Vec<f64> = rows.iter().map(|r| r.2.x).collect();
+        let y: Vec<f64> = rows.iter().map(|r| r.2.y).collect();
+        let angle: Vec<f64> = rows.iter().map(|r| r.3).collect();
+        let vel: Vec<[f64; 2]> = rows.iter().map(|r| [r.4.x, r.4.y]).collect();
+        let radius: Vec<f64> = rows.iter().map(|r| r.5).collect();
+        let rotation: Vec<f64> = rows.iter().map(|r| r.6).collect();
+        let size_class: Vec<u8> = rows.iter().map(|r| r.7).collect();
+        let sides: Vec<u32> = rows.iter().map(|r| r.8).collect();
         let mut cq = self.world.query::<(&ContactPair, &ContactForce)>();
         let contacts: Vec<crate::vtk::VtkContact> = cq
             .iter(&self.world)

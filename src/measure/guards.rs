@@ -42,7 +42,7 @@ pub fn check_state(
                 &mut control,
                 format!(
                     "step {}: particle {} has a non-finite position or velocity; likely cause: time step too large for the stiffness (try a smaller time_step safety) or a servo gain too high",
-                    clock.step, p.index
+                    clock.step, p.id
                 ),
             );
             return;
@@ -55,7 +55,7 @@ pub fn check_state(
                 format!(
                     "step {}: particle {} runs away ({:.3e} m/s = {:.2} radii per step, spin {:.3e} rad/s = {:.2} rad per step; kinetic energy {:.3e} J); likely cause: a contact feeding energy in (polygon overlap measure, see systems_docs/shapes.md), a time step too large for the stiffness, or a wall or servo driven too fast",
                     clock.step,
-                    p.index,
+                    p.id,
                     v.lin.length(),
                     moved / r,
                     v.ang,
@@ -73,7 +73,7 @@ pub fn check_state(
                     &mut control,
                     format!(
                         "step {}: particle {} escaped through wall `{}` (at {:?}); likely cause: time step too large or walls moving too fast",
-                        clock.step, p.index, w.name, pose.pos
+                        clock.step, p.id, w.name, pose.pos
                     ),
                 );
                 return;

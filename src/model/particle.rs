@@ -4,11 +4,17 @@ use glam::DVec2;
 
 use crate::shape::Shape;
 
-/// Marks a particle and gives its stable index (0..N) into the packed
-/// buffers the hot systems use, which is also its id in output files.
+/// Marks a particle. `index` (0..N) is its slot in the packed buffers the
+/// hot systems use; `id` is its name in inputs and outputs (tracks, VTK
+/// snapshots, messages): the row of its packing file or scene list, or its
+/// rank in generation. Packed and generated samples of at least
+/// [`crate::scene::build::CELL_ORDER_MIN`] particles are spawned in cell
+/// order (`index` follows space, [`crate::scene::cell_order`]) so that
+/// neighbours sit close in memory; otherwise `index == id`.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct Particle {
     pub index: u32,
+    pub id: u32,
 }
 
 /// The particle's shape in its body frame.

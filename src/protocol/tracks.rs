@@ -136,7 +136,7 @@ pub fn record_tracks(
         .map(|(p, c, pose, s, r)| TrackRow {
             frame,
             deviatoric_strain: es,
-            id: p.index,
+            id: p.id,
             size_class: c.0,
             x: pose.pos.x,
             y: pose.pos.y,

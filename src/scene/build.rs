@@ -53,18 +53,54 @@ pub struct NewParticle {
     pub size_class: u8,
 }
 
-/// Spawn particles with consecutive indices starting at the current count.
-pub fn spawn_particles(world: &mut World, list: Vec<NewParticle>, thickness: f64) {
+/// In which order [`spawn_particles`] gives the particles their slots.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SpawnOrder {
+    /// Slot = position in the list (a scene's explicit list).
+    Given,
+    /// Slots in cell order ([`super::cell_order`]) when the list has at
+    /// least [`CELL_ORDER_MIN`] particles; ids stay the list order.
+    Cell,
+}
+
+/// Fewest particles for [`SpawnOrder::Cell`] to reorder: a smaller
+/// sample's packed state fits in one core's L2 cache (4 MB here), where
+/// the order made no measurable difference (2 676 disks), and keeping the
+/// given order keeps its results bit for bit.
+pub const CELL_ORDER_MIN: usize = 10_000;
+
+/// Spawn particles with consecutive ids (their position in `list`) and
+/// slots (`Particle::index`) starting at the current count.
+pub fn spawn_particles(
+    world: &mut World,
+    list: Vec<NewParticle>,
+    thickness: f64,
+    order: SpawnOrder,
+) {
     let mats = world.resource::<Materials>().clone();
     let start = world.query::<&Particle>().iter(world).len() as u32;
+    let mut list: Vec<(usize, NewParticle)> = list.into_iter().enumerate().collect();
+    if order == SpawnOrder::Cell && list.len() >= CELL_ORDER_MIN {
+        let pos: Vec<DVec2> = list.iter().map(|(_, p)| p.pos).collect();
+        let bound = list
+            .iter()
+            .map(|(_, p)| p.shape.bounding_radius())
+            .fold(0.0, f64::max);
+        let mut slots: Vec<Option<(usize, NewParticle)>> = list.into_iter().map(Some).collect();
+        list = super::cell_order::cell_order(&pos, 2.0 * bound)
+            .into_iter()
+            .filter_map(|i| slots[i].take())
+            .collect();
+    }
     let batch: Vec<_> = list
         .into_iter()
         .enumerate()
-        .map(|(k, p)| {
+        .map(|(k, (id, p))| {
             let mass = MassProps::of(&p.shape, mats.list[p.material as usize].density, thickness);
             let bundle: ParticleBundle = (
                 Particle {
                     index: start + k as u32,
+                    id: start + id as u32,
                 },
                 ShapeComp(p.shape),
                 Pose {
@@ -324,7 +360,7 @@ pub fn build_world_with(
                         size_class: p.size_class,
                     });
                 }
-                spawn_particles(&mut world, out, scene.thickness);
+                spawn_particles(&mut world, out, scene.thickness, SpawnOrder::Given);
             }
             ParticleSource::Packing {
                 file,
@@ -351,7 +387,7 @@ pub fn build_world_with(
                         size_class: u8::from(r > split),
                     })
                     .collect();
-                spawn_particles(&mut world, out, scene.thickness);
+                spawn_particles(&mut world, out, scene.thickness, SpawnOrder::Cell);
             }
             ParticleSource::Generate(g) => {
                 let (w, h) = box_dims.ok_or("particles: Generate needs walls: Box(...)")?;
@@ -361,7 +397,7 @@ pub fn build_world_with(
                     .map(|p| p.shape.equivalent_radius())
                     .sum::<f64>()
                     / placed.len().max(1) as f64;
-                spawn_particles(&mut world, placed, scene.thickness);
+                spawn_particles(&mut world, placed, scene.thickness, SpawnOrder::Cell);
             }
         }
     }
@@ -375,7 +411,7 @@ pub fn build_world_with(
                 if along <= w.half_length && w.distance(pose.pos) < -shape.0.bounding_radius() {
                     return Err(format!(
                         "particles: particle {} at ({:.4}, {:.4}) lies outside wall `{}`",
-                        p.index, pose.pos.x, pose.pos.y, w.name
+                        p.id, pose.pos.x, pose.pos.y, w.name
                     ));
                 }
             }

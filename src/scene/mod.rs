@@ -2,6 +2,7 @@
 //! overrides, validation, and building a world from a scene.
 
 pub mod build;
+pub mod cell_order;
 pub mod overrides;
 pub mod schema;
 pub mod validate;
