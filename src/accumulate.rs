@@ -28,23 +28,19 @@ pub struct RowLoad {
     pub stiffness: f64,
 }
 
-/// Fewest bodies per task (below twice this, one task does the whole sum:
-/// on 2 676 disks two tasks were slower than one).
-const MIN_BODIES_PER_TASK: usize = 16_384;
-
 /// Add the rows' loads to `force` and `torque` (one entry per body), in
-/// table order per body; `tasks` tasks on the current rayon pool, each
-/// owning a range of bodies. Wall rows add to their particle only.
+/// table order per body; tasks on the current rayon pool, each owning a
+/// range of `per` bodies (the ranges of the other per-particle passes,
+/// [`crate::schedule::Workers::particles_per_task`]). Wall rows add to
+/// their particle only.
 pub fn add_per_body(
     pairs: &[ContactPair],
     loads: &[RowLoad],
     force: &mut [DVec2],
     torque: &mut [f64],
-    tasks: usize,
+    per: usize,
 ) {
-    let n = force.len();
-    let tasks = tasks.clamp(1, n.div_ceil(MIN_BODIES_PER_TASK).max(1));
-    let per = n.div_ceil(tasks).max(1);
+    let per = per.max(1);
     force
         .par_chunks_mut(per)
         .zip(torque.par_chunks_mut(per))

@@ -6,7 +6,7 @@ use bevy_ecs::prelude::*;
 use rayon::prelude::*;
 
 use crate::model::*;
-use crate::schedule::{PARTICLE_CHUNK, SimSet, Workers};
+use crate::schedule::{PARTICLE_BLOCK, SimSet, Workers};
 
 pub struct DampingPlugin;
 
@@ -29,9 +29,10 @@ fn damp(f: f64, v_half: f64, inv_m: f64, dt: f64, alpha: f64) -> f64 {
 /// Reads `Velocity`, `MassProps`, [`Settings`], [`Clock`], [`Workers`];
 /// writes `Load` and [`Energy::damped`].
 ///
-/// Runs in parallel chunks of [`PARTICLE_CHUNK`] particles; the energy removed is
-/// summed per chunk and the chunks' sums in chunk order, so it does not
-/// depend on the thread count.
+/// Runs in one range of particles per thread
+/// ([`Workers::particles_per_task`]); the energy removed is summed per
+/// [`PARTICLE_BLOCK`] and the blocks' sums in order, so it does not depend
+/// on the thread count.
 pub fn local_damping(
     settings: Res<Settings>,
     clock: Res<Clock>,
@@ -51,12 +52,24 @@ pub fn local_damping(
     {
         // Nothing reads change ticks of the hot components: skip marking them.
         let load: &mut [Load] = load.bypass_change_detection();
+        let per = workers.particles_per_task(vel.len());
+        lost.clear();
+        lost.resize(vel.len().div_ceil(PARTICLE_BLOCK), 0.0);
         workers.install(|| {
-            vel.par_chunks(PARTICLE_CHUNK)
-                .zip(mass.par_chunks(PARTICLE_CHUNK))
-                .zip(load.par_chunks_mut(PARTICLE_CHUNK))
-                .map(|((vel, mass), load)| damp_chunk(vel, mass, load, dt, alpha))
-                .collect_into_vec(&mut lost)
+            vel.par_chunks(per)
+                .zip(mass.par_chunks(per))
+                .zip(load.par_chunks_mut(per))
+                .zip(lost.par_chunks_mut(per / PARTICLE_BLOCK))
+                .for_each(|(((vel, mass), load), lost)| {
+                    for (((vel, mass), load), lost) in vel
+                        .chunks(PARTICLE_BLOCK)
+                        .zip(mass.chunks(PARTICLE_BLOCK))
+                        .zip(load.chunks_mut(PARTICLE_BLOCK))
+                        .zip(lost)
+                    {
+                        *lost = damp_chunk(vel, mass, load, dt, alpha);
+                    }
+                })
         });
         energy.damped += lost.iter().sum::<f64>();
     }

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use crate::accumulate::{RowLoad, add_per_body};
 use crate::law::{ContactInput, ContactOutput};
 use crate::model::*;
-use crate::schedule::{PARTICLE_CHUNK, SimSet, Workers};
+use crate::schedule::{SimSet, Workers};
 
 /// Adds the contact-force systems to `ContactLaw`.
 pub struct ContactLawPlugin;
@@ -245,7 +245,7 @@ pub fn compute_contact_forces(
         w.stiffness[i] = 0.0;
         w.contacts[i] = 0;
     }
-    let tasks = workers.threads();
+    let per = workers.particles_per_task(b.len());
     let mut row0 = 0usize;
     for (pairs, ..) in contacts
         .contiguous_iter_mut()
@@ -256,7 +256,7 @@ pub fn compute_contact_forces(
         workers.install(|| {
             rayon::join(
                 || add_to_walls(w, pairs, loads),
-                || add_per_body(pairs, loads, force, torque, tasks),
+                || add_per_body(pairs, loads, force, torque, per),
             )
         });
         row0 += pairs.len();
@@ -292,10 +292,11 @@ pub fn apply_contact_loads(
     {
         // Nothing reads change ticks of the hot components: skip marking them.
         let load: &mut [Load] = load.bypass_change_detection();
+        let per = workers.particles_per_task(particles.len());
         workers.install(|| {
             particles
-                .par_chunks(PARTICLE_CHUNK)
-                .zip(load.par_chunks_mut(PARTICLE_CHUNK))
+                .par_chunks(per)
+                .zip(load.par_chunks_mut(per))
                 .for_each(|(particles, load)| {
                     for (p, load) in particles.iter().zip(load) {
                         let i = p.index as usize;

@@ -6,7 +6,7 @@ use bevy_ecs::prelude::*;
 use rayon::prelude::*;
 
 use crate::model::*;
-use crate::schedule::{PARTICLE_CHUNK, SimSet, Workers};
+use crate::schedule::{SimSet, Workers};
 
 pub struct IntegratePlugin;
 
@@ -42,13 +42,14 @@ pub fn leapfrog(
             pose.bypass_change_detection(),
             rot.bypass_change_detection(),
         );
+        let per = workers.particles_per_task(mass.len());
         workers.install(|| {
             (
-                mass.par_chunks(PARTICLE_CHUNK),
-                load.par_chunks_mut(PARTICLE_CHUNK),
-                vel.par_chunks_mut(PARTICLE_CHUNK),
-                pose.par_chunks_mut(PARTICLE_CHUNK),
-                rot.par_chunks_mut(PARTICLE_CHUNK),
+                mass.par_chunks(per),
+                load.par_chunks_mut(per),
+                vel.par_chunks_mut(per),
+                pose.par_chunks_mut(per),
+                rot.par_chunks_mut(per),
             )
                 .into_par_iter()
                 .for_each(|(mass, load, vel, pose, rot)| {

@@ -77,11 +77,14 @@ pub enum Executor {
     MultiThreaded,
 }
 
-/// Particles per parallel task of the light per-particle passes (packing,
-/// contact loads, damping, leap-frog, the skin check): a few ns of work per
-/// particle, so a task must be large to pay for its fork-join (µs on this
-/// VM); below this size the pass runs on the calling thread.
-pub const PARTICLE_CHUNK: usize = 8192;
+/// Granule of the per-particle passes' task ranges, and the block of their
+/// sums (damping energy: summed per block, the blocks in order), so that
+/// sums do not depend on the thread count.
+pub const PARTICLE_BLOCK: usize = 64;
+
+/// Fewest particles per task of a per-particle pass: a task is a few ns
+/// per particle, and a fork-join costs µs.
+pub const MIN_PARTICLES_PER_TASK: usize = 512;
 
 /// A rayon pool for the data-parallel parts of heavy systems. Results are
 /// collected in input order, so the numbers do not depend on the thread
@@ -118,6 +121,20 @@ impl Workers {
     /// every pass: 2 threads were barely faster than 1 on 2 676 disks.)
     pub fn rows_per_task(&self, n: usize) -> usize {
         n.div_ceil(self.threads()).max(crate::detect::CHUNK)
+    }
+    /// Particles per task of a per-particle pass over `n` particles
+    /// (packing, contact loads, damping, leap-frog, the skin check, the
+    /// force sum): one range per thread, in whole [`PARTICLE_BLOCK`]s, so
+    /// each thread updates the same particles in every pass and step. When
+    /// the particles are in cell order ([`crate::scene::cell_order`]) a
+    /// range is a slab of the sample, and the thread's contact rows (in
+    /// pair order) are mostly that slab's contacts: each core keeps its
+    /// slab's data across the stages, as an MPI rank keeps its subdomain.
+    /// Samples of fewer than [`MIN_PARTICLES_PER_TASK`] per thread run as
+    /// one task.
+    pub fn particles_per_task(&self, n: usize) -> usize {
+        let t = self.threads().min(n / MIN_PARTICLES_PER_TASK).max(1);
+        n.div_ceil(t).div_ceil(PARTICLE_BLOCK).max(1) * PARTICLE_BLOCK
     }
     pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
         self.pool.install(f)

@@ -68,8 +68,9 @@ impl BroadPhase {
 
     /// Whether the list must be rebuilt: something moved more than half the
     /// skin (walls count with particles: worst case both approach). The
-    /// particles are scanned in parallel on the current rayon pool.
-    pub fn needs_rebuild(&self, bodies: &Bodies, walls: &WallBodies) -> bool {
+    /// particles are scanned in parallel on the current rayon pool, `per`
+    /// at a time.
+    pub fn needs_rebuild(&self, bodies: &Bodies, walls: &WallBodies, per: usize) -> bool {
         if self.dirty
             || self.built_pos.len() != bodies.len()
             || self.built_walls.len() != walls.len()
@@ -80,8 +81,8 @@ impl BroadPhase {
         // depend on the order).
         let max_p = bodies
             .pos
-            .par_chunks(crate::schedule::PARTICLE_CHUNK)
-            .zip(self.built_pos.par_chunks(crate::schedule::PARTICLE_CHUNK))
+            .par_chunks(per.max(1))
+            .zip(self.built_pos.par_chunks(per.max(1)))
             .map(|(p, q)| {
                 p.iter()
                     .zip(q)

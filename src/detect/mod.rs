@@ -12,7 +12,7 @@ use rayon::prelude::*;
 pub use broad::{BroadPhase, Candidate};
 
 use crate::model::*;
-use crate::schedule::{PARTICLE_CHUNK, SimSet, Workers};
+use crate::schedule::{SimSet, Workers};
 use crate::shape::{ContactPoint, Shape};
 use glam::DVec2;
 
@@ -58,18 +58,19 @@ pub fn pack_bodies(
         Some((ps, poses, vels, masses, mats))
             if !rest && ps.len() == n && in_index_order(ps, &workers) =>
         {
+            let per = workers.particles_per_task(n);
             workers.install(|| {
                 (
-                    poses.par_chunks(PARTICLE_CHUNK),
-                    vels.par_chunks(PARTICLE_CHUNK),
-                    masses.par_chunks(PARTICLE_CHUNK),
-                    mats.par_chunks(PARTICLE_CHUNK),
-                    b.pos.par_chunks_mut(PARTICLE_CHUNK),
-                    b.angle.par_chunks_mut(PARTICLE_CHUNK),
-                    b.vel.par_chunks_mut(PARTICLE_CHUNK),
-                    b.spin.par_chunks_mut(PARTICLE_CHUNK),
-                    b.mass.par_chunks_mut(PARTICLE_CHUNK),
-                    b.material.par_chunks_mut(PARTICLE_CHUNK),
+                    poses.par_chunks(per),
+                    vels.par_chunks(per),
+                    masses.par_chunks(per),
+                    mats.par_chunks(per),
+                    b.pos.par_chunks_mut(per),
+                    b.angle.par_chunks_mut(per),
+                    b.vel.par_chunks_mut(per),
+                    b.spin.par_chunks_mut(per),
+                    b.mass.par_chunks_mut(per),
+                    b.material.par_chunks_mut(per),
                 )
                     .into_par_iter()
                     .for_each(
@@ -129,13 +130,10 @@ pub fn pack_bodies(
             rot,
             ..
         } = b;
+        let per = workers.particles_per_task(rot.len());
         workers.install(|| {
-            rot.par_chunks_mut(PARTICLE_CHUNK)
-                .zip(
-                    angle
-                        .par_chunks(PARTICLE_CHUNK)
-                        .zip(disk_radius.par_chunks(PARTICLE_CHUNK)),
-                )
+            rot.par_chunks_mut(per)
+                .zip(angle.par_chunks(per).zip(disk_radius.par_chunks(per)))
                 .for_each(|(rot, (angle, radius))| {
                     for ((r, &a), &d) in rot.iter_mut().zip(angle).zip(radius) {
                         if d == 0.0 {
@@ -162,11 +160,12 @@ pub fn pack_bodies(
 
 /// Are the rows of a particle table the particles 0, 1, 2, … in order?
 fn in_index_order(ps: &[Particle], workers: &Workers) -> bool {
+    let per = workers.particles_per_task(ps.len());
     workers.install(|| {
-        ps.par_chunks(PARTICLE_CHUNK).enumerate().all(|(c, ps)| {
+        ps.par_chunks(per).enumerate().all(|(c, ps)| {
             ps.iter()
                 .enumerate()
-                .all(|(k, p)| p.index as usize == c * PARTICLE_CHUNK + k)
+                .all(|(k, p)| p.index as usize == c * per + k)
         })
     })
 }
@@ -198,7 +197,8 @@ pub fn detect_contacts(
     let bp = &mut *broad;
     let (orphans, ended) = &mut *scratch;
     orphans.clear();
-    if workers.install(|| bp.needs_rebuild(&bodies, &walls)) {
+    let per = workers.particles_per_task(bodies.len());
+    if workers.install(|| bp.needs_rebuild(&bodies, &walls, per)) {
         bp.rebuild(&bodies, &walls, orphans);
     }
     let (b, w) = (&*bodies, &*walls);

@@ -63,11 +63,12 @@ pub enum SpawnOrder {
     Cell,
 }
 
-/// Fewest particles for [`SpawnOrder::Cell`] to reorder: a smaller
-/// sample's packed state fits in one core's L2 cache (4 MB here), where
-/// the order made no measurable difference (2 676 disks), and keeping the
-/// given order keeps its results bit for bit.
-pub const CELL_ORDER_MIN: usize = 10_000;
+/// Fewest particles for [`SpawnOrder::Cell`] to reorder. Above it, cell
+/// order is what lets each thread own a slab of the sample
+/// ([`crate::schedule::Workers::particles_per_task`]) and keeps neighbours
+/// in cache; the tiny samples of the tests and of `diagnose` keep their
+/// given order (and so their results bit for bit).
+pub const CELL_ORDER_MIN: usize = 1_000;
 
 /// Spawn particles with consecutive ids (their position in `list`) and
 /// slots (`Particle::index`) starting at the current count.
