@@ -48,6 +48,9 @@ pub struct BroadPhase {
     pub(crate) built_bound: Vec<f64>,
     /// Force a rebuild (shapes changed, bodies added).
     pub dirty: bool,
+    /// Largest squared particle displacement since the build, measured by
+    /// `pack_bodies` while packing this step (taken by `detect_contacts`).
+    pub(crate) packed_moved_sq: Option<f64>,
     pub rebuilds: u64,
     cells: Vec<u32>,
     cell_start: Vec<u32>,
@@ -79,7 +82,7 @@ impl BroadPhase {
         }
         // In parallel chunks on the current pool (the maximum does not
         // depend on the order).
-        let max_p = bodies
+        let max_p_sq = bodies
             .pos
             .par_chunks(per.max(1))
             .zip(self.built_pos.par_chunks(per.max(1)))
@@ -89,6 +92,23 @@ impl BroadPhase {
                     .fold(0.0f64, |m, (p, q)| m.max(p.distance_squared(*q)))
             })
             .reduce(|| 0.0, f64::max);
+        self.needs_rebuild_moved(bodies, walls, max_p_sq)
+    }
+
+    /// [`BroadPhase::needs_rebuild`] given the largest squared particle
+    /// displacement since the build.
+    pub(crate) fn needs_rebuild_moved(
+        &self,
+        bodies: &Bodies,
+        walls: &WallBodies,
+        max_p_sq: f64,
+    ) -> bool {
+        if self.dirty
+            || self.built_pos.len() != bodies.len()
+            || self.built_walls.len() != walls.len()
+        {
+            return true;
+        }
         let mut max_w = 0.0f64;
         for (p, q) in walls.center.iter().zip(&self.built_walls) {
             max_w = max_w.max(p.distance_squared(*q));
@@ -101,7 +121,7 @@ impl BroadPhase {
         if grew {
             return true;
         }
-        let (dp, dw) = (max_p.sqrt(), max_w.sqrt());
+        let (dp, dw) = (max_p_sq.sqrt(), max_w.sqrt());
         2.0 * dp >= self.skin || dp + dw >= self.skin
     }
 

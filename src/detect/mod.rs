@@ -52,42 +52,72 @@ pub fn pack_bodies(
         .expect("particle components are table-stored");
     let first = tables.next();
     let rest = tables.next().is_some();
-    match first {
-        // One table whose rows are the particles 0..n in order (the usual
-        // case): copy in parallel chunks, no index lookups.
-        Some((ps, poses, vels, masses, mats))
-            if !rest && ps.len() == n && in_index_order(ps, &workers) =>
-        {
-            let per = workers.particles_per_task(n);
-            workers.install(|| {
-                (
-                    poses.par_chunks(per),
-                    vels.par_chunks(per),
-                    masses.par_chunks(per),
-                    mats.par_chunks(per),
-                    b.pos.par_chunks_mut(per),
-                    b.angle.par_chunks_mut(per),
-                    b.vel.par_chunks_mut(per),
-                    b.spin.par_chunks_mut(per),
-                    b.mass.par_chunks_mut(per),
-                    b.material.par_chunks_mut(per),
+    // The largest displacement since the Verlet list was built, found while
+    // copying (the skin check of `detect_contacts` then needs no pass).
+    let bp = &mut *broad;
+    let built: &[DVec2] = if bp.built_pos.len() == n {
+        &bp.built_pos
+    } else {
+        &[]
+    };
+    let have_built = !built.is_empty();
+    let mut packed = None;
+    if let Some((ps, poses, vels, masses, mats)) = first.filter(|t| !rest && t.0.len() == n) {
+        // One table (the usual case): copy in one range per thread, checking
+        // that its rows are the particles 0..n in order.
+        let per = workers.particles_per_task(n);
+        packed = workers.install(|| {
+            (
+                ps.par_chunks(per),
+                poses.par_chunks(per),
+                vels.par_chunks(per),
+                masses.par_chunks(per),
+                mats.par_chunks(per),
+                b.pos.par_chunks_mut(per),
+                b.angle.par_chunks_mut(per),
+                b.vel.par_chunks_mut(per),
+                b.spin.par_chunks_mut(per),
+                b.mass.par_chunks_mut(per),
+                b.material.par_chunks_mut(per),
+            )
+                .into_par_iter()
+                .enumerate()
+                .map(
+                    |(c, (ps, poses, vels, masses, mats, pos, angle, vel, spin, mass, mat))| {
+                        let base = c * per;
+                        let mut in_order = true;
+                        let mut moved = 0.0f64;
+                        let built = built.get(base..base + ps.len()).unwrap_or(&[]);
+                        for k in 0..ps.len() {
+                            in_order &= ps[k].index as usize == base + k;
+                            pos[k] = poses[k].pos;
+                            angle[k] = poses[k].angle;
+                            vel[k] = vels[k].lin;
+                            spin[k] = vels[k].ang;
+                            mass[k] = masses[k].mass;
+                            mat[k] = mats[k].0;
+                        }
+                        for (p, q) in pos.iter().zip(built) {
+                            moved = moved.max(p.distance_squared(*q));
+                        }
+                        in_order.then_some(moved)
+                    },
                 )
-                    .into_par_iter()
-                    .for_each(
-                        |(poses, vels, masses, mats, pos, angle, vel, spin, mass, mat)| {
-                            for k in 0..poses.len() {
-                                pos[k] = poses[k].pos;
-                                angle[k] = poses[k].angle;
-                                vel[k] = vels[k].lin;
-                                spin[k] = vels[k].ang;
-                                mass[k] = masses[k].mass;
-                                mat[k] = mats[k].0;
-                            }
-                        },
-                    )
-            });
+                .reduce(
+                    || Some(0.0),
+                    |x, y| match (x, y) {
+                        (Some(x), Some(y)) => Some(x.max(y)),
+                        _ => None,
+                    },
+                )
+        });
+    }
+    match packed {
+        Some(moved) => {
+            bp.packed_moved_sq = have_built.then_some(moved);
         }
-        _ => {
+        None => {
+            bp.packed_moved_sq = None;
             for (ps, poses, vels, masses, mats) in particles
                 .contiguous_iter()
                 .expect("particle components are table-stored")
@@ -158,18 +188,6 @@ pub fn pack_bodies(
     }
 }
 
-/// Are the rows of a particle table the particles 0, 1, 2, … in order?
-fn in_index_order(ps: &[Particle], workers: &Workers) -> bool {
-    let per = workers.particles_per_task(ps.len());
-    workers.install(|| {
-        ps.par_chunks(per).enumerate().all(|(c, ps)| {
-            ps.iter()
-                .enumerate()
-                .all(|(k, p)| p.index as usize == c * per + k)
-        })
-    })
-}
-
 /// Fewest items per parallel task of the narrow phase and the contact laws.
 pub const CHUNK: usize = 512;
 
@@ -198,7 +216,12 @@ pub fn detect_contacts(
     let (orphans, ended) = &mut *scratch;
     orphans.clear();
     let per = workers.particles_per_task(bodies.len());
-    if workers.install(|| bp.needs_rebuild(&bodies, &walls, per)) {
+    let rebuild = match bp.packed_moved_sq.take() {
+        // `pack_bodies` measured the displacements while copying.
+        Some(moved_sq) => bp.needs_rebuild_moved(&bodies, &walls, moved_sq),
+        None => workers.install(|| bp.needs_rebuild(&bodies, &walls, per)),
+    };
+    if rebuild {
         bp.rebuild(&bodies, &walls, orphans);
     }
     let (b, w) = (&*bodies, &*walls);
