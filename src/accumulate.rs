@@ -33,23 +33,51 @@ pub struct RowLoad {
 /// Add the rows' loads to `force` and `torque` (one entry per body), in
 /// table order per body; tasks on the current rayon pool, each owning a
 /// range of `per` bodies (the ranges of the other per-particle passes,
-/// [`crate::schedule::Workers::particles_per_task`]). Wall rows add to
-/// their particle only.
+/// [`crate::schedule::Workers::particles_per_task`]). With `zero`, each
+/// task first clears its own range (so no other core writes it). Wall rows
+/// add to their particle only; their row numbers are returned in
+/// `wall_rows` (ascending), for the walls' sums in table order.
 pub fn add_per_body(
     pairs: &[ContactPair],
     loads: &[RowLoad],
     force: &mut [DVec2],
     torque: &mut [f64],
     per: usize,
+    zero: bool,
+    wall_rows: &mut WallRows,
 ) {
     let per = per.max(1);
+    let tasks = force.len().div_ceil(per);
+    wall_rows.per_task.resize_with(tasks, Vec::new);
     force
         .par_chunks_mut(per)
         .zip(torque.par_chunks_mut(per))
+        .zip(wall_rows.per_task.par_iter_mut())
         .enumerate()
-        .for_each(|(k, (force, torque))| {
-            add_range(pairs, loads, k * per, force, torque);
+        .for_each(|(k, ((force, torque), walls))| {
+            if zero {
+                force.fill(DVec2::ZERO);
+                torque.fill(0.0);
+            }
+            walls.clear();
+            add_range(pairs, loads, k * per, force, torque, walls);
         });
+    wall_rows.rows.clear();
+    for t in &wall_rows.per_task[..tasks] {
+        wall_rows.rows.extend_from_slice(t);
+    }
+    // Each task's rows ascend; the tasks' lists interleave.
+    if tasks > 1 {
+        wall_rows.rows.sort_unstable();
+    }
+}
+
+/// The wall rows found by [`add_per_body`] (buffers reused from step to step).
+#[derive(Default, Debug)]
+pub struct WallRows {
+    per_task: Vec<Vec<u32>>,
+    /// Rows of the table whose `b` is a wall, ascending.
+    pub rows: Vec<u32>,
 }
 
 /// The bodies `lo..lo + force.len()` of [`add_per_body`].
@@ -59,20 +87,28 @@ fn add_range(
     lo: usize,
     force: &mut [DVec2],
     torque: &mut [f64],
+    walls: &mut Vec<u32>,
 ) {
     let len = force.len();
     let local = |i: u32| (i as usize).wrapping_sub(lo);
-    for (p, l) in pairs.iter().zip(loads) {
+    for (row, (p, l)) in pairs.iter().zip(loads).enumerate() {
         let a = local(p.a);
         if a < len {
             force[a] -= l.force;
             torque[a] += l.torque_a;
         }
-        if let Other::Particle(j) = p.b {
-            let j = local(j);
-            if j < len {
-                force[j] += l.force;
-                torque[j] += l.torque_b;
+        match p.b {
+            Other::Particle(j) => {
+                let j = local(j);
+                if j < len {
+                    force[j] += l.force;
+                    torque[j] += l.torque_b;
+                }
+            }
+            Other::Wall(_) => {
+                if a < len {
+                    walls.push(row as u32);
+                }
             }
         }
     }

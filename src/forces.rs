@@ -10,7 +10,7 @@ use bevy_ecs::prelude::*;
 use glam::DVec2;
 use rayon::prelude::*;
 
-use crate::accumulate::{RowLoad, add_per_body};
+use crate::accumulate::{RowLoad, WallRows, add_per_body};
 use crate::law::{ContactInput, ContactOutput};
 use crate::model::*;
 use crate::schedule::{SimSet, Workers};
@@ -199,6 +199,7 @@ pub fn compute_contact_forces(
         &mut ContactForce,
     )>,
     mut loads: Local<Vec<RowLoad>>,
+    mut wall_rows: Local<WallRows>,
 ) {
     let env = Env {
         bodies: &bodies,
@@ -236,8 +237,6 @@ pub fn compute_contact_forces(
     // alongside (serially: a few walls share many rows).
     let b = &mut *bodies;
     let w = &mut *walls;
-    b.force.fill(DVec2::ZERO);
-    b.torque.fill(0.0);
     for i in 0..w.len() {
         w.force[i] = DVec2::ZERO;
         w.normal_force[i] = 0.0;
@@ -253,19 +252,22 @@ pub fn compute_contact_forces(
     {
         let loads = &loads[row0..row0 + pairs.len()];
         let (force, torque) = (&mut b.force, &mut b.torque);
-        workers.install(|| {
-            rayon::join(
-                || add_to_walls(w, pairs, loads),
-                || add_per_body(pairs, loads, force, torque, per),
-            )
-        });
+        let zero = row0 == 0;
+        let wr = &mut *wall_rows;
+        workers.install(|| add_per_body(pairs, loads, force, torque, per, zero, wr));
+        add_to_walls(w, pairs, loads, &wr.rows);
         row0 += pairs.len();
+    }
+    if row0 == 0 {
+        b.force.fill(DVec2::ZERO);
+        b.torque.fill(0.0);
     }
 }
 
 /// Add the wall rows' loads to their walls, in table order.
-fn add_to_walls(w: &mut WallBodies, pairs: &[ContactPair], loads: &[RowLoad]) {
-    for (p, l) in pairs.iter().zip(loads) {
+fn add_to_walls(w: &mut WallBodies, pairs: &[ContactPair], loads: &[RowLoad], rows: &[u32]) {
+    for &row in rows {
+        let (p, l) = (&pairs[row as usize], &loads[row as usize]);
         if let Other::Wall(k) = p.b {
             let k = k as usize;
             w.force[k] += l.force;
