@@ -481,6 +481,7 @@ impl Simulation {
             "dt": clock.dt,
             "simulated_seconds": clock.time,
             "wall_seconds": wall_seconds,
+            "verlet_rebuilds": self.world.get_resource::<crate::detect::BroadPhase>().map(|b| b.rebuilds),
             "phase_log": st.log.iter().map(|(s, m)| json!({"step": s, "event": m})).collect::<Vec<_>>(),
         })
     }
