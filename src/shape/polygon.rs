@@ -2105,6 +2105,59 @@ mod tests {
         ((fw - bw).abs() <= 1e-4 * (fw.abs() + bw.abs()) + 1e-9).then_some(0.5 * (fw + bw))
     }
 
+    /// The closed-form Winkler gradient (`winkler::potential`) against the
+    /// dual-number one (`winkler::potential_dual`) on the clip regions of
+    /// random convex pairs and hexagon pairs, shallow to deep.
+    #[test]
+    fn winkler_closed_form_matches_dual_numbers() {
+        let mut rng = Rng(0xc105_ed);
+        let (mut checked, mut worst) = (0, 0.0f64);
+        for k in 0..20_000 {
+            let (a, b) = if k % 2 == 0 {
+                (random_convex(&mut rng, 12), random_convex(&mut rng, 12))
+            } else {
+                let h = ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap();
+                (h.clone(), ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap())
+            };
+            let reach = a.bounding_radius() + b.bounding_radius();
+            let depth = if k % 3 == 0 { 1e-4 } else { 0.4 };
+            let off = DVec2::from_angle(rng.range(0.0, 2.0 * PI)) * rng.range(1.0 - depth, 1.0) * reach;
+            let rel = DVec2::from_angle(rng.range(-PI, PI));
+            let wb: Vec<DVec2> = b.vertices.iter().map(|v| off + rel.rotate(*v)).collect();
+            let lines = a.face_lines();
+            let start = facing_face(lines, off);
+            let mut b1 = ClipBuf::<130>::new();
+            let mut b2 = ClipBuf::<130>::new();
+            let region = clip_convex(&wb, lines, start, &mut b1, &mut b2);
+            if region.len < 3 {
+                continue;
+            }
+            let ell = a.mean_side().min(b.mean_side());
+            let reg = region.winkler_region();
+            let new = winkler::potential::<130>(&reg, &wb, off, lines, ell);
+            let old = winkler::potential_dual::<130>(&reg, &wb, off, lines, ell);
+            let (Some(new), Some(old)) = (new, old) else {
+                assert_eq!(new.is_some(), old.is_some(), "case {k}");
+                continue;
+            };
+            assert_eq!(new.overlap, old.overlap, "case {k}");
+            let s = old.grad.length();
+            let r = a.bounding_radius().max(b.bounding_radius());
+            let err = [
+                (new.grad - old.grad).length() / s,
+                (new.grad_turn - old.grad_turn).abs() / (s * r),
+                (new.point - old.point).length() / r,
+            ];
+            for (i, e) in err.iter().enumerate() {
+                assert!(*e < 1e-9, "case {k}, component {i}: {e:e}\n{new:?}\n{old:?}");
+                worst = worst.max(*e);
+            }
+            checked += 1;
+        }
+        println!("closed form vs dual numbers: {checked} regions, worst relative difference {worst:.1e}");
+        assert!(checked > 5_000, "{checked}");
+    }
+
     #[test]
     fn potential_forces_are_the_gradient_of_the_overlap() {
         for m in POTENTIALS {

@@ -49,7 +49,276 @@ pub struct Region<'a> {
 /// reference length ℓ. `None` when the region has no single chord (nested
 /// bodies, several chords in deep overlaps) or is degenerate. `C` bounds
 /// the number of region vertices (the clip buffer's capacity).
+///
+/// The gradient is in closed form (see [`sweep`]): the shape derivative of
+/// W under the subject's rigid motion (a boundary integral over the
+/// subject's part of the region's boundary) plus the turn of the chord
+/// frame (from the motion of the two crossings). Only the crossings carry
+/// partial derivatives ([`crossing`]); every other quantity is a plain
+/// value, computed with the arithmetic of [`potential_dual`] so that δ is
+/// the same to the last bit.
 pub fn potential<const C: usize>(
+    region: &Region,
+    subject: &[DVec2],
+    centre: DVec2,
+    lines: &[(DVec2, f64)],
+    ell: f64,
+) -> Option<Potential> {
+    let k = region.v.len();
+    let m = subject.len();
+    if k < 3 || m < 3 {
+        return None;
+    }
+    if k > C {
+        return None;
+    }
+    let (on_clip, edge) = (&region.on_clip[..k], &region.edge[..k]);
+    // The chord's ends: q1 where the boundary passes from the subject to
+    // the clipper (the clipper run starts), q2 where it passes back.
+    let (mut start, mut end, mut runs) = (0, 0, 0);
+    let mut cin = on_clip[k - 1];
+    for (j, &cout) in on_clip.iter().enumerate() {
+        if cin != cout {
+            if cout {
+                start = j;
+                runs += 1;
+            } else {
+                end = j;
+            }
+        }
+        cin = cout;
+    }
+    if runs != 1 {
+        return None;
+    }
+    let wrap = |i: usize| if i >= m { i - m } else { i };
+    // Crossing vertex j: of the subject edge and the clipper line meeting there.
+    let cross = |j: usize| -> Option<V3> {
+        let h = if j == 0 { k - 1 } else { j - 1 };
+        let (ein, eout) = (edge[h] as usize, edge[j] as usize);
+        let (e, f) = if on_clip[h] { (eout, ein) } else { (ein, eout) };
+        let (n, c) = *lines.get(f)?;
+        crossing(subject[wrap(e)], subject[wrap(e + 1)], centre, n, c)
+    };
+    let (q1d, q2d) = (cross(start)?, cross(end)?);
+    let (q1, q2) = (q1d.value(), q2d.value());
+    let chord = q2 - q1;
+    let len = (chord.x * chord.x + chord.y * chord.y).sqrt();
+    if !(len > 0.0) {
+        return None;
+    }
+    let inv = 1.0 / len;
+    let t = DVec2::new(chord.x * inv, chord.y * inv);
+    let nn = DVec2::new(-t.y, t.x);
+    // Chord-frame coordinates of the region's vertices.
+    let mut xs = FixedVec::<f64, C>::new();
+    let mut ys = FixedVec::<f64, C>::new();
+    let mut h = k - 1;
+    for j in 0..k {
+        let p = if j == start {
+            q1
+        } else if j == end {
+            q2
+        } else if on_clip[j] {
+            region.v[j]
+        } else {
+            // A subject vertex (the edges on both sides are the subject's).
+            subject[wrap(edge[j] as usize)]
+        };
+        debug_assert!(j == start || j == end || on_clip[h] == on_clip[j]);
+        h = j;
+        let r = p - q1;
+        xs.push(r.x * t.x + r.y * t.y);
+        ys.push(r.x * nn.x + r.y * nn.y);
+    }
+    let s = sweep(&xs, &ys, on_clip)?;
+    let w = s.w;
+    if !(w > 0.0) {
+        return None;
+    }
+    // ∂W/∂pose at a fixed chord frame: the subject's pieces of the boundary
+    // move with the body (translation: the chord-frame components of e_x,
+    // e_y; rotation about the centroid: (P − C) × N = P × N − C × N).
+    let rc = centre - q1;
+    let cc = DVec2::new(rc.x * t.x + rc.y * t.y, rc.x * nn.x + rc.y * nn.y);
+    let fixed = [
+        s.ta.x * t.x + s.ta.y * nn.x,
+        s.ta.x * t.y + s.ta.y * nn.y,
+        s.tb - cc.perp_dot(s.ta),
+    ];
+    // The frame turns by dφ = t × (dq2 − dq1) / L; turning the frame by dφ
+    // turns the region by −dφ in it, which changes W by −dφ · `all_b`.
+    let dq = q2d - q1d;
+    let mut gw = [0.0; 3];
+    for (i, g) in gw.iter_mut().enumerate() {
+        let dphi = (t.x * dq.y.d[i] - t.y * dq.x.d[i]) * inv;
+        *g = fixed[i] - dphi * s.all_b;
+    }
+    // δ = √(W/ℓ), dδ = dW/ℓ · ½/δ (the dual numbers' order of operations).
+    let overlap = (w * (1.0 / ell)).sqrt();
+    let kd = 0.5 / overlap;
+    let gw = gw.map(|x| (x * (1.0 / ell)) * kd);
+    let grad = DVec2::new(gw[0], gw[1]);
+    let grad_turn = gw[2];
+    let g = grad.length();
+    if !(g > 0.0) || !grad.is_finite() || !grad_turn.is_finite() {
+        return None;
+    }
+    let mid = 0.5 * (q1 + q2);
+    // (point − centre) × grad = grad_turn, nearest to the chord midpoint.
+    let mu = ((mid - centre).perp_dot(grad) - grad_turn) / g;
+    Some(Potential {
+        overlap,
+        grad,
+        grad_turn,
+        point: mid + (grad / g).perp() * mu,
+    })
+}
+
+/// What [`sweep`] integrates over the region's boundary (chord frame).
+struct Sweep {
+    /// W = ∫ g(X)² dX.
+    w: f64,
+    /// Σ over the subject's boundary pieces of ∫ 2g N dλ: ∂W under a
+    /// translation of the subject (N = the piece's outward normal × length).
+    ta: DVec2,
+    /// Σ over the subject's pieces of ∫ 2g (P × N) dλ: ∂W under a turn of
+    /// the subject about the frame origin.
+    tb: f64,
+    /// The same over every piece: ∂W under a turn of the whole region
+    /// about the frame origin.
+    all_b: f64,
+}
+
+/// W = ∫ g(X)² dX over a convex polygon given counter-clockwise in (X, Y),
+/// g(X) the length of its cut at abscissa X: a sweep over the lower chain
+/// (leftmost → rightmost, counter-clockwise) and the upper chain (the same
+/// ends, clockwise), g piecewise linear between breakpoints; `on_clip[e]`
+/// tells whether edge e (from vertex e to e + 1) is the clipper's (fixed)
+/// or the subject's (moving with it).
+///
+/// The first variation of W when the boundary moves with velocity v is
+/// δW = ∮ 2 g(X) (v·n) ds (moving a piece of the upper chain by v·n ds
+/// raises Y_u by v·n ds/dX over dX, and δ(g²) = 2g δg). Over a slab
+/// [X₀, X₁] a boundary piece is straight, with total normal N (outward
+/// normal × length) and g linear in λ = (X − X₀)/(X₁ − X₀); for a
+/// translation v the integral is (g₀ + g₁) N·v, for a unit turn about the
+/// origin (v = perp(P)) it is ∫ 2g (P × N) dλ
+/// = ((2g₀ + g₁) h₀ + (g₀ + 2g₁) h₁)/3 with h = P × N at the slab's ends.
+/// Same breakpoints and value arithmetic as `thickness_squared_integral`
+/// (the dual-number version).
+#[inline]
+fn sweep(xs: &[f64], ys: &[f64], on_clip: &[bool]) -> Option<Sweep> {
+    let k = xs.len();
+    let (mut lo, mut hi) = (0, 0);
+    for j in 1..k {
+        if xs[j] < xs[lo] {
+            lo = j;
+        }
+        if xs[j] > xs[hi] {
+            hi = j;
+        }
+    }
+    if lo == hi {
+        return None;
+    }
+    let next = |j: usize| if j + 1 == k { 0 } else { j + 1 };
+    let prev = |j: usize| if j == 0 { k - 1 } else { j - 1 };
+    let (mut a, mut b) = (lo, lo); // current vertex on the lower / upper chain
+    let x0v = xs[lo];
+    // Skip vertical edges at the left end.
+    while a != hi && xs[next(a)] <= x0v {
+        a = next(a);
+    }
+    while b != hi && xs[prev(b)] <= x0v {
+        b = prev(b);
+    }
+    let mut x0 = xs[lo];
+    let (mut yl0, mut yu0) = (ys[a], ys[b]);
+    let mut w = 0.0;
+    let (mut ta, mut tb, mut all_b) = (DVec2::ZERO, 0.0, 0.0);
+    let mut guard = 0;
+    while a != hi && b != hi {
+        guard += 1;
+        if guard > 2 * k + 2 {
+            return None;
+        }
+        let (na, nb) = (next(a), prev(b));
+        let x1 = if xs[na] <= xs[nb] { xs[na] } else { xs[nb] };
+        let yl1 = if xs[na] <= x1 {
+            ys[na]
+        } else {
+            interpolate_f(xs, ys, a, na, x1)
+        };
+        let yu1 = if xs[nb] <= x1 {
+            ys[nb]
+        } else {
+            interpolate_f(xs, ys, b, nb, x1)
+        };
+        let (g0, g1) = (yu0 - yl0, yu1 - yl1);
+        let dx = x1 - x0;
+        w += dx * (g0 * g0 + g0 * g1 + g1 * g1) * (1.0 / 3.0);
+        // The lower piece (edge a, traversed left to right) and the upper
+        // piece (edge nb, traversed right to left): N = (ΔY, −ΔX) along the
+        // traversal.
+        let (c0, c1) = (2.0 * g0 + g1, g0 + 2.0 * g1);
+        let gs = g0 + g1;
+        for (n, y0, y1, moving) in [
+            (DVec2::new(yl1 - yl0, -dx), yl0, yl1, !on_clip[a]),
+            (DVec2::new(yu0 - yu1, dx), yu0, yu1, !on_clip[nb]),
+        ] {
+            let (h0, h1) = (x0 * n.y - y0 * n.x, x1 * n.y - y1 * n.x);
+            let bpiece = (c0 * h0 + c1 * h1) * (1.0 / 3.0);
+            all_b += bpiece;
+            if moving {
+                ta += n * gs;
+                tb += bpiece;
+            }
+        }
+        x0 = x1;
+        yl0 = yl1;
+        yu0 = yu1;
+        if xs[na] <= x1 {
+            a = na;
+            while a != hi && xs[next(a)] <= x1 {
+                a = next(a);
+            }
+            yl0 = ys[a];
+        }
+        if xs[nb] <= x1 {
+            b = nb;
+            while b != hi && xs[prev(b)] <= x1 {
+                b = prev(b);
+            }
+            yu0 = ys[b];
+        }
+    }
+    Some(Sweep { w, ta, tb, all_b })
+}
+
+/// The ordinate at abscissa `x` on the edge from vertex `i` to vertex `j`
+/// (that of `j` for a vertical edge).
+#[inline(always)]
+fn interpolate_f(xs: &[f64], ys: &[f64], i: usize, j: usize, x: f64) -> f64 {
+    let dx = xs[j] - xs[i];
+    if dx <= 0.0 {
+        return ys[j];
+    }
+    ys[i] + (ys[j] - ys[i]) * ((x - xs[i]) / dx)
+}
+
+/// The dual-number version of [`potential`] (forward-mode partials carried
+/// through every vertex, the chord frame and the sweep): the reference the
+/// closed form is tested against.
+///
+/// The Winkler potential of `region`; `subject` are the subject's vertices
+/// (same frame as the region), `centre` its centroid, `lines[f]` = (outward
+/// normal n, offset c) of clipper face f (n·x ≤ c inside), `ell` the
+/// reference length ℓ. `None` when the region has no single chord (nested
+/// bodies, several chords in deep overlaps) or is degenerate. `C` bounds
+/// the number of region vertices (the clip buffer's capacity).
+#[cfg(test)]
+pub(crate) fn potential_dual<const C: usize>(
     region: &Region,
     subject: &[DVec2],
     centre: DVec2,
@@ -179,7 +448,7 @@ fn crossing(p0: DVec2, p1: DVec2, centre: DVec2, n: DVec2, c: f64) -> Option<V3>
 /// g(X) the length of its cut at abscissa X: a sweep over the lower chain
 /// (leftmost → rightmost, counter-clockwise) and the upper chain (the same
 /// ends, clockwise), g piecewise linear between breakpoints.
-#[inline]
+#[cfg(test)]
 fn thickness_squared_integral(xs: &[D3], ys: &[D3]) -> Option<D3> {
     let k = xs.len();
     let (mut lo, mut hi) = (0, 0);
@@ -252,6 +521,7 @@ fn thickness_squared_integral(xs: &[D3], ys: &[D3]) -> Option<D3> {
 
 /// The ordinate at abscissa `x` on the edge from vertex `i` to vertex `j`
 /// (that of `j` for a vertical edge).
+#[cfg(test)]
 #[inline(always)]
 fn interpolate(xs: &[D3], ys: &[D3], i: usize, j: usize, x: D3) -> D3 {
     let dx = xs[j] - xs[i];
