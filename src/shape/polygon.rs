@@ -701,14 +701,48 @@ fn clip_convex<'a, const C: usize>(
     b1: &'a mut ClipBuf<C>,
     b2: &'a mut ClipBuf<C>,
 ) -> &'a ClipBuf<C> {
-    b1.load(subject.iter().copied());
     let n = lines.len();
+    let k = subject.len();
+    // The first (reference-face) clip reads the subject directly: vertex i
+    // starts the subject's edge i.
+    b1.len = 0;
+    if k == 0 {
+        return b1;
+    }
+    let (nrm, d) = lines[start];
+    let mut prev = subject[k - 1];
+    let mut dp = nrm.dot(prev) - d;
+    let mut e_prev = k - 1;
+    for (i, &cur) in subject.iter().enumerate() {
+        let dc = nrm.dot(cur) - d;
+        if dc <= 0.0 {
+            if dp > 0.0 {
+                b1.push(prev + (cur - prev) * (dp / (dp - dc)), false, e_prev as u16);
+            }
+            b1.push(cur, false, i as u16);
+        } else if dp <= 0.0 {
+            b1.push(prev + (cur - prev) * (dp / (dp - dc)), true, start as u16);
+        }
+        prev = cur;
+        dp = dc;
+        e_prev = i;
+    }
+    if b1.len == 0 {
+        return b1;
+    }
     let (mut src, mut dst) = (b1, b2);
-    // Bounding circle of the region after the first (reference-face) clip;
-    // the region only shrinks, so it stays valid and lets faces far from the
-    // sliver be skipped with one dot product.
-    let (mut centre, mut rho) = (DVec2::ZERO, f64::INFINITY);
-    for s in 0..n {
+    // Bounding circle of the region after the first clip; the region only
+    // shrinks, so it stays valid and lets faces far from the sliver be
+    // skipped with one dot product.
+    let centre = src.as_slice().iter().copied().sum::<DVec2>() / src.len as f64;
+    let rho = src
+        .as_slice()
+        .iter()
+        .map(|p| p.distance_squared(centre))
+        .fold(0.0, f64::max)
+        .sqrt()
+        * (1.0 + 1e-12);
+    for s in 1..n {
         let i = if start + s >= n {
             start + s - n
         } else {
@@ -733,17 +767,6 @@ fn clip_convex<'a, const C: usize>(
         std::mem::swap(&mut src, &mut dst);
         if src.len == 0 {
             break;
-        }
-        if s == 0 {
-            let k = src.len as f64;
-            centre = src.as_slice().iter().copied().sum::<DVec2>() / k;
-            rho = src
-                .as_slice()
-                .iter()
-                .map(|p| p.distance_squared(centre))
-                .fold(0.0, f64::max)
-                .sqrt()
-                * (1.0 + 1e-12);
         }
     }
     src

@@ -18,6 +18,7 @@
 //! profile), so the force is the exact gradient of the energy.
 use glam::DVec2;
 
+#[cfg(test)]
 use super::dual::{D3, V3};
 use super::fixed::FixedVec;
 
@@ -53,10 +54,9 @@ pub struct Region<'a> {
 /// The gradient is in closed form (see [`sweep`]): the shape derivative of
 /// W under the subject's rigid motion (a boundary integral over the
 /// subject's part of the region's boundary) plus the turn of the chord
-/// frame (from the motion of the two crossings). Only the crossings carry
-/// partial derivatives ([`crossing`]); every other quantity is a plain
-/// value, computed with the arithmetic of [`potential_dual`] so that δ is
-/// the same to the last bit.
+/// frame (from the motion of the two crossings along the clipper's lines).
+/// Every value is computed with the arithmetic of [`potential_dual`]'s
+/// value parts, so that δ is the same to the last bit.
 pub fn potential<const C: usize>(
     region: &Region,
     subject: &[DVec2],
@@ -92,16 +92,11 @@ pub fn potential<const C: usize>(
         return None;
     }
     let wrap = |i: usize| if i >= m { i - m } else { i };
-    // Crossing vertex j: of the subject edge and the clipper line meeting there.
-    let cross = |j: usize| -> Option<V3> {
-        let h = if j == 0 { k - 1 } else { j - 1 };
-        let (ein, eout) = (edge[h] as usize, edge[j] as usize);
-        let (e, f) = if on_clip[h] { (eout, ein) } else { (ein, eout) };
-        let (n, c) = *lines.get(f)?;
-        crossing(subject[wrap(e)], subject[wrap(e + 1)], centre, n, c)
-    };
-    let (q1d, q2d) = (cross(start)?, cross(end)?);
-    let (q1, q2) = (q1d.value(), q2d.value());
+    let (x1, x2) = (
+        crossing_at(region, subject, lines, start)?,
+        crossing_at(region, subject, lines, end)?,
+    );
+    let (q1, q2) = (x1.q, x2.q);
     let chord = q2 - q1;
     let len = (chord.x * chord.x + chord.y * chord.y).sqrt();
     if !(len > 0.0) {
@@ -148,11 +143,21 @@ pub fn potential<const C: usize>(
     ];
     // The frame turns by dφ = t × (dq2 − dq1) / L; turning the frame by dφ
     // turns the region by −dφ in it, which changes W by −dφ · `all_b`.
-    let dq = q2d - q1d;
+    // A crossing q of the subject edge e with the clipper line n·x = c
+    // slides along that line as the subject moves (velocity v(q) at q):
+    // dq = τ (perp(e)·v(q)) / (perp(e)·τ), τ = perp(n), so
+    // t × dq = (t·n)/(e·n) · (perp(e)·v): for v = e_x, e_y, perp(q − centre)
+    // perp(e)·v = −e.y, e.x, e·(q − centre).
+    let turn = |x: &Crossing| {
+        let alpha = (t.x * x.n.x + t.y * x.n.y) / x.den;
+        let e = x.e;
+        [-e.y * alpha, e.x * alpha, e.dot(x.q - centre) * alpha]
+    };
+    let (d1, d2) = (turn(&x1), turn(&x2));
     let mut gw = [0.0; 3];
-    for (i, g) in gw.iter_mut().enumerate() {
-        let dphi = (t.x * dq.y.d[i] - t.y * dq.x.d[i]) * inv;
-        *g = fixed[i] - dphi * s.all_b;
+    for i in 0..3 {
+        let dphi = (d2[i] - d1[i]) * inv;
+        gw[i] = fixed[i] - dphi * s.all_b;
     }
     // δ = √(W/ℓ), dδ = dW/ℓ · ½/δ (the dual numbers' order of operations).
     let overlap = (w * (1.0 / ell)).sqrt();
@@ -172,6 +177,52 @@ pub fn potential<const C: usize>(
         grad,
         grad_turn,
         point: mid + (grad / g).perp() * mu,
+    })
+}
+
+/// A crossing of the region's boundary: the point, the subject edge
+/// vector e it lies on, the clipper line's normal n and e·n.
+struct Crossing {
+    q: DVec2,
+    e: DVec2,
+    n: DVec2,
+    den: f64,
+}
+
+/// The crossing at region vertex `j` (where the boundary passes between a
+/// subject edge and a clipper line), with the arithmetic of [`crossing`]'s
+/// value part.
+#[inline(always)]
+fn crossing_at(
+    region: &Region,
+    subject: &[DVec2],
+    lines: &[(DVec2, f64)],
+    j: usize,
+) -> Option<Crossing> {
+    let k = region.v.len();
+    let m = subject.len();
+    let wrap = |i: usize| if i >= m { i - m } else { i };
+    let h = if j == 0 { k - 1 } else { j - 1 };
+    let (ein, eout) = (region.edge[h] as usize, region.edge[j] as usize);
+    let (e, f) = if region.on_clip[h] {
+        (eout, ein)
+    } else {
+        (ein, eout)
+    };
+    let (n, c) = *lines.get(f)?;
+    let (p0, p1) = (subject[wrap(e)], subject[wrap(e + 1)]);
+    let e = p1 - p0;
+    let den = e.x * n.x + e.y * n.y;
+    if den.abs() < 1e-300 {
+        return None;
+    }
+    let num = c - (p0.x * n.x + p0.y * n.y);
+    let s = num / den;
+    Some(Crossing {
+        q: DVec2::new(p0.x + e.x * s, p0.y + e.y * s),
+        e,
+        n,
+        den,
     })
 }
 
@@ -260,20 +311,21 @@ fn sweep(xs: &[f64], ys: &[f64], on_clip: &[bool]) -> Option<Sweep> {
         w += dx * (g0 * g0 + g0 * g1 + g1 * g1) * (1.0 / 3.0);
         // The lower piece (edge a, traversed left to right) and the upper
         // piece (edge nb, traversed right to left): N = (ΔY, −ΔX) along the
-        // traversal.
+        // traversal, N_l = (Δl, −dx), N_u = (−Δu, dx). Over both pieces
+        // h_l + h_u = Y_u Δu − Y_l Δl at each end (the X terms cancel).
         let (c0, c1) = (2.0 * g0 + g1, g0 + 2.0 * g1);
+        let (dl, du) = (yl1 - yl0, yu1 - yu0);
+        all_b += (du * (c0 * yu0 + c1 * yu1) - dl * (c0 * yl0 + c1 * yl1)) * (1.0 / 3.0);
         let gs = g0 + g1;
-        for (n, y0, y1, moving) in [
-            (DVec2::new(yl1 - yl0, -dx), yl0, yl1, !on_clip[a]),
-            (DVec2::new(yu0 - yu1, dx), yu0, yu1, !on_clip[nb]),
-        ] {
-            let (h0, h1) = (x0 * n.y - y0 * n.x, x1 * n.y - y1 * n.x);
-            let bpiece = (c0 * h0 + c1 * h1) * (1.0 / 3.0);
-            all_b += bpiece;
-            if moving {
-                ta += n * gs;
-                tb += bpiece;
-            }
+        if !on_clip[a] {
+            let n = DVec2::new(dl, -dx);
+            ta += n * gs;
+            tb += (c0 * (x0 * n.y - yl0 * dl) + c1 * (x1 * n.y - yl1 * dl)) * (1.0 / 3.0);
+        }
+        if !on_clip[nb] {
+            let n = DVec2::new(-du, dx);
+            ta += n * gs;
+            tb += (c0 * (x0 * dx + yu0 * du) + c1 * (x1 * dx + yu1 * du)) * (1.0 / 3.0);
         }
         x0 = x1;
         yl0 = yl1;
@@ -406,6 +458,7 @@ pub(crate) fn potential_dual<const C: usize>(
 /// pose. The same arithmetic as the dual-number expression
 /// `p0 + (p1 − p0)·(c − n·p0)/(n·(p1 − p0))` with [`V3::body_point`]s,
 /// without the products by the zero partials (∂(p1 − p0)/∂x = ∂/∂y = 0).
+#[cfg(test)]
 #[inline(always)]
 fn crossing(p0: DVec2, p1: DVec2, centre: DVec2, n: DVec2, c: f64) -> Option<V3> {
     let (r0, r1) = (p0 - centre, p1 - centre);
