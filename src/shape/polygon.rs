@@ -2134,7 +2134,7 @@ mod tests {
     #[test]
     fn winkler_closed_form_matches_dual_numbers() {
         let mut rng = Rng(0xc105_ed);
-        let (mut checked, mut worst) = (0, 0.0f64);
+        let (mut checked, mut worst, mut triangles) = (0, 0.0f64, 0);
         for k in 0..20_000 {
             let (a, b) = if k % 2 == 0 {
                 (random_convex(&mut rng, 12), random_convex(&mut rng, 12))
@@ -2163,10 +2163,10 @@ mod tests {
                 assert_eq!(new.is_some(), old.is_some(), "case {k}");
                 continue;
             };
-            assert_eq!(new.overlap, old.overlap, "case {k}");
             let s = old.grad.length();
             let r = a.bounding_radius().max(b.bounding_radius());
             let err = [
+                (new.overlap - old.overlap).abs() / old.overlap,
                 (new.grad - old.grad).length() / s,
                 (new.grad_turn - old.grad_turn).abs() / (s * r),
                 (new.point - old.point).length() / r,
@@ -2176,9 +2176,12 @@ mod tests {
                 worst = worst.max(*e);
             }
             checked += 1;
+            triangles += usize::from(region.len == 3);
         }
-        println!("closed form vs dual numbers: {checked} regions, worst relative difference {worst:.1e}");
-        assert!(checked > 5_000, "{checked}");
+        println!(
+            "closed form vs dual numbers: {checked} regions ({triangles} triangles), worst relative difference {worst:.1e}"
+        );
+        assert!(checked > 5_000 && triangles > 1_000, "{checked} {triangles}");
     }
 
     #[test]
@@ -2679,5 +2682,36 @@ mod tests {
                 assert!(c.overlap.is_finite() && c.overlap <= d && c.point.is_finite());
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod histo_tmp {
+    use super::*;
+    #[test]
+    #[ignore]
+    fn region_histogram() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/data/shear_start_hexagons_hertz.ron");
+        let loaded = crate::scene::load(&path, &[]).unwrap();
+        let mut sim = crate::Simulation::new(&loaded, &crate::registry::Registry::default()).unwrap();
+        sim.step();
+        let b = sim.world.resource::<crate::model::Bodies>();
+        let n = b.len();
+        let mut h = std::collections::BTreeMap::new();
+        for i in 0..n { for j in i+1..n {
+            let (crate::shape::Shape::Polygon(pa), crate::shape::Shape::Polygon(pb)) = (&b.shape[i], &b.shape[j]) else { continue };
+            let reach = pa.bounding_radius() + pb.bounding_radius();
+            if b.pos[i].distance_squared(b.pos[j]) >= reach * reach { continue; }
+            let rot_a = DVec2::from_angle(b.angle[i]); let rot_b = DVec2::from_angle(b.angle[j]);
+            let rai = inv(rot_a); let rel = rai.rotate(rot_b); let off = rai.rotate(b.pos[j]-b.pos[i]);
+            let wb: Vec<DVec2> = pb.vertices.iter().map(|v| off + rel.rotate(*v)).collect();
+            let lines = pa.face_lines();
+            let start = facing_face(lines, off);
+            let mut b1 = ClipBuf::<18>::new(); let mut b2 = ClipBuf::<18>::new();
+            let r = clip_convex(&wb, lines, start, &mut b1, &mut b2);
+            let nclip = r.tags().iter().filter(|t| **t).count();
+            *h.entry((r.len, nclip)).or_insert(0) += 1;
+        }}
+        println!("{h:?}");
     }
 }

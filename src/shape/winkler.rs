@@ -72,7 +72,7 @@ pub fn potential<const C: usize>(
     if k > C {
         return None;
     }
-    let (on_clip, edge) = (&region.on_clip[..k], &region.edge[..k]);
+    let on_clip = &region.on_clip[..k];
     // The chord's ends: q1 where the boundary passes from the subject to
     // the clipper (the clipper run starts), q2 where it passes back.
     let (mut start, mut end, mut runs) = (0, 0, 0);
@@ -91,7 +91,6 @@ pub fn potential<const C: usize>(
     if runs != 1 {
         return None;
     }
-    let wrap = |i: usize| if i >= m { i - m } else { i };
     let (x1, x2) = (
         crossing_at(region, subject, lines, start)?,
         crossing_at(region, subject, lines, end)?,
@@ -104,6 +103,57 @@ pub fn potential<const C: usize>(
     }
     let inv = 1.0 / len;
     let t = DVec2::new(chord.x * inv, chord.y * inv);
+    let (w, gw) = if k == 3
+        && let Some(r) = triangle(region, subject, centre, &x1, &x2, t, len)
+    {
+        r
+    } else {
+        general::<C>(region, subject, centre, &x1, &x2, t, inv, start, end)?
+    };
+    if !(w > 0.0) {
+        return None;
+    }
+    // δ = √(W/ℓ), dδ = dW/ℓ · ½/δ (the dual numbers' order of operations).
+    let overlap = (w * (1.0 / ell)).sqrt();
+    let kd = 0.5 / overlap;
+    let gw = gw.map(|x| (x * (1.0 / ell)) * kd);
+    let grad = DVec2::new(gw[0], gw[1]);
+    let grad_turn = gw[2];
+    let g = grad.length();
+    if !(g > 0.0) || !grad.is_finite() || !grad_turn.is_finite() {
+        return None;
+    }
+    let mid = 0.5 * (q1 + q2);
+    // (point − centre) × grad = grad_turn, nearest to the chord midpoint.
+    let mu = ((mid - centre).perp_dot(grad) - grad_turn) / g;
+    Some(Potential {
+        overlap,
+        grad,
+        grad_turn,
+        point: mid + (grad / g).perp() * mu,
+    })
+}
+
+/// W and ∂W/∂pose of any region with one chord: the sweep in the chord
+/// frame (t, perp(t)) anchored at q1, plus the frame's turn.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn general<const C: usize>(
+    region: &Region,
+    subject: &[DVec2],
+    centre: DVec2,
+    x1: &Crossing,
+    x2: &Crossing,
+    t: DVec2,
+    inv: f64,
+    start: usize,
+    end: usize,
+) -> Option<(f64, [f64; 3])> {
+    let k = region.v.len();
+    let m = subject.len();
+    let wrap = |i: usize| if i >= m { i - m } else { i };
+    let (on_clip, edge) = (&region.on_clip[..k], &region.edge[..k]);
+    let (q1, q2) = (x1.q, x2.q);
     let nn = DVec2::new(-t.y, t.x);
     // Chord-frame coordinates of the region's vertices.
     let mut xs = FixedVec::<f64, C>::new();
@@ -128,9 +178,6 @@ pub fn potential<const C: usize>(
     }
     let s = sweep(&xs, &ys, on_clip)?;
     let w = s.w;
-    if !(w > 0.0) {
-        return None;
-    }
     // ∂W/∂pose at a fixed chord frame: the subject's pieces of the boundary
     // move with the body (translation: the chord-frame components of e_x,
     // e_y; rotation about the centroid: (P − C) × N = P × N − C × N).
@@ -153,31 +200,77 @@ pub fn potential<const C: usize>(
         let e = x.e;
         [-e.y * alpha, e.x * alpha, e.dot(x.q - centre) * alpha]
     };
-    let (d1, d2) = (turn(&x1), turn(&x2));
+    let (d1, d2) = (turn(x1), turn(x2));
     let mut gw = [0.0; 3];
     for i in 0..3 {
         let dphi = (d2[i] - d1[i]) * inv;
         gw[i] = fixed[i] - dphi * s.all_b;
     }
-    // δ = √(W/ℓ), dδ = dW/ℓ · ½/δ (the dual numbers' order of operations).
-    let overlap = (w * (1.0 / ell)).sqrt();
-    let kd = 0.5 / overlap;
-    let gw = gw.map(|x| (x * (1.0 / ell)) * kd);
-    let grad = DVec2::new(gw[0], gw[1]);
-    let grad_turn = gw[2];
-    let g = grad.length();
-    if !(g > 0.0) || !grad.is_finite() || !grad_turn.is_finite() {
+    Some((w, gw))
+}
+
+/// W and ∂W/∂pose of a triangular region q1, P, q2 (a corner of one body
+/// in a face of the other) whose corner P projects inside the chord: g is a
+/// tent over the chord, W = ∫g² = (2A)²/(3L) with 2A = (q2 − q1) × (P − q1)
+/// (the area is frame-free and the X extent is L), so
+/// dW = (2A/3L)·(2 d(2A) − (2A/L) dL). `None` (the sweep decides) when P
+/// overhangs an end of the chord.
+#[inline(always)]
+fn triangle(
+    region: &Region,
+    subject: &[DVec2],
+    centre: DVec2,
+    x1: &Crossing,
+    x2: &Crossing,
+    t: DVec2,
+    len: f64,
+) -> Option<(f64, [f64; 3])> {
+    let (q1, q2) = (x1.q, x2.q);
+    // The corner: the vertex that is neither crossing. Its in- and
+    // out-edges are both the subject's or both the clipper's.
+    let j = (0..3).find(|&j| {
+        let h = if j == 0 { 2 } else { j - 1 };
+        region.on_clip[h] == region.on_clip[j]
+    })?;
+    let moving = !region.on_clip[j];
+    let p = if moving {
+        let m = subject.len();
+        let e = region.edge[j] as usize;
+        subject[if e >= m { e - m } else { e }]
+    } else {
+        region.v[j]
+    };
+    let (chord, rp) = (q2 - q1, p - q1);
+    let xp = rp.x * t.x + rp.y * t.y;
+    if !(xp > 0.0 && xp < len) {
         return None;
     }
-    let mid = 0.5 * (q1 + q2);
-    // (point − centre) × grad = grad_turn, nearest to the chord midpoint.
-    let mu = ((mid - centre).perp_dot(grad) - grad_turn) / g;
-    Some(Potential {
-        overlap,
-        grad,
-        grad_turn,
-        point: mid + (grad / g).perp() * mu,
-    })
+    let cr = chord.perp_dot(rp);
+    let w = cr * cr / (3.0 * len);
+    // dq = perp(n)·β, β = perp(e)·v(q)/(e·n) (the crossing slides along the
+    // clipper line); v = e_x, e_y, perp(q − centre).
+    let slide = |x: &Crossing| {
+        let tau = DVec2::new(-x.n.y, x.n.x);
+        let r = 1.0 / x.den;
+        [
+            tau * (-x.e.y * r),
+            tau * (x.e.x * r),
+            tau * (x.e.dot(x.q - centre) * r),
+        ]
+    };
+    let (s1, s2) = (slide(x1), slide(x2));
+    let rc = p - centre;
+    let vp = [DVec2::X, DVec2::Y, DVec2::new(-rc.y, rc.x)];
+    let (f, g) = (cr / (3.0 * len), cr / len);
+    let mut gw = [0.0; 3];
+    for i in 0..3 {
+        let dchord = s2[i] - s1[i];
+        let dp = if moving { vp[i] } else { DVec2::ZERO };
+        let dcr = dchord.perp_dot(rp) + chord.perp_dot(dp - s1[i]);
+        let dl = t.dot(dchord);
+        gw[i] = f * (2.0 * dcr - g * dl);
+    }
+    Some((w, gw))
 }
 
 /// A crossing of the region's boundary: the point, the subject edge
