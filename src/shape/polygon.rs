@@ -596,6 +596,19 @@ impl<const C: usize> ClipBuf<C> {
             self.len += 1;
         }
     }
+    /// Write entry `i` (without touching `len`; the clip loops keep the
+    /// count in a register and set `len` once) and return the next index.
+    #[inline(always)]
+    fn put(&mut self, i: usize, p: DVec2, on_clip: bool, edge: u16) -> usize {
+        if i < C {
+            self.v[i] = MaybeUninit::new(p);
+            self.on_clip[i] = MaybeUninit::new(on_clip);
+            self.edge[i] = MaybeUninit::new(edge);
+            i + 1
+        } else {
+            i
+        }
+    }
     /// Load a subject polygon: edge k runs from vertex k to vertex k + 1.
     fn load(&mut self, subject: impl IntoIterator<Item = DVec2>) {
         self.len = 0;
@@ -671,23 +684,25 @@ fn clip_half_plane_dist<const C: usize>(
     let mut prev = v[k - 1];
     let (mut tag_prev, mut edge_prev) = (tags[k - 1], edges[k - 1]);
     let mut dp = dist[k - 1];
+    let mut n = 0;
     for i in 0..k {
         let cur = v[i];
         let (tag_cur, edge_cur) = (tags[i], edges[i]);
         let dc = dist[i];
         if dc <= 0.0 {
             if dp > 0.0 {
-                out.push(prev + (cur - prev) * (dp / (dp - dc)), tag_prev, edge_prev);
+                n = out.put(n, prev + (cur - prev) * (dp / (dp - dc)), tag_prev, edge_prev);
             }
-            out.push(cur, tag_cur, edge_cur);
+            n = out.put(n, cur, tag_cur, edge_cur);
         } else if dp <= 0.0 {
-            out.push(prev + (cur - prev) * (dp / (dp - dc)), true, face);
+            n = out.put(n, prev + (cur - prev) * (dp / (dp - dc)), true, face);
         }
         prev = cur;
         tag_prev = tag_cur;
         edge_prev = edge_cur;
         dp = dc;
     }
+    out.len = n;
 }
 
 /// Intersection of convex `subject` with a convex clipper given by its
@@ -713,20 +728,24 @@ fn clip_convex<'a, const C: usize>(
     let mut prev = subject[k - 1];
     let mut dp = nrm.dot(prev) - d;
     let mut e_prev = k - 1;
+    let mut len = 0;
     for (i, &cur) in subject.iter().enumerate() {
         let dc = nrm.dot(cur) - d;
         if dc <= 0.0 {
             if dp > 0.0 {
-                b1.push(prev + (cur - prev) * (dp / (dp - dc)), false, e_prev as u16);
+                let q = prev + (cur - prev) * (dp / (dp - dc));
+                len = b1.put(len, q, false, e_prev as u16);
             }
-            b1.push(cur, false, i as u16);
+            len = b1.put(len, cur, false, i as u16);
         } else if dp <= 0.0 {
-            b1.push(prev + (cur - prev) * (dp / (dp - dc)), true, start as u16);
+            let q = prev + (cur - prev) * (dp / (dp - dc));
+            len = b1.put(len, q, true, start as u16);
         }
         prev = cur;
         dp = dc;
         e_prev = i;
     }
+    b1.len = len;
     if b1.len == 0 {
         return b1;
     }
