@@ -691,7 +691,12 @@ fn clip_half_plane_dist<const C: usize>(
         let dc = dist[i];
         if dc <= 0.0 {
             if dp > 0.0 {
-                n = out.put(n, prev + (cur - prev) * (dp / (dp - dc)), tag_prev, edge_prev);
+                n = out.put(
+                    n,
+                    prev + (cur - prev) * (dp / (dp - dc)),
+                    tag_prev,
+                    edge_prev,
+                );
             }
             n = out.put(n, cur, tag_cur, edge_cur);
         } else if dp <= 0.0 {
@@ -750,17 +755,20 @@ fn clip_convex<'a, const C: usize>(
         return b1;
     }
     let (mut src, mut dst) = (b1, b2);
-    // Bounding circle of the region after the first clip; the region only
+    // Bounding box of the region after the first clip; the region only
     // shrinks, so it stays valid and lets faces far from the sliver be
-    // skipped with one dot product.
-    let centre = src.as_slice().iter().copied().sum::<DVec2>() / src.len as f64;
-    let rho = src
-        .as_slice()
-        .iter()
-        .map(|p| p.distance_squared(centre))
-        .fold(0.0, f64::max)
-        .sqrt()
-        * (1.0 + 1e-12);
+    // skipped with one dot product (a face whose line leaves the whole box
+    // inside cuts nothing).
+    let (mut lo, mut hi) = (src.as_slice()[0], src.as_slice()[0]);
+    for p in &src.as_slice()[1..] {
+        // Plain comparisons (minsd/maxsd; the vertices are finite).
+        lo.x = if p.x < lo.x { p.x } else { lo.x };
+        lo.y = if p.y < lo.y { p.y } else { lo.y };
+        hi.x = if p.x > hi.x { p.x } else { hi.x };
+        hi.y = if p.y > hi.y { p.y } else { hi.y };
+    }
+    let (centre, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+    let slack = 1e-12 * (half.x + half.y + centre.abs().max_element());
     for s in 1..n {
         let i = if start + s >= n {
             start + s - n
@@ -768,7 +776,7 @@ fn clip_convex<'a, const C: usize>(
             start + s
         };
         let (nrm, d) = lines[i];
-        if nrm.dot(centre) + rho <= d {
+        if nrm.dot(centre) + nrm.abs().dot(half) + slack <= d {
             continue;
         }
         // Signed distances of the vertices to the line, reused by the clip.
@@ -2152,18 +2160,22 @@ mod tests {
     /// random convex pairs and hexagon pairs, shallow to deep.
     #[test]
     fn winkler_closed_form_matches_dual_numbers() {
-        let mut rng = Rng(0xc105_ed);
+        let mut rng = Rng(0x00c1_05ed);
         let (mut checked, mut worst, mut triangles) = (0, 0.0f64, 0);
         for k in 0..20_000 {
             let (a, b) = if k % 2 == 0 {
                 (random_convex(&mut rng, 12), random_convex(&mut rng, 12))
             } else {
                 let h = ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap();
-                (h.clone(), ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap())
+                (
+                    h.clone(),
+                    ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap(),
+                )
             };
             let reach = a.bounding_radius() + b.bounding_radius();
             let depth = if k % 3 == 0 { 1e-4 } else { 0.4 };
-            let off = DVec2::from_angle(rng.range(0.0, 2.0 * PI)) * rng.range(1.0 - depth, 1.0) * reach;
+            let off =
+                DVec2::from_angle(rng.range(0.0, 2.0 * PI)) * rng.range(1.0 - depth, 1.0) * reach;
             let rel = DVec2::from_angle(rng.range(-PI, PI));
             let wb: Vec<DVec2> = b.vertices.iter().map(|v| off + rel.rotate(*v)).collect();
             let lines = a.face_lines();
@@ -2191,7 +2203,10 @@ mod tests {
                 (new.point - old.point).length() / r,
             ];
             for (i, e) in err.iter().enumerate() {
-                assert!(*e < 1e-9, "case {k}, component {i}: {e:e}\n{new:?}\n{old:?}");
+                assert!(
+                    *e < 1e-9,
+                    "case {k}, component {i}: {e:e}\n{new:?}\n{old:?}"
+                );
                 worst = worst.max(*e);
             }
             checked += 1;
@@ -2200,7 +2215,10 @@ mod tests {
         println!(
             "closed form vs dual numbers: {checked} regions ({triangles} triangles), worst relative difference {worst:.1e}"
         );
-        assert!(checked > 5_000 && triangles > 1_000, "{checked} {triangles}");
+        assert!(
+            checked > 5_000 && triangles > 1_000,
+            "{checked} {triangles}"
+        );
     }
 
     #[test]
@@ -2701,36 +2719,5 @@ mod tests {
                 assert!(c.overlap.is_finite() && c.overlap <= d && c.point.is_finite());
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod histo_tmp {
-    use super::*;
-    #[test]
-    #[ignore]
-    fn region_histogram() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/data/shear_start_hexagons_hertz.ron");
-        let loaded = crate::scene::load(&path, &[]).unwrap();
-        let mut sim = crate::Simulation::new(&loaded, &crate::registry::Registry::default()).unwrap();
-        sim.step();
-        let b = sim.world.resource::<crate::model::Bodies>();
-        let n = b.len();
-        let mut h = std::collections::BTreeMap::new();
-        for i in 0..n { for j in i+1..n {
-            let (crate::shape::Shape::Polygon(pa), crate::shape::Shape::Polygon(pb)) = (&b.shape[i], &b.shape[j]) else { continue };
-            let reach = pa.bounding_radius() + pb.bounding_radius();
-            if b.pos[i].distance_squared(b.pos[j]) >= reach * reach { continue; }
-            let rot_a = DVec2::from_angle(b.angle[i]); let rot_b = DVec2::from_angle(b.angle[j]);
-            let rai = inv(rot_a); let rel = rai.rotate(rot_b); let off = rai.rotate(b.pos[j]-b.pos[i]);
-            let wb: Vec<DVec2> = pb.vertices.iter().map(|v| off + rel.rotate(*v)).collect();
-            let lines = pa.face_lines();
-            let start = facing_face(lines, off);
-            let mut b1 = ClipBuf::<18>::new(); let mut b2 = ClipBuf::<18>::new();
-            let r = clip_convex(&wb, lines, start, &mut b1, &mut b2);
-            let nclip = r.tags().iter().filter(|t| **t).count();
-            *h.entry((r.len, nclip)).or_insert(0) += 1;
-        }}
-        println!("{h:?}");
     }
 }
