@@ -2161,7 +2161,7 @@ mod tests {
     #[test]
     fn winkler_closed_form_matches_dual_numbers() {
         let mut rng = Rng(0x00c1_05ed);
-        let (mut checked, mut worst, mut triangles) = (0, 0.0f64, 0);
+        let (mut checked, mut worst, mut triangles, mut quads) = (0, 0.0f64, 0, 0);
         for k in 0..20_000 {
             let (a, b) = if k % 2 == 0 {
                 (random_convex(&mut rng, 12), random_convex(&mut rng, 12))
@@ -2211,9 +2211,10 @@ mod tests {
             }
             checked += 1;
             triangles += usize::from(region.len == 3);
+            quads += usize::from(region.len == 4);
         }
         println!(
-            "closed form vs dual numbers: {checked} regions ({triangles} triangles), worst relative difference {worst:.1e}"
+            "closed form vs dual numbers: {checked} regions ({triangles} triangles, {quads} quadrilaterals), worst relative difference {worst:.1e}"
         );
         assert!(
             checked > 5_000 && triangles > 1_000,

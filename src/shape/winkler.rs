@@ -103,9 +103,12 @@ pub fn potential<const C: usize>(
     }
     let inv = 1.0 / len;
     let t = DVec2::new(chord.x * inv, chord.y * inv);
-    let (w, gw) = if k == 3
-        && let Some(r) = triangle(region, subject, centre, &x1, &x2, t, len)
-    {
+    let closed = match k {
+        3 => triangle(region, subject, centre, &x1, &x2, t, len),
+        4 => quad(region, subject, centre, &x1, &x2, t, len, start, end),
+        _ => None,
+    };
+    let (w, gw) = if let Some(r) = closed {
         r
     } else {
         general::<C>(region, subject, centre, &x1, &x2, t, inv, start, end)?
@@ -247,18 +250,7 @@ fn triangle(
     }
     let cr = chord.perp_dot(rp);
     let w = cr * cr / (3.0 * len);
-    // dq = perp(n)·β, β = perp(e)·v(q)/(e·n) (the crossing slides along the
-    // clipper line); v = e_x, e_y, perp(q − centre).
-    let slide = |x: &Crossing| {
-        let tau = DVec2::new(-x.n.y, x.n.x);
-        let r = 1.0 / x.den;
-        [
-            tau * (-x.e.y * r),
-            tau * (x.e.x * r),
-            tau * (x.e.dot(x.q - centre) * r),
-        ]
-    };
-    let (s1, s2) = (slide(x1), slide(x2));
+    let (s1, s2) = (slide(x1, centre), slide(x2, centre));
     let rc = p - centre;
     let vp = [DVec2::X, DVec2::Y, DVec2::new(-rc.y, rc.x)];
     let (f, g) = (cr / (3.0 * len), cr / len);
@@ -269,6 +261,97 @@ fn triangle(
         let dcr = dchord.perp_dot(rp) + chord.perp_dot(dp - s1[i]);
         let dl = t.dot(dchord);
         gw[i] = f * (2.0 * dcr - g * dl);
+    }
+    Some((w, gw))
+}
+
+/// The motion of a crossing under the subject's x, y and θ: it slides
+/// along the clipper line, dq = perp(n)·β with β = perp(e)·v(q)/(e·n) and
+/// v = e_x, e_y, perp(q − centre).
+#[inline(always)]
+fn slide(x: &Crossing, centre: DVec2) -> [DVec2; 3] {
+    let tau = DVec2::new(-x.n.y, x.n.x);
+    let r = 1.0 / x.den;
+    [
+        tau * (-x.e.y * r),
+        tau * (x.e.x * r),
+        tau * (x.e.dot(x.q - centre) * r),
+    ]
+}
+
+/// W and ∂W/∂pose of a quadrilateral region q1, C, q2, S (C a clipper
+/// vertex, S a subject vertex, on opposite sides of the chord: a face
+/// crossing a face, each body's corner inside the other) whose corners
+/// project inside the chord. Over the chord g = h_C T_C + h_S T_S (tents
+/// peaking at X_C, X_S), so with P = (q2 − q1) × (C − q1) and
+/// Q = (q2 − q1) × (S − q1) (opposite signs, h = |P|/L, |Q|/L)
+/// W = (P² + Q²)/(3L) − 2PQ·I/L², I = ∫T_C T_S dX
+/// = L (2bL − a² − b²) / (6b (L − a)) with a ≤ b the two abscissae.
+/// `None` (the sweep decides) for any other quadrilateral or an overhang.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn quad(
+    region: &Region,
+    subject: &[DVec2],
+    centre: DVec2,
+    x1: &Crossing,
+    x2: &Crossing,
+    t: DVec2,
+    len: f64,
+    start: usize,
+    end: usize,
+) -> Option<(f64, [f64; 3])> {
+    let jc = if start == 3 { 0 } else { start + 1 };
+    let js = if end == 3 { 0 } else { end + 1 };
+    if jc == end || js == start || !region.on_clip[jc] || region.on_clip[js] {
+        return None;
+    }
+    let c = region.v[jc];
+    let m = subject.len();
+    let e = region.edge[js] as usize;
+    let sv = subject[if e >= m { e - m } else { e }];
+    let (q1, q2) = (x1.q, x2.q);
+    let (chord, uc, us) = (q2 - q1, c - q1, sv - q1);
+    let xc = uc.x * t.x + uc.y * t.y;
+    let xs = us.x * t.x + us.y * t.y;
+    if !(xc > 0.0 && xc < len && xs > 0.0 && xs < len) {
+        return None;
+    }
+    let (p, q) = (chord.perp_dot(uc), chord.perp_dot(us));
+    let (lo, hi, c_lo) = if xc <= xs {
+        (xc, xs, true)
+    } else {
+        (xs, xc, false)
+    };
+    let nq = 2.0 * hi * len - lo * lo - hi * hi;
+    let dd = len - lo;
+    let i = len * nq / (6.0 * hi * dd);
+    // ∂I/∂L, ∂I/∂a, ∂I/∂b from ln I = ln L + ln N − ln 6b − ln(L − a).
+    let i_l = i * (1.0 / len + 2.0 * hi / nq - 1.0 / dd);
+    let i_lo = i * (-2.0 * lo / nq + 1.0 / dd);
+    let i_hi = i * ((2.0 * len - 2.0 * hi) / nq - 1.0 / hi);
+    let (i_c, i_s) = if c_lo { (i_lo, i_hi) } else { (i_hi, i_lo) };
+    let l2 = len * len;
+    let w = (p * p + q * q) / (3.0 * len) - 2.0 * p * q * i / l2;
+    let w_p = 2.0 * p / (3.0 * len) - 2.0 * q * i / l2;
+    let w_q = 2.0 * q / (3.0 * len) - 2.0 * p * i / l2;
+    let kpq = -2.0 * p * q / l2;
+    let w_l = -(p * p + q * q) / (3.0 * l2) + 4.0 * p * q * i / (l2 * len) + kpq * i_l;
+    let (w_c, w_s) = (kpq * i_c, kpq * i_s);
+    let (s1, s2) = (slide(x1, centre), slide(x2, centre));
+    let rs = sv - centre;
+    let vs = [DVec2::X, DVec2::Y, DVec2::new(-rs.y, rs.x)];
+    let inv = 1.0 / len;
+    let mut gw = [0.0; 3];
+    for k in 0..3 {
+        let dc = s2[k] - s1[k];
+        let (duc, dus) = (-s1[k], vs[k] - s1[k]);
+        let dl = t.dot(dc);
+        let dp = dc.perp_dot(uc) + chord.perp_dot(duc);
+        let dq = dc.perp_dot(us) + chord.perp_dot(dus);
+        let dxc = (duc.dot(chord) + uc.dot(dc)) * inv - xc * dl * inv;
+        let dxs = (dus.dot(chord) + us.dot(dc)) * inv - xs * dl * inv;
+        gw[k] = w_p * dp + w_q * dq + w_l * dl + w_c * dxc + w_s * dxs;
     }
     Some((w, gw))
 }
