@@ -33,6 +33,19 @@ impl<T: Copy, const C: usize> FixedVec<T, C> {
         }
     }
 
+    /// `f` of each of the first `C` entries of `src` (the count kept in a
+    /// register, not re-stored per entry as `push` does).
+    #[inline(always)]
+    pub fn from_map<S: Copy>(src: &[S], f: impl Fn(S) -> T) -> Self {
+        let mut v = Self::new();
+        let n = src.len().min(C);
+        for (slot, x) in v.buf[..n].iter_mut().zip(src) {
+            *slot = MaybeUninit::new(f(*x));
+        }
+        v.len = n;
+        v
+    }
+
     /// The values written so far.
     #[inline(always)]
     pub fn as_slice(&self) -> &[T] {
@@ -69,5 +82,7 @@ mod tests {
         }
         assert_eq!(v.as_slice(), &[0, 1, 2]);
         assert_eq!(&v[1..], &[1, 2]);
+        let w = FixedVec::<u32, 3>::from_map(&[1, 2, 3, 4], |x| 10 * x);
+        assert_eq!(w.as_slice(), &[10, 20, 30]);
     }
 }

@@ -931,10 +931,7 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
     // Rotation of b relative to a: rot_b · conj(rot_a).
     let rel = rot_a_inv.rotate(rot_b);
     let off = rot_a_inv.rotate(d);
-    let mut wb = FixedVec::<DVec2, N>::new();
-    for v in b.fast_vertices() {
-        wb.push(off + rel.rotate(*v));
-    }
+    let wb = FixedVec::<DVec2, N>::from_map(b.fast_vertices(), |v| off + rel.rotate(v));
     let wb = wb.as_slice();
     let na = &a.normals[..];
 
