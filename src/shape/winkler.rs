@@ -75,22 +75,38 @@ pub fn potential<const C: usize>(
     let on_clip = &region.on_clip[..k];
     // The chord's ends: q1 where the boundary passes from the subject to
     // the clipper (the clipper run starts), q2 where it passes back.
-    let (mut start, mut end, mut runs) = (0, 0, 0);
-    let mut cin = on_clip[k - 1];
-    for (j, &cout) in on_clip.iter().enumerate() {
-        if cin != cout {
-            if cout {
-                start = j;
-                runs += 1;
-            } else {
-                end = j;
-            }
+    let (start, end) = if k <= 32 {
+        // Bit masks: bit j of `prev` is on_clip[j − 1] (cyclically).
+        let mut mask = 0u32;
+        for (j, &c) in on_clip.iter().enumerate() {
+            mask |= u32::from(c) << j;
         }
-        cin = cout;
-    }
-    if runs != 1 {
-        return None;
-    }
+        let full = u32::MAX >> (32 - k);
+        let prev = ((mask << 1) | (mask >> (k - 1))) & full;
+        let (starts, ends) = (mask & !prev, !mask & prev);
+        if starts.count_ones() != 1 {
+            return None;
+        }
+        (starts.trailing_zeros() as usize, ends.trailing_zeros() as usize)
+    } else {
+        let (mut start, mut end, mut runs) = (0, 0, 0);
+        let mut cin = on_clip[k - 1];
+        for (j, &cout) in on_clip.iter().enumerate() {
+            if cin != cout {
+                if cout {
+                    start = j;
+                    runs += 1;
+                } else {
+                    end = j;
+                }
+            }
+            cin = cout;
+        }
+        if runs != 1 {
+            return None;
+        }
+        (start, end)
+    };
     let (x1, x2) = (
         crossing_at(region, subject, lines, start)?,
         crossing_at(region, subject, lines, end)?,
