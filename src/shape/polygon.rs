@@ -192,7 +192,7 @@ impl From<PolygonParts> for ConvexPolygon {
 /// the overlap region is a bed of springs along the chord, energy ∝
 /// W = ∫g² dX (g the region's thickness across the chord), δ = √(W/ℓ) with
 /// ℓ as for `Conservative`. It is C¹ and its gradient is computed exactly
-/// (dual numbers), so it conserves energy like `Conservative`, but a face
+/// (in closed form), so it conserves energy like `Conservative`, but a face
 /// on a face has the rotational stiffness of a real face (W gains s³θ²/12)
 /// and a corner is stiffer (F ∝ d² for the linear law). Degenerate regions
 /// (nested polygons, several chords) fall back to the `Mean` contact.

@@ -13,9 +13,17 @@
 //! and the force resultant sits where the bed pushes hardest.
 //!
 //! W is a C¹ function of the configuration, and its gradient with respect
-//! to the subject body's pose is computed exactly with dual numbers
-//! through the whole construction (crossings, chord frame, the thickness
-//! profile), so the force is the exact gradient of the energy.
+//! to the subject body's pose is exact, so the force is the exact gradient
+//! of the energy. It is computed in closed form: for a triangular region
+//! (a corner in a face) W = (2A)²/(3L) and for the quadrilateral of a face
+//! across a face (one corner of each body inside the other) W is the
+//! integral of two tents over the chord, both differentiated through the
+//! four points that define them; any other region goes through a sweep
+//! that accumulates, with W, its first variation under the subject's
+//! motion (a boundary integral) and under the chord frame's turn. The
+//! crossings slide along the clipper's lines. The forward-mode dual-number
+//! version of session 3 (`potential_dual`, test builds only) is the
+//! reference the unit tests compare these with.
 use glam::DVec2;
 
 #[cfg(test)]
@@ -51,12 +59,15 @@ pub struct Region<'a> {
 /// bodies, several chords in deep overlaps) or is degenerate. `C` bounds
 /// the number of region vertices (the clip buffer's capacity).
 ///
-/// The gradient is in closed form (see [`sweep`]): the shape derivative of
-/// W under the subject's rigid motion (a boundary integral over the
-/// subject's part of the region's boundary) plus the turn of the chord
-/// frame (from the motion of the two crossings along the clipper's lines).
-/// Every value is computed with the arithmetic of [`potential_dual`]'s
-/// value parts, so that δ is the same to the last bit.
+/// The gradient is in closed form: W = (2A)²/(3L) for a triangle
+/// (`triangle`), two tents over the chord for the quadrilateral of a face
+/// across a face (`quad`), both differentiated through their defining
+/// points; otherwise (`sweep`) the shape derivative of W under the
+/// subject's rigid motion (a boundary integral over the subject's part of
+/// the region's boundary) plus the turn of the chord frame. The crossings
+/// slide along the clipper's lines. The sweep's values use the arithmetic
+/// of `potential_dual`'s value parts (the same W to the last bit); the
+/// closed forms agree with it to round-off (≈ 1e-12 relative).
 pub fn potential<const C: usize>(
     region: &Region,
     subject: &[DVec2],
@@ -87,7 +98,10 @@ pub fn potential<const C: usize>(
         if starts.count_ones() != 1 {
             return None;
         }
-        (starts.trailing_zeros() as usize, ends.trailing_zeros() as usize)
+        (
+            starts.trailing_zeros() as usize,
+            ends.trailing_zeros() as usize,
+        )
     } else {
         let (mut start, mut end, mut runs) = (0, 0, 0);
         let mut cin = on_clip[k - 1];
@@ -382,7 +396,7 @@ struct Crossing {
 }
 
 /// The crossing at region vertex `j` (where the boundary passes between a
-/// subject edge and a clipper line), with the arithmetic of [`crossing`]'s
+/// subject edge and a clipper line), with the arithmetic of `crossing`'s
 /// value part.
 #[inline(always)]
 fn crossing_at(
