@@ -134,7 +134,7 @@ pub fn potential<const C: usize>(
     let inv = 1.0 / len;
     let t = DVec2::new(chord.x * inv, chord.y * inv);
     let closed = match k {
-        3 => triangle(region, subject, centre, &x1, &x2, t, len),
+        3 => triangle(region, subject, centre, &x1, &x2, t, len, start, end),
         4 => quad(region, subject, centre, &x1, &x2, t, len, start, end),
         _ => None,
     };
@@ -249,6 +249,7 @@ fn general<const C: usize>(
 /// dW = (2A/3L)·(2 d(2A) − (2A/L) dL). `None` (the sweep decides) when P
 /// overhangs an end of the chord.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn triangle(
     region: &Region,
     subject: &[DVec2],
@@ -257,14 +258,13 @@ fn triangle(
     x2: &Crossing,
     t: DVec2,
     len: f64,
+    start: usize,
+    end: usize,
 ) -> Option<(f64, [f64; 3])> {
     let (q1, q2) = (x1.q, x2.q);
     // The corner: the vertex that is neither crossing. Its in- and
     // out-edges are both the subject's or both the clipper's.
-    let j = (0..3).find(|&j| {
-        let h = if j == 0 { 2 } else { j - 1 };
-        region.on_clip[h] == region.on_clip[j]
-    })?;
+    let j = 3 - start - end;
     let moving = !region.on_clip[j];
     let p = if moving {
         let m = subject.len();
