@@ -192,7 +192,7 @@ impl From<PolygonParts> for ConvexPolygon {
 /// the overlap region is a bed of springs along the chord, energy ∝
 /// W = ∫g² dX (g the region's thickness across the chord), δ = √(W/ℓ) with
 /// ℓ as for `Conservative`. It is C¹ and its gradient is computed exactly
-/// (dual numbers), so it conserves energy like `Conservative`, but a face
+/// (in closed form), so it conserves energy like `Conservative`, but a face
 /// on a face has the rotational stiffness of a real face (W gains s³θ²/12)
 /// and a corner is stiffer (F ∝ d² for the linear law). Degenerate regions
 /// (nested polygons, several chords) fall back to the `Mean` contact.
@@ -596,6 +596,19 @@ impl<const C: usize> ClipBuf<C> {
             self.len += 1;
         }
     }
+    /// Write entry `i` (without touching `len`; the clip loops keep the
+    /// count in a register and set `len` once) and return the next index.
+    #[inline(always)]
+    fn put(&mut self, i: usize, p: DVec2, on_clip: bool, edge: u16) -> usize {
+        if i < C {
+            self.v[i] = MaybeUninit::new(p);
+            self.on_clip[i] = MaybeUninit::new(on_clip);
+            self.edge[i] = MaybeUninit::new(edge);
+            i + 1
+        } else {
+            i
+        }
+    }
     /// Load a subject polygon: edge k runs from vertex k to vertex k + 1.
     fn load(&mut self, subject: impl IntoIterator<Item = DVec2>) {
         self.len = 0;
@@ -671,23 +684,30 @@ fn clip_half_plane_dist<const C: usize>(
     let mut prev = v[k - 1];
     let (mut tag_prev, mut edge_prev) = (tags[k - 1], edges[k - 1]);
     let mut dp = dist[k - 1];
+    let mut n = 0;
     for i in 0..k {
         let cur = v[i];
         let (tag_cur, edge_cur) = (tags[i], edges[i]);
         let dc = dist[i];
         if dc <= 0.0 {
             if dp > 0.0 {
-                out.push(prev + (cur - prev) * (dp / (dp - dc)), tag_prev, edge_prev);
+                n = out.put(
+                    n,
+                    prev + (cur - prev) * (dp / (dp - dc)),
+                    tag_prev,
+                    edge_prev,
+                );
             }
-            out.push(cur, tag_cur, edge_cur);
+            n = out.put(n, cur, tag_cur, edge_cur);
         } else if dp <= 0.0 {
-            out.push(prev + (cur - prev) * (dp / (dp - dc)), true, face);
+            n = out.put(n, prev + (cur - prev) * (dp / (dp - dc)), true, face);
         }
         prev = cur;
         tag_prev = tag_cur;
         edge_prev = edge_cur;
         dp = dc;
     }
+    out.len = n;
 }
 
 /// Intersection of convex `subject` with a convex clipper given by its
@@ -701,21 +721,62 @@ fn clip_convex<'a, const C: usize>(
     b1: &'a mut ClipBuf<C>,
     b2: &'a mut ClipBuf<C>,
 ) -> &'a ClipBuf<C> {
-    b1.load(subject.iter().copied());
     let n = lines.len();
+    let k = subject.len();
+    // The first (reference-face) clip reads the subject directly: vertex i
+    // starts the subject's edge i.
+    b1.len = 0;
+    if k == 0 {
+        return b1;
+    }
+    let (nrm, d) = lines[start];
+    let mut prev = subject[k - 1];
+    let mut dp = nrm.dot(prev) - d;
+    let mut e_prev = k - 1;
+    let mut len = 0;
+    for (i, &cur) in subject.iter().enumerate() {
+        let dc = nrm.dot(cur) - d;
+        if dc <= 0.0 {
+            if dp > 0.0 {
+                let q = prev + (cur - prev) * (dp / (dp - dc));
+                len = b1.put(len, q, false, e_prev as u16);
+            }
+            len = b1.put(len, cur, false, i as u16);
+        } else if dp <= 0.0 {
+            let q = prev + (cur - prev) * (dp / (dp - dc));
+            len = b1.put(len, q, true, start as u16);
+        }
+        prev = cur;
+        dp = dc;
+        e_prev = i;
+    }
+    b1.len = len;
+    if b1.len == 0 {
+        return b1;
+    }
     let (mut src, mut dst) = (b1, b2);
-    // Bounding circle of the region after the first (reference-face) clip;
-    // the region only shrinks, so it stays valid and lets faces far from the
-    // sliver be skipped with one dot product.
-    let (mut centre, mut rho) = (DVec2::ZERO, f64::INFINITY);
-    for s in 0..n {
+    // Bounding box of the region after the first clip; the region only
+    // shrinks, so it stays valid and lets faces far from the sliver be
+    // skipped with one dot product (a face whose line leaves the whole box
+    // inside cuts nothing).
+    let (mut lo, mut hi) = (src.as_slice()[0], src.as_slice()[0]);
+    for p in &src.as_slice()[1..] {
+        // Plain comparisons (minsd/maxsd; the vertices are finite).
+        lo.x = if p.x < lo.x { p.x } else { lo.x };
+        lo.y = if p.y < lo.y { p.y } else { lo.y };
+        hi.x = if p.x > hi.x { p.x } else { hi.x };
+        hi.y = if p.y > hi.y { p.y } else { hi.y };
+    }
+    let (centre, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+    let slack = 1e-12 * (half.x + half.y + centre.abs().max_element());
+    for s in 1..n {
         let i = if start + s >= n {
             start + s - n
         } else {
             start + s
         };
         let (nrm, d) = lines[i];
-        if nrm.dot(centre) + rho <= d {
+        if nrm.dot(centre) + nrm.abs().dot(half) + slack <= d {
             continue;
         }
         // Signed distances of the vertices to the line, reused by the clip.
@@ -733,17 +794,6 @@ fn clip_convex<'a, const C: usize>(
         std::mem::swap(&mut src, &mut dst);
         if src.len == 0 {
             break;
-        }
-        if s == 0 {
-            let k = src.len as f64;
-            centre = src.as_slice().iter().copied().sum::<DVec2>() / k;
-            rho = src
-                .as_slice()
-                .iter()
-                .map(|p| p.distance_squared(centre))
-                .fold(0.0, f64::max)
-                .sqrt()
-                * (1.0 + 1e-12);
         }
     }
     src
@@ -881,10 +931,7 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
     // Rotation of b relative to a: rot_b · conj(rot_a).
     let rel = rot_a_inv.rotate(rot_b);
     let off = rot_a_inv.rotate(d);
-    let mut wb = FixedVec::<DVec2, N>::new();
-    for v in b.fast_vertices() {
-        wb.push(off + rel.rotate(*v));
-    }
+    let wb = FixedVec::<DVec2, N>::from_map(b.fast_vertices(), |v| off + rel.rotate(v));
     let wb = wb.as_slice();
     let na = &a.normals[..];
 
@@ -2103,6 +2150,73 @@ mod tests {
         let (m, z, p) = (f(-h)?, f(0.0)?, f(h)?);
         let (fw, bw) = ((p - z) / h, (z - m) / h);
         ((fw - bw).abs() <= 1e-4 * (fw.abs() + bw.abs()) + 1e-9).then_some(0.5 * (fw + bw))
+    }
+
+    /// The closed-form Winkler gradient (`winkler::potential`) against the
+    /// dual-number one (`winkler::potential_dual`) on the clip regions of
+    /// random convex pairs and hexagon pairs, shallow to deep.
+    #[test]
+    fn winkler_closed_form_matches_dual_numbers() {
+        let mut rng = Rng(0x00c1_05ed);
+        let (mut checked, mut worst, mut triangles, mut quads) = (0, 0.0f64, 0, 0);
+        for k in 0..20_000 {
+            let (a, b) = if k % 2 == 0 {
+                (random_convex(&mut rng, 12), random_convex(&mut rng, 12))
+            } else {
+                let h = ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap();
+                (
+                    h.clone(),
+                    ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap(),
+                )
+            };
+            let reach = a.bounding_radius() + b.bounding_radius();
+            let depth = if k % 3 == 0 { 1e-4 } else { 0.4 };
+            let off =
+                DVec2::from_angle(rng.range(0.0, 2.0 * PI)) * rng.range(1.0 - depth, 1.0) * reach;
+            let rel = DVec2::from_angle(rng.range(-PI, PI));
+            let wb: Vec<DVec2> = b.vertices.iter().map(|v| off + rel.rotate(*v)).collect();
+            let lines = a.face_lines();
+            let start = facing_face(lines, off);
+            let mut b1 = ClipBuf::<130>::new();
+            let mut b2 = ClipBuf::<130>::new();
+            let region = clip_convex(&wb, lines, start, &mut b1, &mut b2);
+            if region.len < 3 {
+                continue;
+            }
+            let ell = a.mean_side().min(b.mean_side());
+            let reg = region.winkler_region();
+            let new = winkler::potential::<130>(&reg, &wb, off, lines, ell);
+            let old = winkler::potential_dual::<130>(&reg, &wb, off, lines, ell);
+            let (Some(new), Some(old)) = (new, old) else {
+                assert_eq!(new.is_some(), old.is_some(), "case {k}");
+                continue;
+            };
+            let s = old.grad.length();
+            let r = a.bounding_radius().max(b.bounding_radius());
+            let err = [
+                (new.overlap - old.overlap).abs() / old.overlap,
+                (new.grad - old.grad).length() / s,
+                (new.grad_turn - old.grad_turn).abs() / (s * r),
+                (new.point - old.point).length() / r,
+            ];
+            for (i, e) in err.iter().enumerate() {
+                assert!(
+                    *e < 1e-9,
+                    "case {k}, component {i}: {e:e}\n{new:?}\n{old:?}"
+                );
+                worst = worst.max(*e);
+            }
+            checked += 1;
+            triangles += usize::from(region.len == 3);
+            quads += usize::from(region.len == 4);
+        }
+        println!(
+            "closed form vs dual numbers: {checked} regions ({triangles} triangles, {quads} quadrilaterals), worst relative difference {worst:.1e}"
+        );
+        assert!(
+            checked > 5_000 && triangles > 1_000,
+            "{checked} {triangles}"
+        );
     }
 
     #[test]

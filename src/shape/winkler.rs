@@ -13,11 +13,20 @@
 //! and the force resultant sits where the bed pushes hardest.
 //!
 //! W is a C¹ function of the configuration, and its gradient with respect
-//! to the subject body's pose is computed exactly with dual numbers
-//! through the whole construction (crossings, chord frame, the thickness
-//! profile), so the force is the exact gradient of the energy.
+//! to the subject body's pose is exact, so the force is the exact gradient
+//! of the energy. It is computed in closed form: for a triangular region
+//! (a corner in a face) W = (2A)²/(3L) and for the quadrilateral of a face
+//! across a face (one corner of each body inside the other) W is the
+//! integral of two tents over the chord, both differentiated through the
+//! four points that define them; any other region goes through a sweep
+//! that accumulates, with W, its first variation under the subject's
+//! motion (a boundary integral) and under the chord frame's turn. The
+//! crossings slide along the clipper's lines. The forward-mode dual-number
+//! version of session 3 (`potential_dual`, test builds only) is the
+//! reference the unit tests compare these with.
 use glam::DVec2;
 
+#[cfg(test)]
 use super::dual::{D3, V3};
 use super::fixed::FixedVec;
 
@@ -49,7 +58,525 @@ pub struct Region<'a> {
 /// reference length ℓ. `None` when the region has no single chord (nested
 /// bodies, several chords in deep overlaps) or is degenerate. `C` bounds
 /// the number of region vertices (the clip buffer's capacity).
+///
+/// The gradient is in closed form: W = (2A)²/(3L) for a triangle
+/// (`triangle`), two tents over the chord for the quadrilateral of a face
+/// across a face (`quad`), both differentiated through their defining
+/// points; otherwise (`sweep`) the shape derivative of W under the
+/// subject's rigid motion (a boundary integral over the subject's part of
+/// the region's boundary) plus the turn of the chord frame. The crossings
+/// slide along the clipper's lines. The sweep's values use the arithmetic
+/// of `potential_dual`'s value parts (the same W to the last bit); the
+/// closed forms agree with it to round-off (≈ 1e-12 relative).
 pub fn potential<const C: usize>(
+    region: &Region,
+    subject: &[DVec2],
+    centre: DVec2,
+    lines: &[(DVec2, f64)],
+    ell: f64,
+) -> Option<Potential> {
+    let k = region.v.len();
+    let m = subject.len();
+    if k < 3 || m < 3 {
+        return None;
+    }
+    if k > C {
+        return None;
+    }
+    let on_clip = &region.on_clip[..k];
+    // The chord's ends: q1 where the boundary passes from the subject to
+    // the clipper (the clipper run starts), q2 where it passes back.
+    let (start, end) = if k <= 32 {
+        // Bit masks: bit j of `prev` is on_clip[j − 1] (cyclically).
+        let mut mask = 0u32;
+        for (j, &c) in on_clip.iter().enumerate() {
+            mask |= u32::from(c) << j;
+        }
+        let full = u32::MAX >> (32 - k);
+        let prev = ((mask << 1) | (mask >> (k - 1))) & full;
+        let (starts, ends) = (mask & !prev, !mask & prev);
+        if starts.count_ones() != 1 {
+            return None;
+        }
+        (
+            starts.trailing_zeros() as usize,
+            ends.trailing_zeros() as usize,
+        )
+    } else {
+        let (mut start, mut end, mut runs) = (0, 0, 0);
+        let mut cin = on_clip[k - 1];
+        for (j, &cout) in on_clip.iter().enumerate() {
+            if cin != cout {
+                if cout {
+                    start = j;
+                    runs += 1;
+                } else {
+                    end = j;
+                }
+            }
+            cin = cout;
+        }
+        if runs != 1 {
+            return None;
+        }
+        (start, end)
+    };
+    let (x1, x2) = (
+        crossing_at(region, subject, lines, start)?,
+        crossing_at(region, subject, lines, end)?,
+    );
+    let (q1, q2) = (x1.q, x2.q);
+    let chord = q2 - q1;
+    let len = (chord.x * chord.x + chord.y * chord.y).sqrt();
+    if !(len > 0.0) {
+        return None;
+    }
+    let inv = 1.0 / len;
+    let t = DVec2::new(chord.x * inv, chord.y * inv);
+    let closed = match k {
+        3 => triangle(region, subject, centre, &x1, &x2, t, len, start, end),
+        4 => quad(region, subject, centre, &x1, &x2, t, len, start, end),
+        _ => None,
+    };
+    let (w, gw) = if let Some(r) = closed {
+        r
+    } else {
+        general::<C>(region, subject, centre, &x1, &x2, t, inv, start, end)?
+    };
+    if !(w > 0.0) {
+        return None;
+    }
+    // δ = √(W/ℓ), dδ = dW/ℓ · ½/δ (the dual numbers' order of operations).
+    let overlap = (w * (1.0 / ell)).sqrt();
+    let kd = 0.5 / overlap;
+    let gw = gw.map(|x| (x * (1.0 / ell)) * kd);
+    let grad = DVec2::new(gw[0], gw[1]);
+    let grad_turn = gw[2];
+    let g = grad.length();
+    if !(g > 0.0) || !grad.is_finite() || !grad_turn.is_finite() {
+        return None;
+    }
+    let mid = 0.5 * (q1 + q2);
+    // (point − centre) × grad = grad_turn, nearest to the chord midpoint.
+    let mu = ((mid - centre).perp_dot(grad) - grad_turn) / g;
+    Some(Potential {
+        overlap,
+        grad,
+        grad_turn,
+        point: mid + (grad / g).perp() * mu,
+    })
+}
+
+/// W and ∂W/∂pose of any region with one chord: the sweep in the chord
+/// frame (t, perp(t)) anchored at q1, plus the frame's turn.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn general<const C: usize>(
+    region: &Region,
+    subject: &[DVec2],
+    centre: DVec2,
+    x1: &Crossing,
+    x2: &Crossing,
+    t: DVec2,
+    inv: f64,
+    start: usize,
+    end: usize,
+) -> Option<(f64, [f64; 3])> {
+    let k = region.v.len();
+    let m = subject.len();
+    let wrap = |i: usize| if i >= m { i - m } else { i };
+    let (on_clip, edge) = (&region.on_clip[..k], &region.edge[..k]);
+    let (q1, q2) = (x1.q, x2.q);
+    let nn = DVec2::new(-t.y, t.x);
+    // Chord-frame coordinates of the region's vertices.
+    let mut xs = FixedVec::<f64, C>::new();
+    let mut ys = FixedVec::<f64, C>::new();
+    let mut h = k - 1;
+    for j in 0..k {
+        let p = if j == start {
+            q1
+        } else if j == end {
+            q2
+        } else if on_clip[j] {
+            region.v[j]
+        } else {
+            // A subject vertex (the edges on both sides are the subject's).
+            subject[wrap(edge[j] as usize)]
+        };
+        debug_assert!(j == start || j == end || on_clip[h] == on_clip[j]);
+        h = j;
+        let r = p - q1;
+        xs.push(r.x * t.x + r.y * t.y);
+        ys.push(r.x * nn.x + r.y * nn.y);
+    }
+    let s = sweep(&xs, &ys, on_clip)?;
+    let w = s.w;
+    // ∂W/∂pose at a fixed chord frame: the subject's pieces of the boundary
+    // move with the body (translation: the chord-frame components of e_x,
+    // e_y; rotation about the centroid: (P − C) × N = P × N − C × N).
+    let rc = centre - q1;
+    let cc = DVec2::new(rc.x * t.x + rc.y * t.y, rc.x * nn.x + rc.y * nn.y);
+    let fixed = [
+        s.ta.x * t.x + s.ta.y * nn.x,
+        s.ta.x * t.y + s.ta.y * nn.y,
+        s.tb - cc.perp_dot(s.ta),
+    ];
+    // The frame turns by dφ = t × (dq2 − dq1) / L; turning the frame by dφ
+    // turns the region by −dφ in it, which changes W by −dφ · `all_b`.
+    // A crossing q of the subject edge e with the clipper line n·x = c
+    // slides along that line as the subject moves (velocity v(q) at q):
+    // dq = τ (perp(e)·v(q)) / (perp(e)·τ), τ = perp(n), so
+    // t × dq = (t·n)/(e·n) · (perp(e)·v): for v = e_x, e_y, perp(q − centre)
+    // perp(e)·v = −e.y, e.x, e·(q − centre).
+    let turn = |x: &Crossing| {
+        let alpha = (t.x * x.n.x + t.y * x.n.y) / x.den;
+        let e = x.e;
+        [-e.y * alpha, e.x * alpha, e.dot(x.q - centre) * alpha]
+    };
+    let (d1, d2) = (turn(x1), turn(x2));
+    let mut gw = [0.0; 3];
+    for i in 0..3 {
+        let dphi = (d2[i] - d1[i]) * inv;
+        gw[i] = fixed[i] - dphi * s.all_b;
+    }
+    Some((w, gw))
+}
+
+/// W and ∂W/∂pose of a triangular region q1, P, q2 (a corner of one body
+/// in a face of the other) whose corner P projects inside the chord: g is a
+/// tent over the chord, W = ∫g² = (2A)²/(3L) with 2A = (q2 − q1) × (P − q1)
+/// (the area is frame-free and the X extent is L), so
+/// dW = (2A/3L)·(2 d(2A) − (2A/L) dL). `None` (the sweep decides) when P
+/// overhangs an end of the chord.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn triangle(
+    region: &Region,
+    subject: &[DVec2],
+    centre: DVec2,
+    x1: &Crossing,
+    x2: &Crossing,
+    t: DVec2,
+    len: f64,
+    start: usize,
+    end: usize,
+) -> Option<(f64, [f64; 3])> {
+    let (q1, q2) = (x1.q, x2.q);
+    // The corner: the vertex that is neither crossing. Its in- and
+    // out-edges are both the subject's or both the clipper's.
+    let j = 3 - start - end;
+    let moving = !region.on_clip[j];
+    let p = if moving {
+        let m = subject.len();
+        let e = region.edge[j] as usize;
+        subject[if e >= m { e - m } else { e }]
+    } else {
+        region.v[j]
+    };
+    let (chord, rp) = (q2 - q1, p - q1);
+    let xp = rp.x * t.x + rp.y * t.y;
+    if !(xp > 0.0 && xp < len) {
+        return None;
+    }
+    let cr = chord.perp_dot(rp);
+    let w = cr * cr / (3.0 * len);
+    let (s1, s2) = (slide(x1, centre), slide(x2, centre));
+    let rc = p - centre;
+    let vp = [DVec2::X, DVec2::Y, DVec2::new(-rc.y, rc.x)];
+    let (f, g) = (cr / (3.0 * len), cr / len);
+    let mut gw = [0.0; 3];
+    for i in 0..3 {
+        let dchord = s2[i] - s1[i];
+        let dp = if moving { vp[i] } else { DVec2::ZERO };
+        let dcr = dchord.perp_dot(rp) + chord.perp_dot(dp - s1[i]);
+        let dl = t.dot(dchord);
+        gw[i] = f * (2.0 * dcr - g * dl);
+    }
+    Some((w, gw))
+}
+
+/// The motion of a crossing under the subject's x, y and θ: it slides
+/// along the clipper line, dq = perp(n)·β with β = perp(e)·v(q)/(e·n) and
+/// v = e_x, e_y, perp(q − centre).
+#[inline(always)]
+fn slide(x: &Crossing, centre: DVec2) -> [DVec2; 3] {
+    let tau = DVec2::new(-x.n.y, x.n.x);
+    let r = 1.0 / x.den;
+    [
+        tau * (-x.e.y * r),
+        tau * (x.e.x * r),
+        tau * (x.e.dot(x.q - centre) * r),
+    ]
+}
+
+/// W and ∂W/∂pose of a quadrilateral region q1, C, q2, S (C a clipper
+/// vertex, S a subject vertex, on opposite sides of the chord: a face
+/// crossing a face, each body's corner inside the other) whose corners
+/// project inside the chord. Over the chord g = h_C T_C + h_S T_S (tents
+/// peaking at X_C, X_S), so with P = (q2 − q1) × (C − q1) and
+/// Q = (q2 − q1) × (S − q1) (opposite signs, h = |P|/L, |Q|/L)
+/// W = (P² + Q²)/(3L) − 2PQ·I/L², I = ∫T_C T_S dX
+/// = L (2bL − a² − b²) / (6b (L − a)) with a ≤ b the two abscissae.
+/// `None` (the sweep decides) for any other quadrilateral or an overhang.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn quad(
+    region: &Region,
+    subject: &[DVec2],
+    centre: DVec2,
+    x1: &Crossing,
+    x2: &Crossing,
+    t: DVec2,
+    len: f64,
+    start: usize,
+    end: usize,
+) -> Option<(f64, [f64; 3])> {
+    let jc = if start == 3 { 0 } else { start + 1 };
+    let js = if end == 3 { 0 } else { end + 1 };
+    if jc == end || js == start || !region.on_clip[jc] || region.on_clip[js] {
+        return None;
+    }
+    let c = region.v[jc];
+    let m = subject.len();
+    let e = region.edge[js] as usize;
+    let sv = subject[if e >= m { e - m } else { e }];
+    let (q1, q2) = (x1.q, x2.q);
+    let (chord, uc, us) = (q2 - q1, c - q1, sv - q1);
+    let xc = uc.x * t.x + uc.y * t.y;
+    let xs = us.x * t.x + us.y * t.y;
+    if !(xc > 0.0 && xc < len && xs > 0.0 && xs < len) {
+        return None;
+    }
+    let (p, q) = (chord.perp_dot(uc), chord.perp_dot(us));
+    let (lo, hi, c_lo) = if xc <= xs {
+        (xc, xs, true)
+    } else {
+        (xs, xc, false)
+    };
+    let nq = 2.0 * hi * len - lo * lo - hi * hi;
+    let dd = len - lo;
+    let i = len * nq / (6.0 * hi * dd);
+    // ∂I/∂L, ∂I/∂a, ∂I/∂b from ln I = ln L + ln N − ln 6b − ln(L − a).
+    let i_l = i * (1.0 / len + 2.0 * hi / nq - 1.0 / dd);
+    let i_lo = i * (-2.0 * lo / nq + 1.0 / dd);
+    let i_hi = i * ((2.0 * len - 2.0 * hi) / nq - 1.0 / hi);
+    let (i_c, i_s) = if c_lo { (i_lo, i_hi) } else { (i_hi, i_lo) };
+    let l2 = len * len;
+    let w = (p * p + q * q) / (3.0 * len) - 2.0 * p * q * i / l2;
+    let w_p = 2.0 * p / (3.0 * len) - 2.0 * q * i / l2;
+    let w_q = 2.0 * q / (3.0 * len) - 2.0 * p * i / l2;
+    let kpq = -2.0 * p * q / l2;
+    let w_l = -(p * p + q * q) / (3.0 * l2) + 4.0 * p * q * i / (l2 * len) + kpq * i_l;
+    let (w_c, w_s) = (kpq * i_c, kpq * i_s);
+    let (s1, s2) = (slide(x1, centre), slide(x2, centre));
+    let rs = sv - centre;
+    let vs = [DVec2::X, DVec2::Y, DVec2::new(-rs.y, rs.x)];
+    let inv = 1.0 / len;
+    let mut gw = [0.0; 3];
+    for k in 0..3 {
+        let dc = s2[k] - s1[k];
+        let (duc, dus) = (-s1[k], vs[k] - s1[k]);
+        let dl = t.dot(dc);
+        let dp = dc.perp_dot(uc) + chord.perp_dot(duc);
+        let dq = dc.perp_dot(us) + chord.perp_dot(dus);
+        let dxc = (duc.dot(chord) + uc.dot(dc)) * inv - xc * dl * inv;
+        let dxs = (dus.dot(chord) + us.dot(dc)) * inv - xs * dl * inv;
+        gw[k] = w_p * dp + w_q * dq + w_l * dl + w_c * dxc + w_s * dxs;
+    }
+    Some((w, gw))
+}
+
+/// A crossing of the region's boundary: the point, the subject edge
+/// vector e it lies on, the clipper line's normal n and e·n.
+struct Crossing {
+    q: DVec2,
+    e: DVec2,
+    n: DVec2,
+    den: f64,
+}
+
+/// The crossing at region vertex `j` (where the boundary passes between a
+/// subject edge and a clipper line), with the arithmetic of `crossing`'s
+/// value part.
+#[inline(always)]
+fn crossing_at(
+    region: &Region,
+    subject: &[DVec2],
+    lines: &[(DVec2, f64)],
+    j: usize,
+) -> Option<Crossing> {
+    let k = region.v.len();
+    let m = subject.len();
+    let wrap = |i: usize| if i >= m { i - m } else { i };
+    let h = if j == 0 { k - 1 } else { j - 1 };
+    let (ein, eout) = (region.edge[h] as usize, region.edge[j] as usize);
+    let (e, f) = if region.on_clip[h] {
+        (eout, ein)
+    } else {
+        (ein, eout)
+    };
+    let (n, c) = *lines.get(f)?;
+    let (p0, p1) = (subject[wrap(e)], subject[wrap(e + 1)]);
+    let e = p1 - p0;
+    let den = e.x * n.x + e.y * n.y;
+    if den.abs() < 1e-300 {
+        return None;
+    }
+    let num = c - (p0.x * n.x + p0.y * n.y);
+    let s = num / den;
+    Some(Crossing {
+        q: DVec2::new(p0.x + e.x * s, p0.y + e.y * s),
+        e,
+        n,
+        den,
+    })
+}
+
+/// What [`sweep`] integrates over the region's boundary (chord frame).
+struct Sweep {
+    /// W = ∫ g(X)² dX.
+    w: f64,
+    /// Σ over the subject's boundary pieces of ∫ 2g N dλ: ∂W under a
+    /// translation of the subject (N = the piece's outward normal × length).
+    ta: DVec2,
+    /// Σ over the subject's pieces of ∫ 2g (P × N) dλ: ∂W under a turn of
+    /// the subject about the frame origin.
+    tb: f64,
+    /// The same over every piece: ∂W under a turn of the whole region
+    /// about the frame origin.
+    all_b: f64,
+}
+
+/// W = ∫ g(X)² dX over a convex polygon given counter-clockwise in (X, Y),
+/// g(X) the length of its cut at abscissa X: a sweep over the lower chain
+/// (leftmost → rightmost, counter-clockwise) and the upper chain (the same
+/// ends, clockwise), g piecewise linear between breakpoints; `on_clip[e]`
+/// tells whether edge e (from vertex e to e + 1) is the clipper's (fixed)
+/// or the subject's (moving with it).
+///
+/// The first variation of W when the boundary moves with velocity v is
+/// δW = ∮ 2 g(X) (v·n) ds (moving a piece of the upper chain by v·n ds
+/// raises Y_u by v·n ds/dX over dX, and δ(g²) = 2g δg). Over a slab
+/// [X₀, X₁] a boundary piece is straight, with total normal N (outward
+/// normal × length) and g linear in λ = (X − X₀)/(X₁ − X₀); for a
+/// translation v the integral is (g₀ + g₁) N·v, for a unit turn about the
+/// origin (v = perp(P)) it is ∫ 2g (P × N) dλ
+/// = ((2g₀ + g₁) h₀ + (g₀ + 2g₁) h₁)/3 with h = P × N at the slab's ends.
+/// Same breakpoints and value arithmetic as `thickness_squared_integral`
+/// (the dual-number version).
+#[inline]
+fn sweep(xs: &[f64], ys: &[f64], on_clip: &[bool]) -> Option<Sweep> {
+    let k = xs.len();
+    let (mut lo, mut hi) = (0, 0);
+    for j in 1..k {
+        if xs[j] < xs[lo] {
+            lo = j;
+        }
+        if xs[j] > xs[hi] {
+            hi = j;
+        }
+    }
+    if lo == hi {
+        return None;
+    }
+    let next = |j: usize| if j + 1 == k { 0 } else { j + 1 };
+    let prev = |j: usize| if j == 0 { k - 1 } else { j - 1 };
+    let (mut a, mut b) = (lo, lo); // current vertex on the lower / upper chain
+    let x0v = xs[lo];
+    // Skip vertical edges at the left end.
+    while a != hi && xs[next(a)] <= x0v {
+        a = next(a);
+    }
+    while b != hi && xs[prev(b)] <= x0v {
+        b = prev(b);
+    }
+    let mut x0 = xs[lo];
+    let (mut yl0, mut yu0) = (ys[a], ys[b]);
+    let mut w = 0.0;
+    let (mut ta, mut tb, mut all_b) = (DVec2::ZERO, 0.0, 0.0);
+    let mut guard = 0;
+    while a != hi && b != hi {
+        guard += 1;
+        if guard > 2 * k + 2 {
+            return None;
+        }
+        let (na, nb) = (next(a), prev(b));
+        let x1 = if xs[na] <= xs[nb] { xs[na] } else { xs[nb] };
+        let yl1 = if xs[na] <= x1 {
+            ys[na]
+        } else {
+            interpolate_f(xs, ys, a, na, x1)
+        };
+        let yu1 = if xs[nb] <= x1 {
+            ys[nb]
+        } else {
+            interpolate_f(xs, ys, b, nb, x1)
+        };
+        let (g0, g1) = (yu0 - yl0, yu1 - yl1);
+        let dx = x1 - x0;
+        w += dx * (g0 * g0 + g0 * g1 + g1 * g1) * (1.0 / 3.0);
+        // The lower piece (edge a, traversed left to right) and the upper
+        // piece (edge nb, traversed right to left): N = (ΔY, −ΔX) along the
+        // traversal, N_l = (Δl, −dx), N_u = (−Δu, dx). Over both pieces
+        // h_l + h_u = Y_u Δu − Y_l Δl at each end (the X terms cancel).
+        let (c0, c1) = (2.0 * g0 + g1, g0 + 2.0 * g1);
+        let (dl, du) = (yl1 - yl0, yu1 - yu0);
+        all_b += (du * (c0 * yu0 + c1 * yu1) - dl * (c0 * yl0 + c1 * yl1)) * (1.0 / 3.0);
+        let gs = g0 + g1;
+        if !on_clip[a] {
+            let n = DVec2::new(dl, -dx);
+            ta += n * gs;
+            tb += (c0 * (x0 * n.y - yl0 * dl) + c1 * (x1 * n.y - yl1 * dl)) * (1.0 / 3.0);
+        }
+        if !on_clip[nb] {
+            let n = DVec2::new(-du, dx);
+            ta += n * gs;
+            tb += (c0 * (x0 * dx + yu0 * du) + c1 * (x1 * dx + yu1 * du)) * (1.0 / 3.0);
+        }
+        x0 = x1;
+        yl0 = yl1;
+        yu0 = yu1;
+        if xs[na] <= x1 {
+            a = na;
+            while a != hi && xs[next(a)] <= x1 {
+                a = next(a);
+            }
+            yl0 = ys[a];
+        }
+        if xs[nb] <= x1 {
+            b = nb;
+            while b != hi && xs[prev(b)] <= x1 {
+                b = prev(b);
+            }
+            yu0 = ys[b];
+        }
+    }
+    Some(Sweep { w, ta, tb, all_b })
+}
+
+/// The ordinate at abscissa `x` on the edge from vertex `i` to vertex `j`
+/// (that of `j` for a vertical edge).
+#[inline(always)]
+fn interpolate_f(xs: &[f64], ys: &[f64], i: usize, j: usize, x: f64) -> f64 {
+    let dx = xs[j] - xs[i];
+    if dx <= 0.0 {
+        return ys[j];
+    }
+    ys[i] + (ys[j] - ys[i]) * ((x - xs[i]) / dx)
+}
+
+/// The dual-number version of [`potential`] (forward-mode partials carried
+/// through every vertex, the chord frame and the sweep): the reference the
+/// closed form is tested against.
+///
+/// The Winkler potential of `region`; `subject` are the subject's vertices
+/// (same frame as the region), `centre` its centroid, `lines[f]` = (outward
+/// normal n, offset c) of clipper face f (n·x ≤ c inside), `ell` the
+/// reference length ℓ. `None` when the region has no single chord (nested
+/// bodies, several chords in deep overlaps) or is degenerate. `C` bounds
+/// the number of region vertices (the clip buffer's capacity).
+#[cfg(test)]
+pub(crate) fn potential_dual<const C: usize>(
     region: &Region,
     subject: &[DVec2],
     centre: DVec2,
@@ -137,6 +664,7 @@ pub fn potential<const C: usize>(
 /// pose. The same arithmetic as the dual-number expression
 /// `p0 + (p1 − p0)·(c − n·p0)/(n·(p1 − p0))` with [`V3::body_point`]s,
 /// without the products by the zero partials (∂(p1 − p0)/∂x = ∂/∂y = 0).
+#[cfg(test)]
 #[inline(always)]
 fn crossing(p0: DVec2, p1: DVec2, centre: DVec2, n: DVec2, c: f64) -> Option<V3> {
     let (r0, r1) = (p0 - centre, p1 - centre);
@@ -179,7 +707,7 @@ fn crossing(p0: DVec2, p1: DVec2, centre: DVec2, n: DVec2, c: f64) -> Option<V3>
 /// g(X) the length of its cut at abscissa X: a sweep over the lower chain
 /// (leftmost → rightmost, counter-clockwise) and the upper chain (the same
 /// ends, clockwise), g piecewise linear between breakpoints.
-#[inline]
+#[cfg(test)]
 fn thickness_squared_integral(xs: &[D3], ys: &[D3]) -> Option<D3> {
     let k = xs.len();
     let (mut lo, mut hi) = (0, 0);
@@ -252,6 +780,7 @@ fn thickness_squared_integral(xs: &[D3], ys: &[D3]) -> Option<D3> {
 
 /// The ordinate at abscissa `x` on the edge from vertex `i` to vertex `j`
 /// (that of `j` for a vertical edge).
+#[cfg(test)]
 #[inline(always)]
 fn interpolate(xs: &[D3], ys: &[D3], i: usize, j: usize, x: D3) -> D3 {
     let dx = xs[j] - xs[i];
