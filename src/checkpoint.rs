@@ -24,7 +24,6 @@ use bevy_ecs::prelude::*;
 use glam::DVec2;
 
 use crate::detect::BroadPhase;
-use crate::detect::broad::NO_CONTACT;
 use crate::measure::history::Row;
 use crate::measure::observables::WallReading;
 use crate::measure::{HistoryWriter, Observables};
@@ -1401,9 +1400,6 @@ impl State {
                     contact: row.map(|r| entities[r as usize]),
                 })
                 .collect();
-            let n = bp.candidates.len();
-            bp.hit = vec![false; n];
-            bp.hit_geom = vec![NO_CONTACT; n];
             bp.built_pos = b.built_pos;
             bp.built_walls = b.built_walls;
             bp.built_bound = b.built_bound;

@@ -38,10 +38,6 @@ pub struct BroadPhase {
     pub skin: f64,
     /// Candidate pairs, sorted by (a, b) (particle pairs of `a` before its wall pairs).
     pub candidates: Vec<Candidate>,
-    /// Narrow-phase scratch of `detect_contacts`, parallel to `candidates`:
-    /// whether a pair without a contact entity touches this step, and where.
-    pub(crate) hit: Vec<bool>,
-    pub(crate) hit_geom: Vec<ContactPoint>,
     /// Positions and wall centres when the list was built.
     pub(crate) built_pos: Vec<DVec2>,
     pub(crate) built_walls: Vec<DVec2>,
@@ -151,9 +147,6 @@ impl BroadPhase {
             orphans.extend(o.contact);
         }
         self.spare = std::mem::replace(&mut self.candidates, out);
-        let n = self.candidates.len();
-        self.hit.resize(n, false);
-        self.hit_geom.resize(n, NO_CONTACT);
         self.built_pos.clone_from(&bodies.pos);
         self.built_walls.clone_from(&walls.center);
         self.built_bound.clone_from(&bodies.bound);

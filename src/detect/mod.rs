@@ -199,8 +199,12 @@ pub const CHUNK: usize = 512;
 /// Two data-parallel passes on [`Workers`]: the existing contacts are
 /// updated in place over the contiguous component slices of their table
 /// (narrow phase per contact entity), and the candidates without a contact
-/// are tested for a new touch. Then, serially and in a fixed order,
-/// separated contacts are despawned and new ones spawned.
+/// are tested for a new touch. Each task lists its separated rows and its
+/// new touches, so the serial part that follows — separated contacts
+/// despawned in table order, new ones spawned in candidate order — costs
+/// what changed, not a scan of the whole table and list (which, with a few
+/// contacts changing in most steps, made detection grow faster than the
+/// sample: systems_docs/performance.md, session 5).
 #[allow(clippy::too_many_arguments)]
 pub fn detect_contacts(
     mut commands: Commands,
@@ -210,10 +214,16 @@ pub fn detect_contacts(
     interactions: Res<Interactions>,
     workers: Res<Workers>,
     mut contacts: Query<(Entity, &ContactPair, &mut ContactGeometry)>,
-    mut scratch: Local<(Vec<Entity>, Vec<bool>)>,
+    mut scratch: Local<DetectScratch>,
 ) {
     let bp = &mut *broad;
-    let (orphans, ended) = &mut *scratch;
+    let DetectScratch {
+        orphans,
+        ended_per_task,
+        ended,
+        hits_per_task,
+        hits,
+    } = &mut *scratch;
     orphans.clear();
     let per = workers.particles_per_task(bodies.len());
     let rebuild = match bp.packed_moved_sq.take() {
@@ -226,82 +236,67 @@ pub fn detect_contacts(
     }
     let (b, w) = (&*bodies, &*walls);
 
-    // 1. Existing contacts: refresh their geometry in place.
+    // 1. Existing contacts: refresh their geometry in place; list the rows
+    // (numbered across tables) that no longer touch.
     ended.clear();
-    let mut any_ended = false;
     let mut row0 = 0usize;
     for (entities, pairs, mut geom) in contacts
         .contiguous_iter_mut()
         .expect("contact components are table-stored")
     {
         let n = entities.len();
-        ended.resize(row0 + n, false);
         let geom: &mut [ContactGeometry] = geom.bypass_change_detection();
-        let flags = &mut ended[row0..row0 + n];
-        let task =
-            |(pairs, (geom, flags)): (&[ContactPair], (&mut [ContactGeometry], &mut [bool]))| {
-                let mut any = false;
-                for ((p, g), e) in pairs.iter().zip(geom).zip(flags) {
-                    match narrow_phase(p.a, p.b, b, w, Some(g.0.normal)) {
-                        Some(cp) => {
-                            g.0 = cp;
-                            *e = false;
-                        }
-                        None => {
-                            *e = true;
-                            any = true;
-                        }
-                    }
-                }
-                any
-            };
         let per_task = workers.rows_per_task(n);
-        any_ended |= workers.install(|| {
+        ended_per_task.resize_with(n.div_ceil(per_task), Vec::new);
+        workers.install(|| {
             pairs
                 .par_chunks(per_task)
-                .zip(
-                    geom.par_chunks_mut(per_task)
-                        .zip(flags.par_chunks_mut(per_task)),
-                )
-                .map(task)
-                .reduce(|| false, |x, y| x | y)
+                .zip(geom.par_chunks_mut(per_task))
+                .zip(ended_per_task.par_iter_mut())
+                .enumerate()
+                .for_each(|(t, ((pairs, geom), ended))| {
+                    ended.clear();
+                    let first = row0 + t * per_task;
+                    for (k, (p, g)) in pairs.iter().zip(geom).enumerate() {
+                        match narrow_phase(p.a, p.b, b, w, Some(g.0.normal)) {
+                            Some(cp) => g.0 = cp,
+                            None => ended.push((first + k) as u32),
+                        }
+                    }
+                })
         });
+        for t in &ended_per_task[..n.div_ceil(per_task)] {
+            ended.extend_from_slice(t);
+        }
         row0 += n;
     }
 
-    // 2. Candidates without a contact: do they touch now?
-    let BroadPhase {
-        candidates,
-        hit,
-        hit_geom,
-        ..
-    } = &mut *bp;
-    let task = |(cands, (geom, hit)): (&[Candidate], (&mut [ContactPoint], &mut [bool]))| {
-        let mut any = false;
-        for ((c, g), h) in cands.iter().zip(geom).zip(hit) {
-            *h = false;
-            if c.contact.is_none()
-                && let Some(cp) = narrow_phase(c.a, c.b, b, w, None)
-            {
-                *g = cp;
-                *h = true;
-                any = true;
-            }
-        }
-        any
-    };
+    // 2. Candidates without a contact: do they touch now? (Listed with
+    // their geometry, in candidate order.)
+    let candidates = &bp.candidates;
     let per_task = workers.rows_per_task(candidates.len());
-    let any_hit = workers.install(|| {
+    let tasks = candidates.len().div_ceil(per_task);
+    hits_per_task.resize_with(tasks, Vec::new);
+    workers.install(|| {
         candidates
             .par_chunks(per_task)
-            .zip(
-                hit_geom
-                    .par_chunks_mut(per_task)
-                    .zip(hit.par_chunks_mut(per_task)),
-            )
-            .map(task)
-            .reduce(|| false, |x, y| x | y)
+            .zip(hits_per_task.par_iter_mut())
+            .enumerate()
+            .for_each(|(t, (cands, hits))| {
+                hits.clear();
+                for (k, c) in cands.iter().enumerate() {
+                    if c.contact.is_none()
+                        && let Some(cp) = narrow_phase(c.a, c.b, b, w, None)
+                    {
+                        hits.push(((t * per_task + k) as u32, cp));
+                    }
+                }
+            })
     });
+    hits.clear();
+    for t in &hits_per_task[..tasks] {
+        hits.extend_from_slice(t);
+    }
 
     // 3. Serial, in a fixed order: despawn orphans (pairs that left the
     // list) and separated contacts (table order), spawn new contacts
@@ -309,16 +304,17 @@ pub fn detect_contacts(
     for &e in orphans.iter() {
         commands.entity(e).despawn();
     }
-    if any_ended {
-        let mut row = 0usize;
+    if !ended.is_empty() {
+        let mut next = ended.iter().copied().peekable();
+        let mut row0 = 0u32;
         for (entities, pairs, _) in contacts
             .contiguous_iter_mut()
             .expect("contact components are table-stored")
         {
-            for (k, (&e, p)) in entities.iter().zip(pairs).enumerate() {
-                if !ended[row + k] {
-                    continue;
-                }
+            let end = row0 + entities.len() as u32;
+            while let Some(row) = next.next_if(|&r| r < end) {
+                let k = (row - row0) as usize;
+                let (e, p) = (entities[k], &pairs[k]);
                 // An orphan is no longer listed: it was despawned above.
                 if let Some(i) = bp.find(p.a, p.b)
                     && bp.candidates[i].contact == Some(e)
@@ -327,22 +323,11 @@ pub fn detect_contacts(
                     commands.entity(e).despawn();
                 }
             }
-            row += entities.len();
+            row0 = end;
         }
     }
-    let BroadPhase {
-        candidates,
-        hit,
-        hit_geom,
-        ..
-    } = &mut *bp;
-    if !any_hit {
-        return;
-    }
-    for (i, c) in candidates.iter_mut().enumerate() {
-        if !hit[i] {
-            continue;
-        }
+    for &(i, cp) in hits.iter() {
+        let c = &mut bp.candidates[i as usize];
         let mat_b = match c.b {
             Other::Particle(j) => b.material[j as usize],
             Other::Wall(k) => w.material[k as usize],
@@ -354,13 +339,25 @@ pub fn detect_contacts(
                 b: c.b,
                 law,
             },
-            ContactGeometry(hit_geom[i]),
+            ContactGeometry(cp),
             ContactHistory::default(),
             ContactForce::default(),
         );
         let e = commands.spawn(bundle).id();
         c.contact = Some(e);
     }
+}
+
+/// Reusable buffers of [`detect_contacts`].
+#[derive(Default)]
+pub struct DetectScratch {
+    orphans: Vec<Entity>,
+    ended_per_task: Vec<Vec<u32>>,
+    /// Rows of the contact table that stopped touching, ascending.
+    ended: Vec<u32>,
+    hits_per_task: Vec<Vec<(u32, ContactPoint)>>,
+    /// Candidates without a contact that touch now, with their geometry.
+    hits: Vec<(u32, ContactPoint)>,
 }
 
 #[inline(always)]
