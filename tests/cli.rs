@@ -224,3 +224,49 @@ fn run_history_has_only_finite_numbers() {
         }
     }
 }
+
+#[test]
+fn profile_stages_prints_and_records_every_stage() {
+    let dir = temp_dir("profile");
+    let out = grainbox(&[
+        "run",
+        &quick_gas(),
+        "--out",
+        dir.to_str().unwrap(),
+        "--set",
+        "protocol.steps=300",
+        "--quiet",
+        "--profile-stages",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    assert!(
+        s.contains("stage timing, µs per step (299 steps after the first)"),
+        "{s}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let t = &summary["stage_timing"];
+    assert_eq!(t["steps"].as_u64(), Some(299));
+    let per = t["us_per_step"].as_object().expect("us_per_step");
+    let names: Vec<&str> = grainbox::schedule::SimSet::ALL
+        .iter()
+        .map(|s| s.name())
+        .collect();
+    assert_eq!(per.len(), names.len());
+    for name in names {
+        let us = per[name].as_f64().unwrap_or(-1.0);
+        assert!(us >= 0.0 && us.is_finite(), "{name}: {us}");
+        assert!(
+            s.contains(&format!("    {name:12}")),
+            "{name} not printed:\n{s}"
+        );
+    }
+    assert!(t["first_step_us"]["Detect"].as_f64().unwrap() > 0.0);
+    // Without the flag: no timing.
+    let plain = run_quick_gas("profile_off");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(plain.join("summary.json")).unwrap())
+            .unwrap();
+    assert!(summary.get("stage_timing").is_none());
+}
