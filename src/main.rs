@@ -26,6 +26,7 @@ enum Command {
     /// failed (a guard stopped it), 4 interrupted by SIGINT/SIGTERM with a
     /// checkpoint written (resume it with `grainbox run --resume DIR`).
     Run {
+        /// The scene file (RON), e.g. scenes/biaxial_disks_hertz.ron.
         #[arg(required_unless_present = "resume")]
         scene: Option<PathBuf>,
         /// Output folder (default runs/<scene name>).
