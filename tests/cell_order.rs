@@ -125,4 +125,12 @@ fn slots_follow_space_and_ids_follow_the_file() {
     let mut back = Simulation::from_checkpoint(&loaded, &Registry::default(), &bytes).unwrap();
     let after = rows(&mut back);
     assert_eq!(before, after);
+    // … and the restored run continues with the same bits, on 1 and 2 threads.
+    sim.steps(3);
+    back.steps(3);
+    assert_eq!(sim.state_hash().unwrap(), back.state_hash().unwrap());
+    let two = scene::load(&path, &["schedule.threads=2".to_string()]).unwrap();
+    let mut par = Simulation::new(&two, &Registry::default()).unwrap();
+    par.steps(5);
+    assert_eq!(par.state_hash().unwrap(), sim.state_hash().unwrap());
 }
