@@ -233,8 +233,8 @@ pub fn compute_contact_forces(
         row0 += n;
     }
 
-    // Per body, in table order: bodies by ranges in parallel, walls
-    // alongside (serially: a few walls share many rows).
+    // Per body, in table order: bodies by ranges in parallel (each task
+    // notes its wall rows), then the walls over those rows only.
     let b = &mut *bodies;
     let w = &mut *walls;
     for i in 0..w.len() {

@@ -117,23 +117,32 @@ fn run_rejects_a_bad_scene_without_writing_outputs() {
 
 /// Run quick_gas for 2000 steps into a temp folder; returns the folder.
 fn run_quick_gas(name: &str) -> PathBuf {
+    run_quick_gas_with(name, &[]).0
+}
+
+/// 2000 steps of the quick gas with `extra` arguments: the run directory
+/// and what the run printed.
+fn run_quick_gas_with(name: &str, extra: &[&str]) -> (PathBuf, String) {
     let dir = temp_dir(name);
-    let out = grainbox(&[
+    let scene = quick_gas();
+    let mut args = vec![
         "run",
-        &quick_gas(),
+        &scene,
         "--out",
         dir.to_str().unwrap(),
         "--set",
         "protocol.steps=2000",
         "--quiet",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let out = grainbox(&args);
     assert!(
         out.status.success(),
         "run failed: {}\n{}",
         text(&out.stdout),
         text(&out.stderr)
     );
-    dir
+    (dir, text(&out.stdout))
 }
 
 #[test]
@@ -227,27 +236,15 @@ fn run_history_has_only_finite_numbers() {
 
 #[test]
 fn profile_stages_prints_and_records_every_stage() {
-    let dir = temp_dir("profile");
-    let out = grainbox(&[
-        "run",
-        &quick_gas(),
-        "--out",
-        dir.to_str().unwrap(),
-        "--set",
-        "protocol.steps=300",
-        "--quiet",
-        "--profile-stages",
-    ]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    let s = text(&out.stdout);
+    let (dir, s) = run_quick_gas_with("profile", &["--profile-stages"]);
     assert!(
-        s.contains("stage timing, µs per step (299 steps after the first)"),
+        s.contains("stage timing, µs per step (1999 steps after the first)"),
         "{s}"
     );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     let t = &summary["stage_timing"];
-    assert_eq!(t["steps"].as_u64(), Some(299));
+    assert_eq!(t["steps"].as_u64(), Some(1999));
     let per = t["us_per_step"].as_object().expect("us_per_step");
     let names: Vec<&str> = grainbox::schedule::SimSet::ALL
         .iter()

@@ -70,10 +70,7 @@ impl BroadPhase {
     /// particles are scanned in parallel on the current rayon pool, `per`
     /// at a time.
     pub fn needs_rebuild(&self, bodies: &Bodies, walls: &WallBodies, per: usize) -> bool {
-        if self.dirty
-            || self.built_pos.len() != bodies.len()
-            || self.built_walls.len() != walls.len()
-        {
+        if self.stale(bodies, walls) {
             return true;
         }
         // In parallel chunks on the current pool (the maximum does not
@@ -91,6 +88,11 @@ impl BroadPhase {
         self.needs_rebuild_moved(bodies, walls, max_p_sq)
     }
 
+    /// Flagged dirty, or built for other bodies or walls than these.
+    fn stale(&self, bodies: &Bodies, walls: &WallBodies) -> bool {
+        self.dirty || self.built_pos.len() != bodies.len() || self.built_walls.len() != walls.len()
+    }
+
     /// [`BroadPhase::needs_rebuild`] given the largest squared particle
     /// displacement since the build.
     pub(crate) fn needs_rebuild_moved(
@@ -99,10 +101,7 @@ impl BroadPhase {
         walls: &WallBodies,
         max_p_sq: f64,
     ) -> bool {
-        if self.dirty
-            || self.built_pos.len() != bodies.len()
-            || self.built_walls.len() != walls.len()
-        {
+        if self.stale(bodies, walls) {
             return true;
         }
         let mut max_w = 0.0f64;
