@@ -1376,7 +1376,7 @@ impl State {
             bodies.resize(shapes.len());
             for (i, s) in shapes {
                 bodies.bound[i] = s.bounding_radius();
-                bodies.disk_radius[i] = match s {
+                bodies.state[i].disk_radius = match s {
                     Shape::Disk { radius } => radius,
                     Shape::Polygon(_) => 0.0,
                 };

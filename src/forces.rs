@@ -92,31 +92,31 @@ fn compute_rows(
         // Gather.
         for (((p, g), inp), arm) in pairs.iter().zip(geom).zip(&mut inp).zip(&mut arm) {
             let cp = &g.0;
-            let a = p.a as usize;
+            let sa = &b.state[p.a as usize];
             let nrm = cp.normal;
             let t = DVec2::new(-nrm.y, nrm.x);
-            let ra = cp.point - b.pos[a];
-            let va = b.vel[a] + cross(b.spin[a], ra);
+            let ra = cp.point - sa.pos;
+            let va = sa.vel + cross(sa.spin, ra);
             let (vb, spin_b, m_eff, rb) = match p.b {
                 Other::Particle(j) => {
-                    let j = j as usize;
-                    let rb = cp.point - b.pos[j];
-                    let (ma, mb) = (b.mass[a], b.mass[j]);
+                    let sb = &b.state[j as usize];
+                    let rb = cp.point - sb.pos;
+                    let (ma, mb) = (sa.mass, sb.mass);
                     (
-                        b.vel[j] + cross(b.spin[j], rb),
-                        b.spin[j],
+                        sb.vel + cross(sb.spin, rb),
+                        sb.spin,
                         ma * mb / (ma + mb),
                         rb,
                     )
                 }
-                Other::Wall(w) => (env.walls.velocity[w as usize], 0.0, b.mass[a], DVec2::ZERO),
+                Other::Wall(w) => (env.walls.velocity[w as usize], 0.0, sa.mass, DVec2::ZERO),
             };
             let dv = vb - va;
             *inp = ContactInput {
                 overlap: cp.overlap,
                 normal_velocity: dv.dot(nrm),
                 tangential_velocity: dv.dot(t),
-                relative_spin: spin_b - b.spin[a],
+                relative_spin: spin_b - sa.spin,
                 curvature_a: cp.curvature_a,
                 curvature_b: cp.curvature_b,
                 effective_mass: m_eff,

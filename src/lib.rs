@@ -30,6 +30,7 @@ pub mod scene;
 pub mod schedule;
 pub mod shape;
 pub mod sim;
+pub mod sincos;
 pub mod stage_timer;
 pub mod vtk;
 pub mod walls;

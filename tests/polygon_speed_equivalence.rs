@@ -116,9 +116,9 @@ fn bench_scene_cases(out: &mut Vec<Option<ContactPoint>>) {
     let mut rng = Rng(777);
     for jitter in [0.0, 0.01] {
         let rot: Vec<DVec2> = b
-            .angle
+            .state
             .iter()
-            .map(|a| DVec2::from_angle(a + jitter * rng.range(-1.0, 1.0)))
+            .map(|s| DVec2::from_angle(s.angle + jitter * rng.range(-1.0, 1.0)))
             .collect();
         for i in 0..n {
             for j in i + 1..n {
@@ -126,13 +126,19 @@ fn bench_scene_cases(out: &mut Vec<Option<ContactPoint>>) {
                     continue;
                 };
                 let reach = pa.bounding_radius() + pb.bounding_radius();
-                if b.pos[i].distance_squared(b.pos[j]) >= reach * reach {
+                if b.pos(i).distance_squared(b.pos(j)) >= reach * reach {
                     continue;
                 }
-                let d = (b.pos[j] - b.pos[i]).normalize();
+                let d = (b.pos(j) - b.pos(i)).normalize();
                 for prev in [None, Some(d)] {
                     out.push(polygon_polygon_rot(
-                        b.pos[i], rot[i], pa, b.pos[j], rot[j], pb, prev,
+                        b.pos(i),
+                        rot[i],
+                        pa,
+                        b.pos(j),
+                        rot[j],
+                        pb,
+                        prev,
                     ));
                 }
             }

@@ -870,8 +870,14 @@ fn frictionless_hexagon_pile_comes_to_rest_with(overlap: &str) {
         median / pe_scale
     );
     assert!(ke[0] > 1e-2 * pe_scale, "the pile never moved");
+    // The frictionless pile creeps and re-settles in small avalanches, so
+    // the tail's KE depends on the realisation: over five seeds of the pile
+    // and two last-bit variants of the polygon rotations (session 6), the
+    // median of the last 10 samples ranged over 1e-5..6e-4 of the scale
+    // (from ≈ 1 at the first sample). A pile that does not dissipate stays
+    // near 1e-1.
     assert!(
-        median < 1e-4 * pe_scale,
+        median < 2e-3 * pe_scale,
         "KE {median:.3e} J at the end (scale {pe_scale:.3e} J)"
     );
 }

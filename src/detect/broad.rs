@@ -76,13 +76,13 @@ impl BroadPhase {
         // In parallel chunks on the current pool (the maximum does not
         // depend on the order).
         let max_p_sq = bodies
-            .pos
+            .state
             .par_chunks(per.max(1))
             .zip(self.built_pos.par_chunks(per.max(1)))
             .map(|(p, q)| {
                 p.iter()
                     .zip(q)
-                    .fold(0.0f64, |m, (p, q)| m.max(p.distance_squared(*q)))
+                    .fold(0.0f64, |m, (p, q)| m.max(p.pos.distance_squared(*q)))
             })
             .reduce(|| 0.0, f64::max);
         self.needs_rebuild_moved(bodies, walls, max_p_sq)
@@ -146,7 +146,8 @@ impl BroadPhase {
             orphans.extend(o.contact);
         }
         self.spare = std::mem::replace(&mut self.candidates, out);
-        self.built_pos.clone_from(&bodies.pos);
+        self.built_pos.clear();
+        self.built_pos.extend(bodies.state.iter().map(|st| st.pos));
         self.built_walls.clone_from(&walls.center);
         self.built_bound.clone_from(&bodies.bound);
         self.dirty = false;
@@ -169,9 +170,9 @@ impl BroadPhase {
         let max_b = bodies.bound.iter().copied().fold(0.0, f64::max);
         let cell = (2.0 * max_b + self.skin).max(1e-12);
         let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-        for p in &bodies.pos {
-            lo = lo.min(*p);
-            hi = hi.max(*p);
+        for st in &bodies.state {
+            lo = lo.min(st.pos);
+            hi = hi.max(st.pos);
         }
         // Never more than about 4 cells per body (sparse or runaway packings
         // would otherwise allocate a huge grid).
@@ -188,8 +189,8 @@ impl BroadPhase {
         };
         // Counting sort of bodies by cell.
         self.cells.clear();
-        self.cells.extend(bodies.pos.iter().map(|p| {
-            let (ix, iy) = cell_of(*p);
+        self.cells.extend(bodies.state.iter().map(|st| {
+            let (ix, iy) = cell_of(st.pos);
             (iy * nx + ix) as u32
         }));
         self.cell_start.clear();
@@ -212,7 +213,7 @@ impl BroadPhase {
         for i in 0..n {
             let c0 = self.cells[i] as usize;
             let (ix, iy) = (c0 % nx, c0 / nx);
-            let pi = bodies.pos[i];
+            let pi = bodies.pos(i);
             let bi = bodies.bound[i];
             let start = out.len();
             for jy in iy.saturating_sub(1)..=(iy + 1).min(ny - 1) {
@@ -227,7 +228,7 @@ impl BroadPhase {
                         continue;
                     }
                     let reach = bi + bodies.bound[j] + skin;
-                    if pi.distance_squared(bodies.pos[j]) < reach * reach {
+                    if pi.distance_squared(bodies.pos(j)) < reach * reach {
                         out.push(Candidate {
                             a: i as u32,
                             b: Other::Particle(j as u32),

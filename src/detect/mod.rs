@@ -73,36 +73,31 @@ pub fn pack_bodies(
                 vels.par_chunks(per),
                 masses.par_chunks(per),
                 mats.par_chunks(per),
-                b.pos.par_chunks_mut(per),
-                b.angle.par_chunks_mut(per),
-                b.vel.par_chunks_mut(per),
-                b.spin.par_chunks_mut(per),
-                b.mass.par_chunks_mut(per),
+                b.state.par_chunks_mut(per),
                 b.material.par_chunks_mut(per),
             )
                 .into_par_iter()
                 .enumerate()
-                .map(
-                    |(c, (ps, poses, vels, masses, mats, pos, angle, vel, spin, mass, mat))| {
-                        let base = c * per;
-                        let mut in_order = true;
-                        let mut moved = 0.0f64;
-                        let built = built.get(base..base + ps.len()).unwrap_or(&[]);
-                        for k in 0..ps.len() {
-                            in_order &= ps[k].index as usize == base + k;
-                            pos[k] = poses[k].pos;
-                            angle[k] = poses[k].angle;
-                            vel[k] = vels[k].lin;
-                            spin[k] = vels[k].ang;
-                            mass[k] = masses[k].mass;
-                            mat[k] = mats[k].0;
-                        }
-                        for (p, q) in pos.iter().zip(built) {
-                            moved = moved.max(p.distance_squared(*q));
-                        }
-                        in_order.then_some(moved)
-                    },
-                )
+                .map(|(c, (ps, poses, vels, masses, mats, state, mat))| {
+                    let base = c * per;
+                    let mut in_order = true;
+                    let mut moved = 0.0f64;
+                    let built = built.get(base..base + ps.len()).unwrap_or(&[]);
+                    for k in 0..ps.len() {
+                        in_order &= ps[k].index as usize == base + k;
+                        let st = &mut state[k];
+                        st.pos = poses[k].pos;
+                        st.angle = poses[k].angle;
+                        st.vel = vels[k].lin;
+                        st.spin = vels[k].ang;
+                        st.mass = masses[k].mass;
+                        mat[k] = mats[k].0;
+                    }
+                    for (st, q) in state.iter().zip(built) {
+                        moved = moved.max(st.pos.distance_squared(*q));
+                    }
+                    in_order.then_some(moved)
+                })
                 .reduce(
                     || Some(0.0),
                     |x, y| match (x, y) {
@@ -126,11 +121,12 @@ pub fn pack_bodies(
                     ps.iter().zip(poses).zip(vels).zip(masses).zip(mats)
                 {
                     let i = p.index as usize;
-                    b.pos[i] = pose.pos;
-                    b.angle[i] = pose.angle;
-                    b.vel[i] = vel.lin;
-                    b.spin[i] = vel.ang;
-                    b.mass[i] = mass.mass;
+                    let st = &mut b.state[i];
+                    st.pos = pose.pos;
+                    st.angle = pose.angle;
+                    st.vel = vel.lin;
+                    st.spin = vel.ang;
+                    st.mass = mass.mass;
                     b.material[i] = mat.0;
                 }
             }
@@ -140,34 +136,35 @@ pub fn pack_bodies(
     // changed shape forces a rebuild when its bounding radius changed (a
     // shape re-inserted with the same value, as after a checkpoint restore,
     // keeps the list).
+    let mut shapes_changed = false;
     for (p, shape) in &shapes {
+        shapes_changed = true;
         let i = p.index as usize;
         let bound = shape.0.bounding_radius();
         if bound.to_bits() != b.bound[i].to_bits() {
             broad.dirty = true;
         }
         b.bound[i] = bound;
-        b.disk_radius[i] = match shape.0 {
+        b.state[i].disk_radius = match shape.0 {
             Shape::Disk { radius } => radius,
             Shape::Polygon(_) => 0.0,
         };
         b.shape[i] = shape.0.clone();
     }
-    if b.disk_radius.contains(&0.0) {
-        let Bodies {
-            angle,
-            disk_radius,
-            rot,
-            ..
-        } = b;
+    if shapes_changed {
+        b.any_polygon = b.state.iter().any(|st| st.disk_radius == 0.0);
+    }
+    if b.any_polygon {
+        let Bodies { state, rot, .. } = b;
         let per = workers.particles_per_task(rot.len());
         workers.install(|| {
             rot.par_chunks_mut(per)
-                .zip(angle.par_chunks(per).zip(disk_radius.par_chunks(per)))
-                .for_each(|(rot, (angle, radius))| {
-                    for ((r, &a), &d) in rot.iter_mut().zip(angle).zip(radius) {
-                        if d == 0.0 {
-                            *r = DVec2::from_angle(a);
+                .zip(state.par_chunks(per))
+                .for_each(|(rot, state)| {
+                    for (r, st) in rot.iter_mut().zip(state) {
+                        if st.disk_radius == 0.0 {
+                            let (s, c) = crate::sincos::sin_cos(st.angle);
+                            *r = DVec2::new(c, s);
                         }
                     }
                 })
@@ -369,19 +366,21 @@ fn narrow_phase(
     prev: Option<DVec2>,
 ) -> Option<ContactPoint> {
     let a = a as usize;
-    let ra = bodies.disk_radius[a];
+    let sa = &bodies.state[a];
+    let ra = sa.disk_radius;
     match other {
         Other::Particle(j) => {
             let j = j as usize;
-            let rb = bodies.disk_radius[j];
+            let sb = &bodies.state[j];
+            let rb = sb.disk_radius;
             if ra > 0.0 && rb > 0.0 {
-                return crate::shape::disk::disk_disk(bodies.pos[a], ra, bodies.pos[j], rb);
+                return crate::shape::disk::disk_disk(sa.pos, ra, sb.pos, rb);
             }
             narrow::particle_particle(
-                bodies.pos[a],
+                sa.pos,
                 bodies.rot[a],
                 &bodies.shape[a],
-                bodies.pos[j],
+                sb.pos,
                 bodies.rot[j],
                 &bodies.shape[j],
                 prev,
@@ -391,7 +390,7 @@ fn narrow_phase(
             let w = w as usize;
             if ra > 0.0 {
                 return crate::shape::disk::disk_wall(
-                    bodies.pos[a],
+                    sa.pos,
                     ra,
                     walls.center[w],
                     walls.normal[w],
@@ -399,8 +398,8 @@ fn narrow_phase(
                 );
             }
             narrow::particle_wall(
-                bodies.pos[a],
-                bodies.angle[a],
+                sa.pos,
+                sa.angle,
                 &bodies.shape[a],
                 walls.center[w],
                 walls.normal[w],

@@ -6,23 +6,36 @@ use glam::DVec2;
 
 use crate::shape::Shape;
 
+/// What the narrow phase and the contact laws read of one body, in one
+/// 64-byte line: a contact's gather touches one line per body (and checks
+/// one index), instead of one per quantity.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(64))]
+pub struct BodyState {
+    pub pos: DVec2,
+    pub vel: DVec2,
+    pub spin: f64,
+    pub mass: f64,
+    /// The radius of a disk, 0 for other shapes (narrow-phase fast path).
+    pub disk_radius: f64,
+    pub angle: f64,
+}
+
 /// Particle state packed by [`crate::model::Particle::index`].
 #[derive(Resource, Default, Debug)]
 pub struct Bodies {
-    pub pos: Vec<DVec2>,
-    pub angle: Vec<f64>,
+    /// Position, velocity, spin, mass, disk radius, angle.
+    pub state: Vec<BodyState>,
     /// (cos, sin) of `angle` for polygons (packed each step, so that the
     /// narrow phase needs no trigonometry per pair); unused for disks.
     pub rot: Vec<DVec2>,
-    pub vel: Vec<DVec2>,
-    pub spin: Vec<f64>,
-    pub mass: Vec<f64>,
     pub material: Vec<u16>,
     pub shape: Vec<Shape>,
     /// Bounding radius of each shape (broad phase).
     pub bound: Vec<f64>,
-    /// The radius of a disk, 0 for other shapes (narrow-phase fast path).
-    pub disk_radius: Vec<f64>,
+    /// Some body is not a disk (its `rot` is packed each step); set with
+    /// the shapes.
+    pub any_polygon: bool,
     /// Force and torque from contacts this step.
     pub force: Vec<DVec2>,
     pub torque: Vec<f64>,
@@ -30,23 +43,23 @@ pub struct Bodies {
 
 impl Bodies {
     pub fn len(&self) -> usize {
-        self.pos.len()
+        self.state.len()
     }
     pub fn is_empty(&self) -> bool {
-        self.pos.is_empty()
+        self.state.is_empty()
+    }
+    /// Position of body `i`.
+    #[inline]
+    pub fn pos(&self, i: usize) -> DVec2 {
+        self.state[i].pos
     }
     /// Grow every buffer to `n` bodies.
     pub fn resize(&mut self, n: usize) {
-        self.pos.resize(n, DVec2::ZERO);
-        self.angle.resize(n, 0.0);
+        self.state.resize(n, BodyState::default());
         self.rot.resize(n, DVec2::X);
-        self.vel.resize(n, DVec2::ZERO);
-        self.spin.resize(n, 0.0);
-        self.mass.resize(n, 0.0);
         self.material.resize(n, 0);
         self.shape.resize(n, Shape::Disk { radius: 0.0 });
         self.bound.resize(n, 0.0);
-        self.disk_radius.resize(n, 0.0);
         self.force.resize(n, DVec2::ZERO);
         self.torque.resize(n, 0.0);
     }
