@@ -11,8 +11,9 @@
 //! `cargo bench --bench shapes`; it prints per-particle and per-contact costs and the ratio.
 //!
 //! `SHAPES_STEPS=n cargo bench --bench shapes` skips criterion and times `n` steps of each scene
-//! by process CPU time (robust on a loaded machine; also a fixed workload for `perf stat` or
-//! callgrind instruction counts); `SHAPES_ONLY=hexagons` keeps one scene.
+//! by process CPU time, in `SHAPES_ROUNDS` (5) alternated rounds, and prints the median ratio
+//! (robust on a loaded machine; also a fixed workload for `perf stat` or callgrind instruction
+//! counts); `SHAPES_ONLY=hexagons` keeps one scene.
 use std::hint::black_box;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -45,26 +46,51 @@ fn contacts(sim: &mut Simulation) -> usize {
         .len()
 }
 
-/// `SHAPES_STEPS` mode: `n` steps of each scene (those whose name contains `SHAPES_ONLY`), CPU time per step and the ratio.
+/// `SHAPES_STEPS` mode: `SHAPES_ROUNDS` (5) rounds, each `n` steps of every scene (those
+/// whose name contains `SHAPES_ONLY`) one after the other, so the host's drift hits both
+/// alike; CPU time per step per round, the per-round ratios and their median.
 fn cpu_time_steps(n: u64) {
     let only = std::env::var("SHAPES_ONLY").unwrap_or_default();
-    let mut per_step = Vec::new();
-    for name in ["shear_start_disks_hertz", "shear_start_hexagons_hertz"] {
-        if !name.contains(&only) {
-            continue;
+    let rounds: usize = std::env::var("SHAPES_ROUNDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
+    let mut sims: Vec<(&str, Simulation)> =
+        ["shear_start_disks_hertz", "shear_start_hexagons_hertz"]
+            .into_iter()
+            .filter(|name| name.contains(&only))
+            .filter_map(|name| prepared(name).map(|sim| (name, sim)))
+            .collect();
+    let mut per_step = vec![Vec::new(); sims.len()];
+    for _ in 0..rounds {
+        for ((_, sim), times) in sims.iter_mut().zip(&mut per_step) {
+            let t0 = grainbox::cputime::process_cpu_seconds().unwrap_or(0.0);
+            sim.steps(n);
+            let t1 = grainbox::cputime::process_cpu_seconds().unwrap_or(0.0);
+            times.push((t1 - t0) / n as f64);
         }
-        let Some(mut sim) = prepared(name) else {
-            continue;
-        };
-        let t0 = grainbox::cputime::process_cpu_seconds().unwrap_or(0.0);
-        sim.steps(n);
-        let t1 = grainbox::cputime::process_cpu_seconds().unwrap_or(0.0);
-        let s = (t1 - t0) / n as f64;
-        eprintln!("  {name}: {:.0} µs/step (CPU time, {n} steps)", s * 1e6);
-        per_step.push(s);
     }
-    if let [d, h] = per_step[..] {
-        eprintln!("  hexagon/disk step cost ratio (CPU time): {:.2}", h / d);
+    let median = |v: &[f64]| {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    for ((name, _), times) in sims.iter().zip(&per_step) {
+        let us: Vec<String> = times.iter().map(|s| format!("{:.0}", s * 1e6)).collect();
+        eprintln!(
+            "  {name}: median {:.0} µs/step (CPU time, {rounds} rounds of {n} steps: {})",
+            median(times) * 1e6,
+            us.join(" ")
+        );
+    }
+    if let [d, h] = &per_step[..] {
+        let ratios: Vec<f64> = h.iter().zip(d).map(|(h, d)| h / d).collect();
+        let r: Vec<String> = ratios.iter().map(|r| format!("{r:.2}")).collect();
+        eprintln!(
+            "  hexagon/disk step cost ratio (CPU time): median {:.2} (per round {})",
+            median(&ratios),
+            r.join(" ")
+        );
     }
 }
 

@@ -1,9 +1,28 @@
 //! CPU time used by this process (all threads), for benchmark figures that
 //! stay meaningful when other jobs share the machine.
 
-/// User + system CPU seconds of this process so far, from `/proc/self/stat`
-/// (Linux; 10 ms resolution). `None` where that file does not exist.
+/// CPU seconds of this process so far: the sum over its live threads of
+/// the scheduler's run time (`/proc/self/task/*/schedstat`, ns resolution),
+/// else user + system time from `/proc/self/stat` (10 ms resolution).
+/// `None` where neither exists (not Linux). Threads that have exited drop
+/// out of the first sum; grainbox's worker pool lives as long as the run.
 pub fn process_cpu_seconds() -> Option<f64> {
+    scheduler_run_seconds().or_else(stat_cpu_seconds)
+}
+
+/// Σ over `/proc/self/task/*/schedstat` of the first field (ns on a CPU).
+fn scheduler_run_seconds() -> Option<f64> {
+    let mut ns: u64 = 0;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let path = task.ok()?.path().join("schedstat");
+        let text = std::fs::read_to_string(path).ok()?;
+        ns += text.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(ns as f64 * 1e-9)
+}
+
+/// User + system CPU seconds from `/proc/self/stat` (10 ms resolution).
+fn stat_cpu_seconds() -> Option<f64> {
     let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
     // Fields after the command name (which is in parentheses and may hold spaces).
     let rest = &stat[stat.rfind(')')? + 2..];
@@ -21,6 +40,7 @@ mod tests {
         let Some(t0) = super::process_cpu_seconds() else {
             return; // not Linux
         };
+        let s0 = super::stat_cpu_seconds();
         let mut x = 0u64;
         let start = std::time::Instant::now();
         while start.elapsed().as_millis() < 300 {
@@ -29,5 +49,10 @@ mod tests {
         std::hint::black_box(x);
         let t1 = super::process_cpu_seconds().unwrap();
         assert!(t1 - t0 > 0.05, "{t0} -> {t1}");
+        // The 10 ms source sees the same work (this thread lives throughout,
+        // so it counts in both).
+        if let (Some(s0), Some(s1)) = (s0, super::stat_cpu_seconds()) {
+            assert!(s1 - s0 > 0.05, "stat: {s0} -> {s1}");
+        }
     }
 }
