@@ -1380,7 +1380,7 @@ impl State {
                     Shape::Disk { radius } => radius,
                     Shape::Polygon(_) => 0.0,
                 };
-                bodies.shape[i] = s;
+                bodies.set_shape(i, &s);
             }
             let nw = self.walls.len();
             world.resource_mut::<WallBodies>().resize(nw);

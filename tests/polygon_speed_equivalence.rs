@@ -122,7 +122,7 @@ fn bench_scene_cases(out: &mut Vec<Option<ContactPoint>>) {
             .collect();
         for i in 0..n {
             for j in i + 1..n {
-                let (Shape::Polygon(pa), Shape::Polygon(pb)) = (&b.shape[i], &b.shape[j]) else {
+                let (Shape::Polygon(pa), Shape::Polygon(pb)) = (&*b.shape[i], &*b.shape[j]) else {
                     continue;
                 };
                 let reach = pa.bounding_radius() + pb.bounding_radius();

@@ -149,9 +149,10 @@ pub fn pack_bodies(
             Shape::Disk { radius } => radius,
             Shape::Polygon(_) => 0.0,
         };
-        b.shape[i] = shape.0.clone();
+        b.set_shape(i, &shape.0);
     }
     if shapes_changed {
+        b.prune_shapes();
         b.any_polygon = b.state.iter().any(|st| st.disk_radius == 0.0);
     }
     if b.any_polygon {

@@ -1,6 +1,10 @@
 //! Packed copies of body state for the hot loops (detection, contact laws).
 //! Rebuilt from the components at the start of `Detect` each step; the
 //! components stay the source of truth.
+use std::collections::HashMap;
+use std::hash::{DefaultHasher, Hash, Hasher};
+use std::sync::Arc;
+
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
@@ -30,7 +34,13 @@ pub struct Bodies {
     /// narrow phase needs no trigonometry per pair); unused for disks.
     pub rot: Vec<DVec2>,
     pub material: Vec<u16>,
-    pub shape: Vec<Shape>,
+    /// Each body's shape, one shared copy per distinct shape
+    /// ([`Bodies::set_shape`]): a bi-disperse hexagon sample reads two
+    /// polygons in the narrow phase, which stay in L1, instead of one
+    /// ≈ 450-byte copy per body.
+    pub shape: Vec<Arc<Shape>>,
+    /// The distinct shapes seen, by a hash of their defining numbers.
+    distinct: HashMap<u64, Vec<Arc<Shape>>>,
     /// Bounding radius of each shape (broad phase).
     pub bound: Vec<f64>,
     /// Some body is not a disk (its `rot` is packed each step); set with
@@ -48,6 +58,38 @@ impl Bodies {
     pub fn is_empty(&self) -> bool {
         self.state.is_empty()
     }
+    /// Set body `i`'s shape to (the shared copy of) `s`.
+    pub fn set_shape(&mut self, i: usize, s: &Shape) {
+        if *self.shape[i] != *s {
+            self.shape[i] = self.shared(s);
+        }
+    }
+
+    /// Forget the distinct shapes no body uses any more (shapes that change
+    /// every step, as in a radius expansion, would otherwise pile up).
+    pub fn prune_shapes(&mut self) {
+        self.distinct.retain(|_, bucket| {
+            bucket.retain(|x| Arc::strong_count(x) > 1);
+            !bucket.is_empty()
+        });
+    }
+
+    /// Number of distinct shapes kept.
+    pub fn distinct_shapes(&self) -> usize {
+        self.distinct.values().map(Vec::len).sum()
+    }
+
+    /// The shared copy of `s`, made on first sight.
+    fn shared(&mut self, s: &Shape) -> Arc<Shape> {
+        let bucket = self.distinct.entry(shape_key(s)).or_default();
+        if let Some(found) = bucket.iter().find(|x| ***x == *s) {
+            return found.clone();
+        }
+        let new = Arc::new(s.clone());
+        bucket.push(new.clone());
+        new
+    }
+
     /// Position of body `i`.
     #[inline]
     pub fn pos(&self, i: usize) -> DVec2 {
@@ -58,11 +100,30 @@ impl Bodies {
         self.state.resize(n, BodyState::default());
         self.rot.resize(n, DVec2::X);
         self.material.resize(n, 0);
-        self.shape.resize(n, Shape::Disk { radius: 0.0 });
+        if self.shape.len() < n {
+            let none = self.shared(&Shape::Disk { radius: 0.0 });
+            self.shape.resize(n, none);
+        }
+        self.shape.truncate(n);
         self.bound.resize(n, 0.0);
         self.force.resize(n, DVec2::ZERO);
         self.torque.resize(n, 0.0);
     }
+}
+
+/// A hash of the numbers that define a shape (equal shapes, equal keys).
+fn shape_key(s: &Shape) -> u64 {
+    let mut h = DefaultHasher::new();
+    match s {
+        Shape::Disk { radius } => (0u8, radius.to_bits()).hash(&mut h),
+        Shape::Polygon(p) => {
+            (1u8, p.overlap as u8).hash(&mut h);
+            for v in &p.vertices {
+                (v.x.to_bits(), v.y.to_bits()).hash(&mut h);
+            }
+        }
+    }
+    h.finish()
 }
 
 /// Wall state packed by [`crate::model::Wall::index`].
@@ -102,5 +163,37 @@ impl WallBodies {
         self.tangential_force.resize(n, 0.0);
         self.stiffness.resize(n, 0.0);
         self.contacts.resize(n, 0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shape::ConvexPolygon;
+
+    #[test]
+    fn equal_shapes_share_one_copy_and_unused_ones_are_dropped() {
+        let hex = |r: f64| Shape::Polygon(Box::new(ConvexPolygon::regular(6, r).unwrap()));
+        let mut b = Bodies::default();
+        b.resize(6);
+        for i in 0..6 {
+            b.set_shape(i, &hex(if i % 2 == 0 { 1e-3 } else { 2e-3 }));
+        }
+        assert!(Arc::ptr_eq(&b.shape[0], &b.shape[4]));
+        assert!(Arc::ptr_eq(&b.shape[1], &b.shape[5]));
+        assert!(!Arc::ptr_eq(&b.shape[0], &b.shape[1]));
+        assert_eq!(*b.shape[1], hex(2e-3));
+        // A radius expansion: every step a new size for everyone.
+        for step in 1..50 {
+            for i in 0..6 {
+                let r = if i % 2 == 0 { 1e-3 } else { 2e-3 };
+                b.set_shape(i, &hex(r * (1.0 + 1e-3 * step as f64)));
+            }
+            b.prune_shapes();
+        }
+        // Two sizes in use, plus the zero disk `resize` filled with (held
+        // by nobody now, so pruned).
+        assert_eq!(b.distinct_shapes(), 2);
+        assert!(Arc::ptr_eq(&b.shape[0], &b.shape[2]));
     }
 }
