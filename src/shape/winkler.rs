@@ -125,27 +125,99 @@ pub fn potential<const C: usize>(
         crossing_at(region, subject, lines, start)?,
         crossing_at(region, subject, lines, end)?,
     );
-    let (q1, q2) = (x1.q, x2.q);
-    let chord = q2 - q1;
-    let len = (chord.x * chord.x + chord.y * chord.y).sqrt();
-    if !(len > 0.0) {
-        return None;
-    }
-    let inv = 1.0 / len;
-    let t = DVec2::new(chord.x * inv, chord.y * inv);
+    let ch = ChordFrame::new(&x1, &x2)?;
     let closed = match k {
-        3 => triangle(region, subject, centre, &x1, &x2, t, len, start, end),
-        4 => quad(region, subject, centre, &x1, &x2, t, len, start, end),
+        3 => {
+            // The corner: the vertex that is neither crossing. Its in- and
+            // out-edges are both the subject's or both the clipper's.
+            let j = 3 - start - end;
+            let moving = !region.on_clip[j];
+            let p = if moving {
+                subject[wrap_index(region.edge[j] as usize, m)]
+            } else {
+                region.v[j]
+            };
+            triangle(centre, &x1, &x2, &ch, p, moving)
+        }
+        4 => quad(region, subject, centre, &x1, &x2, ch.t, ch.len, start, end),
         _ => None,
     };
     let (w, gw) = if let Some(r) = closed {
         r
     } else {
-        general::<C>(region, subject, centre, &x1, &x2, t, inv, start, end)?
+        general::<C>(region, subject, centre, &x1, &x2, ch.t, ch.inv, start, end)?
     };
+    finish(w, gw, &x1, &x2, centre, ell)
+}
+
+/// A subject vertex or face index `i < 2m` taken modulo `m`.
+#[inline(always)]
+fn wrap_index(i: usize, m: usize) -> usize {
+    if i >= m { i - m } else { i }
+}
+
+/// The chord q1 → q2: its length, inverse length and unit direction.
+struct ChordFrame {
+    len: f64,
+    inv: f64,
+    t: DVec2,
+}
+
+impl ChordFrame {
+    /// The frame of the chord between two crossings; `None` when they
+    /// coincide.
+    #[inline(always)]
+    fn new(x1: &Crossing, x2: &Crossing) -> Option<Self> {
+        let chord = x2.q - x1.q;
+        let len = (chord.x * chord.x + chord.y * chord.y).sqrt();
+        if !(len > 0.0) {
+            return None;
+        }
+        let inv = 1.0 / len;
+        Some(Self {
+            len,
+            inv,
+            t: DVec2::new(chord.x * inv, chord.y * inv),
+        })
+    }
+}
+
+/// The Winkler potential of a triangular region: the corner `p` of the
+/// subject (`moving`) or of the clipper in a face of the other body,
+/// between the crossings `x1` (where the subject's boundary leaves the
+/// clipper) and `x2` (where it enters); `centre` is the subject's centroid
+/// and `ell` the reference length. The same value as [`potential`] gives
+/// for that region; `None` when the corner overhangs an end of the chord
+/// ([`potential`] then sweeps) or the region is degenerate.
+#[inline(always)]
+pub fn triangle_potential(
+    x1: &Crossing,
+    x2: &Crossing,
+    p: DVec2,
+    moving: bool,
+    centre: DVec2,
+    ell: f64,
+) -> Option<Potential> {
+    let ch = ChordFrame::new(x1, x2)?;
+    let (w, gw) = triangle(centre, x1, x2, &ch, p, moving)?;
+    finish(w, gw, x1, x2, centre, ell)
+}
+
+/// δ = √(W/ℓ), its gradient from ∂W/∂pose `gw`, and the point on the line
+/// of action nearest to the chord midpoint; `None` for a degenerate W.
+#[inline(always)]
+fn finish(
+    w: f64,
+    gw: [f64; 3],
+    x1: &Crossing,
+    x2: &Crossing,
+    centre: DVec2,
+    ell: f64,
+) -> Option<Potential> {
     if !(w > 0.0) {
         return None;
     }
+    let (q1, q2) = (x1.q, x2.q);
     // δ = √(W/ℓ), dδ = dW/ℓ · ½/δ (the dual numbers' order of operations).
     let overlap = (w * (1.0 / ell)).sqrt();
     let kd = 0.5 / overlap;
@@ -248,31 +320,18 @@ fn general<const C: usize>(
 /// (the area is frame-free and the X extent is L), so
 /// dW = (2A/3L)·(2 d(2A) − (2A/L) dL). `None` (the sweep decides) when P
 /// overhangs an end of the chord.
+/// `p` is the corner, `moving` whether it is the subject's.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn triangle(
-    region: &Region,
-    subject: &[DVec2],
     centre: DVec2,
     x1: &Crossing,
     x2: &Crossing,
-    t: DVec2,
-    len: f64,
-    start: usize,
-    end: usize,
+    ch: &ChordFrame,
+    p: DVec2,
+    moving: bool,
 ) -> Option<(f64, [f64; 3])> {
     let (q1, q2) = (x1.q, x2.q);
-    // The corner: the vertex that is neither crossing. Its in- and
-    // out-edges are both the subject's or both the clipper's.
-    let j = 3 - start - end;
-    let moving = !region.on_clip[j];
-    let p = if moving {
-        let m = subject.len();
-        let e = region.edge[j] as usize;
-        subject[if e >= m { e - m } else { e }]
-    } else {
-        region.v[j]
-    };
+    let (t, len) = (ch.t, ch.len);
     let (chord, rp) = (q2 - q1, p - q1);
     let xp = rp.x * t.x + rp.y * t.y;
     if !(xp > 0.0 && xp < len) {
@@ -388,7 +447,7 @@ fn quad(
 
 /// A crossing of the region's boundary: the point, the subject edge
 /// vector e it lies on, the clipper line's normal n and e·n.
-struct Crossing {
+pub struct Crossing {
     q: DVec2,
     e: DVec2,
     n: DVec2,
@@ -406,8 +465,6 @@ fn crossing_at(
     j: usize,
 ) -> Option<Crossing> {
     let k = region.v.len();
-    let m = subject.len();
-    let wrap = |i: usize| if i >= m { i - m } else { i };
     let h = if j == 0 { k - 1 } else { j - 1 };
     let (ein, eout) = (region.edge[h] as usize, region.edge[j] as usize);
     let (e, f) = if region.on_clip[h] {
@@ -415,8 +472,16 @@ fn crossing_at(
     } else {
         (ein, eout)
     };
-    let (n, c) = *lines.get(f)?;
-    let (p0, p1) = (subject[wrap(e)], subject[wrap(e + 1)]);
+    crossing_of(subject, e, *lines.get(f)?)
+}
+
+/// The crossing of the subject's edge `e` (from vertex e to e + 1, indices
+/// modulo the subject's size) with the clipper line n·x = c; `None` when
+/// they are parallel.
+#[inline(always)]
+pub fn crossing_of(subject: &[DVec2], e: usize, (n, c): (DVec2, f64)) -> Option<Crossing> {
+    let m = subject.len();
+    let (p0, p1) = (subject[wrap_index(e, m)], subject[wrap_index(e + 1, m)]);
     let e = p1 - p0;
     let den = e.x * n.x + e.y * n.y;
     if den.abs() < 1e-300 {
