@@ -4,6 +4,7 @@
 //! broad phase and how to find a contact with another shape or a wall. The
 //! contact laws never see the shape: they get a [`ContactPoint`].
 
+mod corner;
 pub mod disk;
 pub mod dual;
 mod fixed;

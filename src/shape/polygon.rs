@@ -58,6 +58,7 @@ use std::mem::MaybeUninit;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
+use super::corner::{self, Corner};
 use super::fixed::FixedVec;
 use super::{ContactPoint, winkler};
 
@@ -901,16 +902,21 @@ pub fn polygon_polygon_rot(
     // Buffer sizes by polygon size, so that hexagons do not pay for
     // initialising 64-gon buffers.
     match a.vertices.len().max(b.vertices.len()) {
-        0..=8 => polygon_polygon_n::<8, 18>(pa, rot_a, a, pb, rot_b, b, prev),
-        9..=16 => polygon_polygon_n::<16, 34>(pa, rot_a, a, pb, rot_b, b, prev),
-        _ => polygon_polygon_n::<MAX_VERTICES, { 2 * MAX_VERTICES + 2 }>(
+        0..=8 => polygon_polygon_n::<8, 18, true>(pa, rot_a, a, pb, rot_b, b, prev),
+        9..=16 => polygon_polygon_n::<16, 34, true>(pa, rot_a, a, pb, rot_b, b, prev),
+        _ => polygon_polygon_n::<MAX_VERTICES, { 2 * MAX_VERTICES + 2 }, true>(
             pa, rot_a, a, pb, rot_b, b, prev,
         ),
     }
 }
 
+/// [`polygon_polygon_rot`] with buffers for `N` vertices per polygon and
+/// `C` per clip region. `CORNER`: whether the `Winkler` contact of small
+/// polygons first tries a corner in a face without clipping
+/// ([`corner::winkler_corner`]); false only in tests, as the reference the
+/// corner path must reproduce.
 #[allow(clippy::too_many_arguments)]
-fn polygon_polygon_n<const N: usize, const C: usize>(
+fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
     pa: DVec2,
     rot_a: DVec2,
     a: &ConvexPolygon,
@@ -940,6 +946,37 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
         // No separating-axis test: the clip of b by a is empty when they
         // are apart, and the potential needs no reference face.
         let lines = a.face_lines();
+        let ell = a.mean_side().min(b.mean_side());
+        // b is the subject; the force on it is −f·grad, so the normal
+        // (a → b) is −grad/|grad|.
+        let contact = |pt: winkler::Potential| {
+            let s = pt.grad.length();
+            ContactPoint {
+                normal: rot_a.rotate(-pt.grad / s),
+                overlap: pt.overlap,
+                point: pa + rot_a.rotate(pt.point),
+                curvature_a: ra,
+                curvature_b: rb,
+                force_scale: s,
+            }
+        };
+        if CORNER && N <= corner::MAX_VERTICES {
+            // A corner in a face (most contacts) without clipping.
+            let pair = corner::Pair {
+                av: a.fast_vertices(),
+                a_lines: lines,
+                wb,
+                b_lines: b.face_lines(),
+                off,
+                rel,
+                ell,
+            };
+            match corner::winkler_corner(&pair) {
+                Corner::Contact(pt) => return Some(contact(pt)),
+                Corner::Apart => return None,
+                Corner::Unknown => {}
+            }
+        }
         let start = facing_face(lines, off);
         let mut b1 = ClipBuf::<C>::new();
         let mut b2 = ClipBuf::<C>::new();
@@ -947,20 +984,9 @@ fn polygon_polygon_n<const N: usize, const C: usize>(
         if region.len < 3 {
             return None;
         }
-        let ell = a.mean_side().min(b.mean_side());
         let reg = region.winkler_region();
         if let Some(pt) = winkler::potential::<C>(&reg, wb, off, lines, ell) {
-            // b is the subject; the force on it is −f·grad, so the normal
-            // (a → b) is −grad/|grad|.
-            let s = pt.grad.length();
-            return Some(ContactPoint {
-                normal: rot_a.rotate(-pt.grad / s),
-                overlap: pt.overlap,
-                point: pa + rot_a.rotate(pt.point),
-                curvature_a: ra,
-                curvature_b: rb,
-                force_scale: s,
-            });
+            return Some(contact(pt));
         }
         // Degenerate region: the separating-axis contact below (Mean).
     }
@@ -2217,6 +2243,84 @@ mod tests {
             checked > 5_000 && triangles > 1_000,
             "{checked} {triangles}"
         );
+    }
+
+    /// The `Winkler` contact with the corner path (`corner::winkler_corner`)
+    /// against the clip-only reference, on random hexagon pairs and random
+    /// convex pairs of up to 8 sides, shallow to deep, with and without a
+    /// previous normal: the same `None`/`Some` and the same contact to 1e-9.
+    #[test]
+    fn winkler_corner_path_matches_the_clip() {
+        let mut rng = Rng(0x0c07_7e57);
+        let (mut contacts, mut corners, mut worst) = (0, 0, 0.0f64);
+        for k in 0..30_000 {
+            let (a, b) = if k % 3 == 0 {
+                (random_convex(&mut rng, 8), random_convex(&mut rng, 8))
+            } else {
+                (
+                    ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap(),
+                    ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap(),
+                )
+            };
+            let (a, b) = (
+                a.with_overlap(OverlapMeasure::Winkler),
+                b.with_overlap(OverlapMeasure::Winkler),
+            );
+            let reach = a.bounding_radius() + b.bounding_radius();
+            let depth = [1e-6, 1e-3, 0.05, 0.4][k % 4];
+            let dir = DVec2::from_angle(rng.range(-PI, PI));
+            let pa = DVec2::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0));
+            // From the inscribed circles' sum (less `depth`) to the reach.
+            let near = (a.inscribed_radius() + b.inscribed_radius()) * (1.0 - depth);
+            let pb = pa + dir * rng.range(near, reach);
+            let (ra, rb) = (
+                DVec2::from_angle(rng.range(-PI, PI)),
+                DVec2::from_angle(rng.range(-PI, PI)),
+            );
+            let prev = (k % 5 == 1).then_some(dir);
+            let new = polygon_polygon_n::<8, 18, true>(pa, ra, &a, pb, rb, &b, prev);
+            let old = polygon_polygon_n::<8, 18, false>(pa, ra, &a, pb, rb, &b, prev);
+            let (Some(new), Some(old)) = (new, old) else {
+                assert_eq!(new, old, "case {k}");
+                continue;
+            };
+            let r = a.bounding_radius().max(b.bounding_radius());
+            let err = [
+                (new.normal - old.normal).length(),
+                (new.overlap - old.overlap).abs() / old.overlap,
+                (new.point - old.point).length() / r,
+                (new.force_scale - old.force_scale).abs() / old.force_scale,
+            ];
+            for (i, e) in err.iter().enumerate() {
+                assert!(
+                    *e <= 1e-9,
+                    "case {k}, component {i}: {e:e}\n{new:?}\n{old:?}"
+                );
+                worst = worst.max(*e);
+            }
+            assert_eq!(
+                (new.curvature_a, new.curvature_b),
+                (old.curvature_a, old.curvature_b)
+            );
+            contacts += 1;
+            let inv = DVec2::new(ra.x, -ra.y);
+            let (off, rel) = (inv.rotate(pb - pa), inv.rotate(rb));
+            let wb: Vec<DVec2> = b.vertices.iter().map(|v| off + rel.rotate(*v)).collect();
+            let pair = corner::Pair {
+                av: &a.vertices,
+                a_lines: a.face_lines(),
+                wb: &wb,
+                b_lines: b.face_lines(),
+                off,
+                rel,
+                ell: a.mean_side().min(b.mean_side()),
+            };
+            corners += usize::from(matches!(corner::winkler_corner(&pair), Corner::Contact(_)));
+        }
+        println!(
+            "corner path vs clip: {contacts} contacts ({corners} by the corner path), worst relative difference {worst:.1e}"
+        );
+        assert!(contacts > 15_000 && corners > 4_000, "{contacts} {corners}");
     }
 
     #[test]
