@@ -70,20 +70,17 @@ fn beyond((nrm, c): (DVec2, f64), p: DVec2) -> f64 {
 }
 
 /// Whether the segment from `p_in` (not beyond the line of face `f` of the
-/// convex polygon of `lines`) to `p_out` leaves the polygon through face
-/// `f`: `p_out` is beyond f's line and the crossing is beyond neither
-/// neighbouring face's line g (with d the distances beyond the lines, the
-/// crossing is beyond g when d_in,f·d_out,g < d_in,g·d_out,f).
+/// convex polygon of `lines`; `d_in` its distances beyond the lines f − 1,
+/// f, f + 1) to `p_out` leaves the polygon through face `f`: `p_out` is
+/// beyond f's line and the crossing is beyond neither neighbouring face's
+/// line g (with d the distances beyond the lines, the crossing is beyond g
+/// when d_in,f·d_out,g < d_in,g·d_out,f).
 #[inline(always)]
-fn leaves_through(lines: &[(DVec2, f64)], f: usize, p_in: DVec2, p_out: DVec2) -> bool {
-    let n = lines.len();
-    let out_f = beyond(lines[f], p_out);
-    if !(out_f > 0.0) {
-        return false;
-    }
-    let in_f = beyond(lines[f], p_in);
-    let within = |g: usize| in_f * beyond(lines[g], p_out) - beyond(lines[g], p_in) * out_f >= 0.0;
-    within(if f == 0 { n - 1 } else { f - 1 }) && within(if f + 1 == n { 0 } else { f + 1 })
+fn leaves_through(lines: &[(DVec2, f64)], f: [usize; 3], d_in: [f64; 3], p_out: DVec2) -> bool {
+    let out_f = beyond(lines[f[1]], p_out);
+    out_f > 0.0
+        && d_in[1] * beyond(lines[f[0]], p_out) - d_in[0] * out_f >= 0.0
+        && d_in[1] * beyond(lines[f[2]], p_out) - d_in[2] * out_f >= 0.0
 }
 
 /// The face of the convex polygon of `lines` into which corner `p` (with
@@ -94,15 +91,27 @@ fn leaves_through(lines: &[(DVec2, f64)], f: usize, p_in: DVec2, p_out: DVec2) -
 /// `p` is nearest to. `None` otherwise.
 #[inline(always)]
 fn corner_face(lines: &[(DVec2, f64)], prev: DVec2, p: DVec2, next: DVec2) -> Option<usize> {
-    let (mut face, mut best) = (0, beyond(lines[0], p));
-    for (f, line) in lines.iter().enumerate().skip(1) {
-        let d = beyond(*line, p);
-        if d > best {
-            (face, best) = (f, d);
+    let n = lines.len();
+    let mut d = [0.0; MAX_VERTICES];
+    for (x, line) in d.iter_mut().zip(lines) {
+        *x = beyond(*line, p);
+    }
+    let (mut face, mut best) = (0, d[0]);
+    for (f, x) in d[..n].iter().enumerate().skip(1) {
+        if *x > best {
+            (face, best) = (f, *x);
         }
     }
-    (best <= 0.0 && leaves_through(lines, face, p, next) && leaves_through(lines, face, p, prev))
-        .then_some(face)
+    if !(best <= 0.0) {
+        return None;
+    }
+    let f = [
+        if face == 0 { n - 1 } else { face - 1 },
+        face,
+        if face + 1 == n { 0 } else { face + 1 },
+    ];
+    let d_in = [d[f[0]], best, d[f[2]]];
+    (leaves_through(lines, f, d_in, next) && leaves_through(lines, f, d_in, prev)).then_some(face)
 }
 
 /// The index of the point of `pts` with the largest projection on `dir`

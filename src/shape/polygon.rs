@@ -854,6 +854,37 @@ fn facing_face(lines: &[(DVec2, f64)], dir: DVec2) -> usize {
     start
 }
 
+/// [`corner::winkler_corner`] for two polygons of `K` vertices each (b at
+/// `off`, turned by `rel`, in a's frame), with arrays of that size so that
+/// its loops unroll; [`Corner::Unknown`] for other sizes.
+#[inline(always)]
+fn corner_contact<const K: usize>(
+    a: &ConvexPolygon,
+    b: &ConvexPolygon,
+    off: DVec2,
+    rel: DVec2,
+    ell: f64,
+) -> Corner {
+    let (Ok(av), Ok(a_lines), Ok(bv), Ok(b_lines)) = (
+        <&[DVec2; K]>::try_from(a.fast_vertices()),
+        <&[(DVec2, f64); K]>::try_from(a.face_lines()),
+        <&[DVec2; K]>::try_from(b.fast_vertices()),
+        <&[(DVec2, f64); K]>::try_from(b.face_lines()),
+    ) else {
+        return Corner::Unknown;
+    };
+    let wb: [DVec2; K] = std::array::from_fn(|i| off + rel.rotate(bv[i]));
+    corner::winkler_corner(&corner::Pair {
+        av,
+        a_lines,
+        wb: &wb,
+        b_lines,
+        off,
+        rel,
+        ell,
+    })
+}
+
 /// Polygon–polygon contact, one point per pair.
 ///
 /// `a` at `pa` rotated by `angle_a`, `b` at `pb` rotated by `angle_b`.
@@ -937,46 +968,47 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
     // Rotation of b relative to a: rot_b · conj(rot_a).
     let rel = rot_a_inv.rotate(rot_b);
     let off = rot_a_inv.rotate(d);
+    let measure = a.overlap.max(b.overlap);
+    let ell = a.mean_side().min(b.mean_side());
+    // b is the subject of the Winkler contact; the force on it is −f·grad,
+    // so the normal (a → b) is −grad/|grad|.
+    let contact = |pt: winkler::Potential| {
+        let s = pt.grad.length();
+        ContactPoint {
+            normal: rot_a.rotate(-pt.grad / s),
+            overlap: pt.overlap,
+            point: pa + rot_a.rotate(pt.point),
+            curvature_a: ra,
+            curvature_b: rb,
+            force_scale: s,
+        }
+    };
+    if CORNER && N <= corner::MAX_VERTICES && measure == OverlapMeasure::Winkler && n == m {
+        // A corner in a face (most contacts) without clipping, with the
+        // vertex count fixed at compile time.
+        let found = match n {
+            3 => corner_contact::<3>(a, b, off, rel, ell),
+            4 => corner_contact::<4>(a, b, off, rel, ell),
+            5 => corner_contact::<5>(a, b, off, rel, ell),
+            6 => corner_contact::<6>(a, b, off, rel, ell),
+            7 => corner_contact::<7>(a, b, off, rel, ell),
+            8 => corner_contact::<8>(a, b, off, rel, ell),
+            _ => Corner::Unknown,
+        };
+        match found {
+            Corner::Contact(pt) => return Some(contact(pt)),
+            Corner::Apart => return None,
+            Corner::Unknown => {}
+        }
+    }
     let wb = FixedVec::<DVec2, N>::from_map(b.fast_vertices(), |v| off + rel.rotate(v));
     let wb = wb.as_slice();
     let na = &a.normals[..];
 
-    let measure = a.overlap.max(b.overlap);
     if measure == OverlapMeasure::Winkler {
         // No separating-axis test: the clip of b by a is empty when they
         // are apart, and the potential needs no reference face.
         let lines = a.face_lines();
-        let ell = a.mean_side().min(b.mean_side());
-        // b is the subject; the force on it is −f·grad, so the normal
-        // (a → b) is −grad/|grad|.
-        let contact = |pt: winkler::Potential| {
-            let s = pt.grad.length();
-            ContactPoint {
-                normal: rot_a.rotate(-pt.grad / s),
-                overlap: pt.overlap,
-                point: pa + rot_a.rotate(pt.point),
-                curvature_a: ra,
-                curvature_b: rb,
-                force_scale: s,
-            }
-        };
-        if CORNER && N <= corner::MAX_VERTICES {
-            // A corner in a face (most contacts) without clipping.
-            let pair = corner::Pair {
-                av: a.fast_vertices(),
-                a_lines: lines,
-                wb,
-                b_lines: b.face_lines(),
-                off,
-                rel,
-                ell,
-            };
-            match corner::winkler_corner(&pair) {
-                Corner::Contact(pt) => return Some(contact(pt)),
-                Corner::Apart => return None,
-                Corner::Unknown => {}
-            }
-        }
         let start = facing_face(lines, off);
         let mut b1 = ClipBuf::<C>::new();
         let mut b2 = ClipBuf::<C>::new();
@@ -1066,7 +1098,6 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
         let nl = if best < n { ch.n_len } else { -ch.n_len };
         let len = nl.length();
         if len > 0.0 {
-            let ell = a.mean_side().min(b.mean_side());
             return Some(ContactPoint {
                 normal: rot_a.rotate(nl / len),
                 overlap: ch.area / ell,
