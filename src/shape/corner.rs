@@ -105,13 +105,21 @@ fn corner_face(lines: &[(DVec2, f64)], prev: DVec2, p: DVec2, next: DVec2) -> Op
     if !(best <= 0.0) {
         return None;
     }
-    let f = [
-        if face == 0 { n - 1 } else { face - 1 },
-        face,
-        if face + 1 == n { 0 } else { face + 1 },
-    ];
+    let f = [before(face, n), face, after(face, n)];
     let d_in = [d[f[0]], best, d[f[2]]];
     (leaves_through(lines, f, d_in, next) && leaves_through(lines, f, d_in, prev)).then_some(face)
+}
+
+/// The index before `j` among `k` (cyclically).
+#[inline(always)]
+fn before(j: usize, k: usize) -> usize {
+    if j == 0 { k - 1 } else { j - 1 }
+}
+
+/// The index after `j` among `k` (cyclically).
+#[inline(always)]
+fn after(j: usize, k: usize) -> usize {
+    if j + 1 == k { 0 } else { j + 1 }
 }
 
 /// The index of the point of `pts` with the largest projection on `dir`
@@ -143,28 +151,34 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
     if -low_b >= high_a {
         return Corner::Apart;
     }
-    let before = |j: usize, k: usize| if j == 0 { k - 1 } else { j - 1 };
-    let after = |j: usize, k: usize| if j + 1 == k { 0 } else { j + 1 };
     let (ib, ia) = (before(i, m), after(i, m));
-    let found = if let Some(f) = corner_face(p.a_lines, p.wb[ib], p.wb[i], p.wb[ia]) {
+    // The crossings (b leaving a, b entering a), the corner and whether it
+    // is b's.
+    let (x1, x2, corner, moving);
+    if let Some(f) = corner_face(p.a_lines, p.wb[ib], p.wb[i], p.wb[ia]) {
         // b's corner i in a's face f: b leaves a along its edge i and
         // enters it along its edge i − 1.
         let line = p.a_lines[f];
-        winkler::crossing_of(p.wb, i, line)
-            .zip(winkler::crossing_of(p.wb, ib, line))
-            .map(|(x1, x2)| (x1, x2, p.wb[i], true))
+        (x1, x2) = (
+            winkler::crossing_of(p.wb, i, line),
+            winkler::crossing_of(p.wb, ib, line),
+        );
+        (corner, moving) = (p.wb[i], true);
     } else {
         let (ub, ua) = (before(u, n), after(u, n));
-        let (prev, corner, next) = (p.to_b(p.av[ub]), p.to_b(p.av[u]), p.to_b(p.av[ua]));
-        corner_face(p.b_lines, prev, corner, next).and_then(|g| {
-            // a's corner u in b's face g: b leaves a on a's face u − 1 and
-            // enters it on a's face u, both along its edge g.
-            winkler::crossing_of(p.wb, g, p.a_lines[ub])
-                .zip(winkler::crossing_of(p.wb, g, p.a_lines[u]))
-                .map(|(x1, x2)| (x1, x2, p.av[u], false))
-        })
-    };
-    let Some((x1, x2, corner, moving)) = found else {
+        let (prev, at, next) = (p.to_b(p.av[ub]), p.to_b(p.av[u]), p.to_b(p.av[ua]));
+        let Some(g) = corner_face(p.b_lines, prev, at, next) else {
+            return Corner::Unknown;
+        };
+        // a's corner u in b's face g: b leaves a on a's face u − 1 and
+        // enters it on a's face u, both along its edge g.
+        (x1, x2) = (
+            winkler::crossing_of(p.wb, g, p.a_lines[ub]),
+            winkler::crossing_of(p.wb, g, p.a_lines[u]),
+        );
+        (corner, moving) = (p.av[u], false);
+    }
+    let (Some(x1), Some(x2)) = (x1, x2) else {
         return Corner::Unknown;
     };
     match winkler::triangle_potential(&x1, &x2, corner, moving, p.off, p.ell) {

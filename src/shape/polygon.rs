@@ -873,7 +873,10 @@ fn corner_contact<const K: usize>(
     ) else {
         return Corner::Unknown;
     };
-    let wb: [DVec2; K] = std::array::from_fn(|i| off + rel.rotate(bv[i]));
+    let mut wb = [DVec2::ZERO; K];
+    for (w, v) in wb.iter_mut().zip(bv) {
+        *w = off + rel.rotate(*v);
+    }
     corner::winkler_corner(&corner::Pair {
         av,
         a_lines,
