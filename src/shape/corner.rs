@@ -69,45 +69,42 @@ fn beyond((nrm, c): (DVec2, f64), p: DVec2) -> f64 {
     nrm.dot(p) - c
 }
 
-/// Whether the segment from `p_in` (not beyond the line of face `f` of the
-/// convex polygon of `lines`; `d_in` its distances beyond the lines f − 1,
-/// f, f + 1) to `p_out` leaves the polygon through face `f`: `p_out` is
-/// beyond f's line and the crossing is beyond neither neighbouring face's
-/// line g (with d the distances beyond the lines, the crossing is beyond g
-/// when d_in,f·d_out,g < d_in,g·d_out,f).
+/// The distances of `p` beyond each face line of the convex polygon of
+/// `lines` and the face whose line it is nearest to, if it is beyond none
+/// (inside, as the clip decides).
 #[inline(always)]
-fn leaves_through(lines: &[(DVec2, f64)], f: [usize; 3], d_in: [f64; 3], p_out: DVec2) -> bool {
-    let out_f = beyond(lines[f[1]], p_out);
-    out_f > 0.0
-        && d_in[1] * beyond(lines[f[0]], p_out) - d_in[0] * out_f >= 0.0
-        && d_in[1] * beyond(lines[f[2]], p_out) - d_in[2] * out_f >= 0.0
-}
-
-/// The face of the convex polygon of `lines` into which corner `p` (with
-/// its neighbours `prev` and `next` on the other polygon, all in this
-/// polygon's frame) pokes alone, so that the overlap is the triangle of `p`
-/// and its edges' crossings with that face (see the module doc): `p` is
-/// beyond no face line and both edges leave through the face whose line
-/// `p` is nearest to. `None` otherwise.
-#[inline(always)]
-fn corner_face(lines: &[(DVec2, f64)], prev: DVec2, p: DVec2, next: DVec2) -> Option<usize> {
-    let n = lines.len();
+fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Option<([f64; MAX_VERTICES], usize)> {
     let mut d = [0.0; MAX_VERTICES];
     for (x, line) in d.iter_mut().zip(lines) {
         *x = beyond(*line, p);
     }
     let (mut face, mut best) = (0, d[0]);
-    for (f, x) in d[..n].iter().enumerate().skip(1) {
+    for (f, x) in d[..lines.len()].iter().enumerate().skip(1) {
         if *x > best {
             (face, best) = (f, *x);
         }
     }
-    if !(best <= 0.0) {
-        return None;
-    }
-    let f = [before(face, n), face, after(face, n)];
-    let d_in = [d[f[0]], best, d[f[2]]];
-    (leaves_through(lines, f, d_in, next) && leaves_through(lines, f, d_in, prev)).then_some(face)
+    (best <= 0.0).then_some((d, face))
+}
+
+/// Whether the segment from `p_in` (inside the convex polygon of `lines`;
+/// `d_in` its distances beyond the lines) to `p_out` leaves the polygon
+/// through face `f`: `p_out` is beyond f's line and the crossing is beyond
+/// neither neighbouring face's line g (with d the distances beyond the
+/// lines, the crossing is beyond g when d_in,f·d_out,g < d_in,g·d_out,f).
+#[inline(always)]
+fn leaves_through(
+    lines: &[(DVec2, f64)],
+    f: usize,
+    d_in: &[f64; MAX_VERTICES],
+    p_out: DVec2,
+) -> bool {
+    let n = lines.len();
+    let (g0, g1) = (before(f, n), after(f, n));
+    let out_f = beyond(lines[f], p_out);
+    out_f > 0.0
+        && d_in[f] * beyond(lines[g0], p_out) - d_in[g0] * out_f >= 0.0
+        && d_in[f] * beyond(lines[g1], p_out) - d_in[g1] * out_f >= 0.0
 }
 
 /// The index before `j` among `k` (cyclically).
@@ -137,10 +134,11 @@ fn support(pts: &[DVec2], dir: DVec2) -> (usize, f64) {
 }
 
 /// The Winkler contact of the pair when a corner of b pokes alone into a
-/// face of a, or a corner of a into a face of b (the corners deepest
-/// towards the other body are tried); [`Corner::Apart`] when those corners
-/// show the polygons apart along the line of centres. Both polygons must
-/// have at most [`MAX_VERTICES`] vertices.
+/// face of a, or a corner of a into a face of b, or both corners poke
+/// through the faces next to the other (a face across a face); the corners
+/// deepest towards the other body are tried. [`Corner::Apart`] when those
+/// corners show the polygons apart along the line of centres. Both
+/// polygons must have at most [`MAX_VERTICES`] vertices.
 #[inline(always)]
 pub(super) fn winkler_corner(p: &Pair) -> Corner {
     let (n, m) = (p.av.len(), p.wb.len());
@@ -152,36 +150,65 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
         return Corner::Apart;
     }
     let (ib, ia) = (before(i, m), after(i, m));
-    // The crossings (b leaving a, b entering a), the corner and whether it
-    // is b's.
-    let (x1, x2, corner, moving);
-    if let Some(f) = corner_face(p.a_lines, p.wb[ib], p.wb[i], p.wb[ia]) {
+    let (prev_b, next_b) = (p.wb[ib], p.wb[ia]);
+    let in_a = inside(p.a_lines, p.wb[i]);
+    if let Some((d, f)) = &in_a
+        && leaves_through(p.a_lines, *f, d, next_b)
+        && leaves_through(p.a_lines, *f, d, prev_b)
+    {
         // b's corner i in a's face f: b leaves a along its edge i and
         // enters it along its edge i − 1.
-        let line = p.a_lines[f];
-        (x1, x2) = (
+        let line = p.a_lines[*f];
+        let (x1, x2) = (
             winkler::crossing_of(p.wb, i, line),
             winkler::crossing_of(p.wb, ib, line),
         );
-        (corner, moving) = (p.wb[i], true);
-    } else {
-        let (ub, ua) = (before(u, n), after(u, n));
-        let (prev, at, next) = (p.to_b(p.av[ub]), p.to_b(p.av[u]), p.to_b(p.av[ua]));
-        let Some(g) = corner_face(p.b_lines, prev, at, next) else {
-            return Corner::Unknown;
-        };
+        return contact(x1.zip(x2).and_then(|(x1, x2)| {
+            winkler::triangle_potential(&x1, &x2, p.wb[i], true, p.off, p.ell)
+        }));
+    }
+    let (ub, ua) = (before(u, n), after(u, n));
+    let (prev_a, next_a) = (p.to_b(p.av[ub]), p.to_b(p.av[ua]));
+    let in_b = inside(p.b_lines, p.to_b(p.av[u]));
+    if let Some((d, g)) = &in_b
+        && leaves_through(p.b_lines, *g, d, next_a)
+        && leaves_through(p.b_lines, *g, d, prev_a)
+    {
         // a's corner u in b's face g: b leaves a on a's face u − 1 and
         // enters it on a's face u, both along its edge g.
-        (x1, x2) = (
-            winkler::crossing_of(p.wb, g, p.a_lines[ub]),
-            winkler::crossing_of(p.wb, g, p.a_lines[u]),
+        let (x1, x2) = (
+            winkler::crossing_of(p.wb, *g, p.a_lines[ub]),
+            winkler::crossing_of(p.wb, *g, p.a_lines[u]),
         );
-        (corner, moving) = (p.av[u], false);
+        return contact(x1.zip(x2).and_then(|(x1, x2)| {
+            winkler::triangle_potential(&x1, &x2, p.av[u], false, p.off, p.ell)
+        }));
     }
-    let (Some(x1), Some(x2)) = (x1, x2) else {
-        return Corner::Unknown;
-    };
-    match winkler::triangle_potential(&x1, &x2, corner, moving, p.off, p.ell) {
+    if let (Some((d, _)), Some(_)) = (&in_a, &in_b)
+        && leaves_through(p.a_lines, ub, d, next_b)
+        && leaves_through(p.a_lines, u, d, prev_b)
+    {
+        // Each corner inside the other body, b's edges leaving a through
+        // the faces at a's corner: the quadrilateral q1 (b's edge i on a's
+        // face u − 1), a's corner u, q2 (b's edge i − 1 on a's face u),
+        // b's corner i. Its edges all lie on the boundaries, so it is the
+        // whole overlap.
+        let (x1, x2) = (
+            winkler::crossing_of(p.wb, i, p.a_lines[ub]),
+            winkler::crossing_of(p.wb, ib, p.a_lines[u]),
+        );
+        return contact(x1.zip(x2).and_then(|(x1, x2)| {
+            winkler::quad_potential(&x1, &x2, p.av[u], p.wb[i], p.off, p.ell)
+        }));
+    }
+    Corner::Unknown
+}
+
+/// [`Corner::Contact`] of a potential, [`Corner::Unknown`] without one
+/// (the caller clips and decides).
+#[inline(always)]
+fn contact(pt: Option<Potential>) -> Corner {
+    match pt {
         Some(pt) => Corner::Contact(pt),
         None => Corner::Unknown,
     }

@@ -139,7 +139,18 @@ pub fn potential<const C: usize>(
             };
             triangle(centre, &x1, &x2, &ch, p, moving)
         }
-        4 => quad(region, subject, centre, &x1, &x2, ch.t, ch.len, start, end),
+        4 => {
+            // q1, C, q2, S: the clipper's corner after q1, the subject's
+            // after q2.
+            let jc = if start == 3 { 0 } else { start + 1 };
+            let js = if end == 3 { 0 } else { end + 1 };
+            if jc == end || js == start || !region.on_clip[jc] || region.on_clip[js] {
+                None
+            } else {
+                let sv = subject[wrap_index(region.edge[js] as usize, m)];
+                quad(centre, &x1, &x2, &ch, region.v[jc], sv)
+            }
+        }
         _ => None,
     };
     let (w, gw) = if let Some(r) = closed {
@@ -200,6 +211,27 @@ pub fn triangle_potential(
 ) -> Option<Potential> {
     let ch = ChordFrame::new(x1, x2)?;
     let (w, gw) = triangle(centre, x1, x2, &ch, p, moving)?;
+    finish(w, gw, x1, x2, centre, ell)
+}
+
+/// The Winkler potential of the quadrilateral region (x1, c, x2, sv) of a
+/// face across a face: `c` the clipper's corner inside the subject, `sv`
+/// the subject's corner inside the clipper, between the crossings `x1`
+/// (where the subject's boundary leaves the clipper) and `x2`; `centre` is
+/// the subject's centroid and `ell` the reference length. The same value
+/// as [`potential`] gives for that region; `None` when a corner overhangs
+/// an end of the chord or the region is degenerate.
+#[inline(always)]
+pub fn quad_potential(
+    x1: &Crossing,
+    x2: &Crossing,
+    c: DVec2,
+    sv: DVec2,
+    centre: DVec2,
+    ell: f64,
+) -> Option<Potential> {
+    let ch = ChordFrame::new(x1, x2)?;
+    let (w, gw) = quad(centre, x1, x2, &ch, c, sv)?;
     finish(w, gw, x1, x2, centre, ell)
 }
 
@@ -377,28 +409,17 @@ fn slide(x: &Crossing, centre: DVec2) -> [DVec2; 3] {
 /// W = (P² + Q²)/(3L) − 2PQ·I/L², I = ∫T_C T_S dX
 /// = L (2bL − a² − b²) / (6b (L − a)) with a ≤ b the two abscissae.
 /// `None` (the sweep decides) for any other quadrilateral or an overhang.
-#[allow(clippy::too_many_arguments)]
+/// `c` is the clipper's corner, `sv` the subject's.
 #[inline(always)]
 fn quad(
-    region: &Region,
-    subject: &[DVec2],
     centre: DVec2,
     x1: &Crossing,
     x2: &Crossing,
-    t: DVec2,
-    len: f64,
-    start: usize,
-    end: usize,
+    ch: &ChordFrame,
+    c: DVec2,
+    sv: DVec2,
 ) -> Option<(f64, [f64; 3])> {
-    let jc = if start == 3 { 0 } else { start + 1 };
-    let js = if end == 3 { 0 } else { end + 1 };
-    if jc == end || js == start || !region.on_clip[jc] || region.on_clip[js] {
-        return None;
-    }
-    let c = region.v[jc];
-    let m = subject.len();
-    let e = region.edge[js] as usize;
-    let sv = subject[if e >= m { e - m } else { e }];
+    let (t, len) = (ch.t, ch.len);
     let (q1, q2) = (x1.q, x2.q);
     let (chord, uc, us) = (q2 - q1, c - q1, sv - q1);
     let xc = uc.x * t.x + uc.y * t.y;
