@@ -976,9 +976,9 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
     // b is the subject of the Winkler contact; the force on it is −f·grad,
     // so the normal (a → b) is −grad/|grad|.
     let contact = |pt: winkler::Potential| {
-        let s = pt.grad.length();
+        let s = pt.grad_len;
         ContactPoint {
-            normal: rot_a.rotate(-pt.grad / s),
+            normal: rot_a.rotate(pt.grad * (-1.0 / s)),
             overlap: pt.overlap,
             point: pa + rot_a.rotate(pt.point),
             curvature_a: ra,
@@ -1381,7 +1381,7 @@ fn polygon_wall_n<const C: usize>(
         {
             // The polygon is the subject and body a: the normal a → b is
             // +grad/|grad|.
-            let s = pt.grad.length();
+            let s = pt.grad_len;
             return Some(ContactPoint {
                 normal: pt.grad / s,
                 overlap: pt.overlap,

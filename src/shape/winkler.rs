@@ -37,6 +37,8 @@ pub struct Potential {
     pub overlap: f64,
     /// ∂δ/∂x of the subject.
     pub grad: DVec2,
+    /// |∂δ/∂x|.
+    pub grad_len: f64,
     /// ∂δ/∂θ of the subject about its centroid.
     pub grad_turn: f64,
     /// The point on the line of action nearest to the chord midpoint.
@@ -66,7 +68,7 @@ pub struct Region<'a> {
 /// subject's rigid motion (a boundary integral over the subject's part of
 /// the region's boundary) plus the turn of the chord frame. The crossings
 /// slide along the clipper's lines. The sweep's values use the arithmetic
-/// of `potential_dual`'s value parts (the same W to the last bit); the
+/// of `potential_dual`'s value parts (the same W to round-off); the
 /// closed forms agree with it to round-off (≈ 1e-12 relative).
 pub fn potential<const C: usize>(
     region: &Region,
@@ -260,14 +262,17 @@ fn finish(
     if !(g > 0.0) || !grad.is_finite() || !grad_turn.is_finite() {
         return None;
     }
+    let inv_g = 1.0 / g;
     let mid = 0.5 * (q1 + q2);
-    // (point − centre) × grad = grad_turn, nearest to the chord midpoint.
-    let mu = ((mid - centre).perp_dot(grad) - grad_turn) / g;
+    // (point − centre) × grad = grad_turn, nearest to the chord midpoint:
+    // mid + perp(grad/g)·μ with μ = ((mid − centre) × grad − grad_turn)/g.
+    let mu = ((mid - centre).perp_dot(grad) - grad_turn) * inv_g;
     Some(Potential {
         overlap,
         grad,
+        grad_len: g,
         grad_turn,
-        point: mid + (grad / g).perp() * mu,
+        point: mid + grad.perp() * (mu * inv_g),
     })
 }
 
@@ -333,7 +338,7 @@ fn general<const C: usize>(
     // t × dq = (t·n)/(e·n) · (perp(e)·v): for v = e_x, e_y, perp(q − centre)
     // perp(e)·v = −e.y, e.x, e·(q − centre).
     let turn = |x: &Crossing| {
-        let alpha = (t.x * x.n.x + t.y * x.n.y) / x.den;
+        let alpha = (t.x * x.n.x + t.y * x.n.y) * x.inv_den;
         let e = x.e;
         [-e.y * alpha, e.x * alpha, e.dot(x.q - centre) * alpha]
     };
@@ -370,11 +375,11 @@ fn triangle(
         return None;
     }
     let cr = chord.perp_dot(rp);
-    let w = cr * cr / (3.0 * len);
+    let (f, g) = (cr * (ch.inv * (1.0 / 3.0)), cr * ch.inv);
+    let w = cr * f;
     let (s1, s2) = (slide(x1, centre), slide(x2, centre));
     let rc = p - centre;
     let vp = [DVec2::X, DVec2::Y, DVec2::new(-rc.y, rc.x)];
-    let (f, g) = (cr / (3.0 * len), cr / len);
     let mut gw = [0.0; 3];
     for i in 0..3 {
         let dchord = s2[i] - s1[i];
@@ -392,7 +397,7 @@ fn triangle(
 #[inline(always)]
 fn slide(x: &Crossing, centre: DVec2) -> [DVec2; 3] {
     let tau = DVec2::new(-x.n.y, x.n.x);
-    let r = 1.0 / x.den;
+    let r = x.inv_den;
     [
         tau * (-x.e.y * r),
         tau * (x.e.x * r),
@@ -467,12 +472,12 @@ fn quad(
 }
 
 /// A crossing of the region's boundary: the point, the subject edge
-/// vector e it lies on, the clipper line's normal n and e·n.
+/// vector e it lies on, the clipper line's normal n and 1/(e·n).
 pub struct Crossing {
     q: DVec2,
     e: DVec2,
     n: DVec2,
-    den: f64,
+    inv_den: f64,
 }
 
 /// The crossing at region vertex `j` (where the boundary passes between a
@@ -509,12 +514,13 @@ pub fn crossing_of(subject: &[DVec2], e: usize, (n, c): (DVec2, f64)) -> Option<
         return None;
     }
     let num = c - (p0.x * n.x + p0.y * n.y);
-    let s = num / den;
+    let inv_den = 1.0 / den;
+    let s = num * inv_den;
     Some(Crossing {
         q: DVec2::new(p0.x + e.x * s, p0.y + e.y * s),
         e,
         n,
-        den,
+        inv_den,
     })
 }
 
@@ -740,6 +746,7 @@ pub(crate) fn potential_dual<const C: usize>(
     Some(Potential {
         overlap: delta.v,
         grad,
+        grad_len: g,
         grad_turn,
         point: mid + (grad / g).perp() * mu,
     })
