@@ -55,7 +55,7 @@ pub(super) enum Corner {
     /// A corner in a face: the Winkler potential of the triangle (b is the
     /// subject, as in the clip of b by a).
     Contact(Potential),
-    /// The line of centres separates the polygons.
+    /// The line of centres, or a face of a or b, separates the polygons.
     Apart,
     /// Neither corner pokes into a face alone (or the triangle is
     /// degenerate): the caller clips.
@@ -71,9 +71,10 @@ fn beyond((nrm, c): (DVec2, f64), p: DVec2) -> f64 {
 
 /// The distances of `p` beyond each face line of the convex polygon of
 /// `lines` and the face whose line it is nearest to, if it is beyond none
-/// (inside, as the clip decides).
+/// (inside, as the clip decides); else `Err` of the face it is farthest
+/// beyond.
 #[inline(always)]
-fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Option<([f64; MAX_VERTICES], usize)> {
+fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Result<([f64; MAX_VERTICES], usize), usize> {
     let mut d = [0.0; MAX_VERTICES];
     for (x, line) in d.iter_mut().zip(lines) {
         *x = beyond(*line, p);
@@ -84,7 +85,18 @@ fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Option<([f64; MAX_VERTICES], usiz
             (face, best) = (f, *x);
         }
     }
-    (best <= 0.0).then_some((d, face))
+    if best <= 0.0 {
+        Ok((d, face))
+    } else {
+        Err(face)
+    }
+}
+
+/// Whether every point of `pts` is strictly beyond the face line `line`
+/// (a separating axis).
+#[inline(always)]
+fn all_beyond(line: (DVec2, f64), pts: &[DVec2]) -> bool {
+    pts.iter().all(|x| beyond(line, *x) > 0.0)
 }
 
 /// Whether the segment from `p_in` (inside the convex polygon of `lines`;
@@ -152,7 +164,7 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
     let (ib, ia) = (before(i, m), after(i, m));
     let (prev_b, next_b) = (p.wb[ib], p.wb[ia]);
     let in_a = inside(p.a_lines, p.wb[i]);
-    if let Some((d, f)) = &in_a
+    if let Ok((d, f)) = &in_a
         && leaves_through(p.a_lines, *f, d, next_b)
         && leaves_through(p.a_lines, *f, d, prev_b)
     {
@@ -170,7 +182,7 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
     let (ub, ua) = (before(u, n), after(u, n));
     let (prev_a, next_a) = (p.to_b(p.av[ub]), p.to_b(p.av[ua]));
     let in_b = inside(p.b_lines, p.to_b(p.av[u]));
-    if let Some((d, g)) = &in_b
+    if let Ok((d, g)) = &in_b
         && leaves_through(p.b_lines, *g, d, next_a)
         && leaves_through(p.b_lines, *g, d, prev_a)
     {
@@ -184,7 +196,7 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
             winkler::triangle_potential(&x1, &x2, p.av[u], false, p.off, p.ell)
         }));
     }
-    if let (Some((d, _)), Some(_)) = (&in_a, &in_b)
+    if let (Ok((d, _)), Ok(_)) = (&in_a, &in_b)
         && leaves_through(p.a_lines, ub, d, next_b)
         && leaves_through(p.a_lines, u, d, prev_b)
     {
@@ -200,6 +212,15 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
         return contact(x1.zip(x2).and_then(|(x1, x2)| {
             winkler::quad_potential(&x1, &x2, p.av[u], p.wb[i], p.off, p.ell)
         }));
+    }
+    if let (Err(fa), Err(fb)) = (in_a, in_b) {
+        // Both corners outside: the faces they are farthest beyond are
+        // the likely separating axes (b's face moved into a's frame).
+        let (nb, cb) = p.b_lines[fb];
+        let nrm = p.rel.rotate(nb);
+        if all_beyond(p.a_lines[fa], p.wb) || all_beyond((nrm, cb + nrm.dot(p.off)), p.av) {
+            return Corner::Apart;
+        }
     }
     Corner::Unknown
 }
