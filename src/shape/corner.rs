@@ -1,21 +1,28 @@
-//! The Winkler contact of a corner poking into a face, recognised without
-//! clipping: the overlap of most shallow contacts between small polygons.
+//! The Winkler contact of the common shallow overlaps of small polygons,
+//! recognised without clipping: a corner poking into a face (a triangle) or
+//! a face across a face (a quadrilateral with one corner of each body).
 //!
-//! Let P be a corner of a convex polygon Y inside a convex polygon X, and
-//! let both edges of Y at P leave X through the same face f (each crosses
-//! f's line between the lines of f's two neighbours, that is within the
-//! face). Then X ∩ Y is the triangle (q₁, P, q₂) of P and the two
-//! crossings: Y's boundary meets f's line only at the two crossings (Y is
-//! convex), so the part of Y on X's side of that line is the triangle,
-//! which lies in X (its corners do). [`corner_face`] checks exactly this,
-//! with the clip's arithmetic for "inside" (`n·p − c ≤ 0`), so the clip of b
-//! by a's faces would give that triangle too (up to a corner lying on a
-//! line to round-off), and [`winkler::triangle_potential`] gives the
-//! contact [`winkler::potential`] gives for it.
+//! The overlap K = X ∩ Y of two convex polygons is convex, and a convex
+//! polygon Q ⊆ K whose every edge lies on the boundary of X or of Y is K
+//! itself (a point of K outside Q would make a point of Q's boundary
+//! interior to K). So:
+//! * *Triangle.* If a corner P of Y is inside X and both edges of Y at P
+//!   leave X through the same face f (each crosses f's line between the
+//!   lines of f's two neighbours, that is within the face), K is the
+//!   triangle of P and the two crossings.
+//! * *Quadrilateral.* If a corner P of Y is inside X, a corner U of X is
+//!   inside Y, and Y's edges at P leave X through the two faces of X at U
+//!   (the edge after P through the face before U), K is the quadrilateral
+//!   of the two crossings, U and P.
 //!
-//! [`winkler_corner`] tries the corner of b deepest towards a, then the
-//! corner of a deepest towards b. Those two corners also give a cheap
-//! separating axis, the line of centres.
+//! The checks use the clip's arithmetic for "inside" (`n·p − c ≤ 0`), so the
+//! clip of b by a's faces gives the same region (up to a corner lying on a
+//! line to round-off), and [`winkler::triangle_potential`] and
+//! [`winkler::quad_potential`] give the contact [`winkler::potential`]
+//! gives for it. [`winkler_corner`] tries the corner of b deepest towards a
+//! and the corner of a deepest towards b. Those corners also give cheap
+//! separating axes: the line of centres, and the faces they are farthest
+//! beyond when both are outside.
 use glam::DVec2;
 
 use super::winkler::{self, Potential};
@@ -52,13 +59,14 @@ impl Pair<'_> {
 
 /// What [`winkler_corner`] found.
 pub(super) enum Corner {
-    /// A corner in a face: the Winkler potential of the triangle (b is the
-    /// subject, as in the clip of b by a).
+    /// A corner in a face or a face across a face: the Winkler potential
+    /// of the triangle or quadrilateral (b is the subject, as in the clip
+    /// of b by a).
     Contact(Potential),
     /// The line of centres, or a face of a or b, separates the polygons.
     Apart,
-    /// Neither corner pokes into a face alone (or the triangle is
-    /// degenerate): the caller clips.
+    /// Neither configuration (or a degenerate region, or a corner
+    /// overhanging an end of the chord): the caller clips.
     Unknown,
 }
 

@@ -21,7 +21,10 @@
 //! four points that define them; any other region goes through a sweep
 //! that accumulates, with W, its first variation under the subject's
 //! motion (a boundary integral) and under the chord frame's turn. The
-//! crossings slide along the clipper's lines. The forward-mode dual-number
+//! crossings slide along the clipper's lines. The narrow phase calls the
+//! two closed forms directly when it recognises their regions without
+//! clipping ([`triangle_potential`], [`quad_potential`], see
+//! `super::corner`). The forward-mode dual-number
 //! version of session 3 (`potential_dual`, test builds only) is the
 //! reference the unit tests compare these with.
 use glam::DVec2;
