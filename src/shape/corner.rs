@@ -156,19 +156,15 @@ fn support(pts: &[DVec2], dir: DVec2) -> (usize, f64) {
 /// The Winkler contact of the pair when a corner of b pokes alone into a
 /// face of a, or a corner of a into a face of b, or both corners poke
 /// through the faces next to the other (a face across a face); the corners
-/// deepest towards the other body are tried. [`Corner::Apart`] when those
-/// corners show the polygons apart along the line of centres. Both
+/// deepest towards the other body are tried, b's first. [`Corner::Apart`]
+/// when those corners show the polygons apart along the line of centres
+/// or along a face of either. Both
 /// polygons must have at most [`MAX_VERTICES`] vertices.
 #[inline(always)]
 pub(super) fn winkler_corner(p: &Pair) -> Corner {
     let (n, m) = (p.av.len(), p.wb.len());
     debug_assert!(n <= MAX_VERTICES && m <= MAX_VERTICES);
     let (i, low_b) = support(p.wb, -p.off);
-    let (u, high_a) = support(p.av, p.off);
-    // b lies beyond off·x = −low_b, a below off·x = high_a.
-    if -low_b >= high_a {
-        return Corner::Apart;
-    }
     let (ib, ia) = (before(i, m), after(i, m));
     let (prev_b, next_b) = (p.wb[ib], p.wb[ia]);
     let in_a = inside(p.a_lines, p.wb[i]);
@@ -186,6 +182,13 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
         return contact(x1.zip(x2).and_then(|(x1, x2)| {
             winkler::triangle_potential(&x1, &x2, p.wb[i], true, p.off, p.ell)
         }));
+    }
+    // b's corner alone does not decide (a's corner and b's face lines are
+    // read only from here on).
+    let (u, high_a) = support(p.av, p.off);
+    // b lies beyond off·x = −low_b, a below off·x = high_a.
+    if -low_b >= high_a {
+        return Corner::Apart;
     }
     let (ub, ua) = (before(u, n), after(u, n));
     let (prev_a, next_a) = (p.to_b(p.av[ub]), p.to_b(p.av[ua]));
