@@ -21,7 +21,10 @@
 //! four points that define them; any other region goes through a sweep
 //! that accumulates, with W, its first variation under the subject's
 //! motion (a boundary integral) and under the chord frame's turn. The
-//! crossings slide along the clipper's lines. The forward-mode dual-number
+//! crossings slide along the clipper's lines. The narrow phase calls the
+//! two closed forms directly when it recognises their regions without
+//! clipping ([`triangle_potential`], [`quad_potential`], see
+//! `super::corner`). The forward-mode dual-number
 //! version of session 3 (`potential_dual`, test builds only) is the
 //! reference the unit tests compare these with.
 use glam::DVec2;
@@ -37,6 +40,8 @@ pub struct Potential {
     pub overlap: f64,
     /// ∂δ/∂x of the subject.
     pub grad: DVec2,
+    /// |∂δ/∂x|.
+    pub grad_len: f64,
     /// ∂δ/∂θ of the subject about its centroid.
     pub grad_turn: f64,
     /// The point on the line of action nearest to the chord midpoint.
@@ -66,7 +71,7 @@ pub struct Region<'a> {
 /// subject's rigid motion (a boundary integral over the subject's part of
 /// the region's boundary) plus the turn of the chord frame. The crossings
 /// slide along the clipper's lines. The sweep's values use the arithmetic
-/// of `potential_dual`'s value parts (the same W to the last bit); the
+/// of `potential_dual`'s value parts (the same W to round-off); the
 /// closed forms agree with it to round-off (≈ 1e-12 relative).
 pub fn potential<const C: usize>(
     region: &Region,
@@ -125,27 +130,131 @@ pub fn potential<const C: usize>(
         crossing_at(region, subject, lines, start)?,
         crossing_at(region, subject, lines, end)?,
     );
-    let (q1, q2) = (x1.q, x2.q);
-    let chord = q2 - q1;
-    let len = (chord.x * chord.x + chord.y * chord.y).sqrt();
-    if !(len > 0.0) {
-        return None;
-    }
-    let inv = 1.0 / len;
-    let t = DVec2::new(chord.x * inv, chord.y * inv);
+    let ch = ChordFrame::new(&x1, &x2)?;
     let closed = match k {
-        3 => triangle(region, subject, centre, &x1, &x2, t, len, start, end),
-        4 => quad(region, subject, centre, &x1, &x2, t, len, start, end),
+        3 => {
+            // The corner: the vertex that is neither crossing. Its in- and
+            // out-edges are both the subject's or both the clipper's.
+            let j = 3 - start - end;
+            let moving = !region.on_clip[j];
+            let p = if moving {
+                subject[wrap_index(region.edge[j] as usize, m)]
+            } else {
+                region.v[j]
+            };
+            triangle(centre, &x1, &x2, &ch, p, moving)
+        }
+        4 => {
+            // q1, C, q2, S: the clipper's corner after q1, the subject's
+            // after q2.
+            let jc = if start == 3 { 0 } else { start + 1 };
+            let js = if end == 3 { 0 } else { end + 1 };
+            if jc == end || js == start || !region.on_clip[jc] || region.on_clip[js] {
+                None
+            } else {
+                let sv = subject[wrap_index(region.edge[js] as usize, m)];
+                quad(centre, &x1, &x2, &ch, region.v[jc], sv)
+            }
+        }
         _ => None,
     };
     let (w, gw) = if let Some(r) = closed {
         r
     } else {
-        general::<C>(region, subject, centre, &x1, &x2, t, inv, start, end)?
+        general::<C>(region, subject, centre, &x1, &x2, ch.t, ch.inv, start, end)?
     };
+    finish(w, gw, &x1, &x2, centre, ell)
+}
+
+/// A subject vertex or face index `i < 2m` taken modulo `m`.
+#[inline(always)]
+fn wrap_index(i: usize, m: usize) -> usize {
+    if i >= m { i - m } else { i }
+}
+
+/// The chord q1 → q2: its length, inverse length and unit direction.
+struct ChordFrame {
+    len: f64,
+    inv: f64,
+    t: DVec2,
+}
+
+impl ChordFrame {
+    /// The frame of the chord between two crossings; `None` when they
+    /// coincide.
+    #[inline(always)]
+    fn new(x1: &Crossing, x2: &Crossing) -> Option<Self> {
+        let chord = x2.q - x1.q;
+        let len = (chord.x * chord.x + chord.y * chord.y).sqrt();
+        if !(len > 0.0) {
+            return None;
+        }
+        let inv = 1.0 / len;
+        Some(Self {
+            len,
+            inv,
+            t: DVec2::new(chord.x * inv, chord.y * inv),
+        })
+    }
+}
+
+/// The Winkler potential of a triangular region: the corner `p` of the
+/// subject (`moving`) or of the clipper in a face of the other body,
+/// between the crossings `x1` (where the subject's boundary leaves the
+/// clipper) and `x2` (where it enters); `centre` is the subject's centroid
+/// and `ell` the reference length. The same value as [`potential`] gives
+/// for that region; `None` when the corner overhangs an end of the chord
+/// ([`potential`] then sweeps) or the region is degenerate.
+#[inline(always)]
+pub fn triangle_potential(
+    x1: &Crossing,
+    x2: &Crossing,
+    p: DVec2,
+    moving: bool,
+    centre: DVec2,
+    ell: f64,
+) -> Option<Potential> {
+    let ch = ChordFrame::new(x1, x2)?;
+    let (w, gw) = triangle(centre, x1, x2, &ch, p, moving)?;
+    finish(w, gw, x1, x2, centre, ell)
+}
+
+/// The Winkler potential of the quadrilateral region (x1, c, x2, sv) of a
+/// face across a face: `c` the clipper's corner inside the subject, `sv`
+/// the subject's corner inside the clipper, between the crossings `x1`
+/// (where the subject's boundary leaves the clipper) and `x2`; `centre` is
+/// the subject's centroid and `ell` the reference length. The same value
+/// as [`potential`] gives for that region; `None` when a corner overhangs
+/// an end of the chord or the region is degenerate.
+#[inline(always)]
+pub fn quad_potential(
+    x1: &Crossing,
+    x2: &Crossing,
+    c: DVec2,
+    sv: DVec2,
+    centre: DVec2,
+    ell: f64,
+) -> Option<Potential> {
+    let ch = ChordFrame::new(x1, x2)?;
+    let (w, gw) = quad(centre, x1, x2, &ch, c, sv)?;
+    finish(w, gw, x1, x2, centre, ell)
+}
+
+/// δ = √(W/ℓ), its gradient from ∂W/∂pose `gw`, and the point on the line
+/// of action nearest to the chord midpoint; `None` for a degenerate W.
+#[inline(always)]
+fn finish(
+    w: f64,
+    gw: [f64; 3],
+    x1: &Crossing,
+    x2: &Crossing,
+    centre: DVec2,
+    ell: f64,
+) -> Option<Potential> {
     if !(w > 0.0) {
         return None;
     }
+    let (q1, q2) = (x1.q, x2.q);
     // δ = √(W/ℓ), dδ = dW/ℓ · ½/δ (the dual numbers' order of operations).
     let overlap = (w * (1.0 / ell)).sqrt();
     let kd = 0.5 / overlap;
@@ -156,14 +265,17 @@ pub fn potential<const C: usize>(
     if !(g > 0.0) || !grad.is_finite() || !grad_turn.is_finite() {
         return None;
     }
+    let inv_g = 1.0 / g;
     let mid = 0.5 * (q1 + q2);
-    // (point − centre) × grad = grad_turn, nearest to the chord midpoint.
-    let mu = ((mid - centre).perp_dot(grad) - grad_turn) / g;
+    // (point − centre) × grad = grad_turn, nearest to the chord midpoint:
+    // mid + perp(grad/g)·μ with μ = ((mid − centre) × grad − grad_turn)/g.
+    let mu = ((mid - centre).perp_dot(grad) - grad_turn) * inv_g;
     Some(Potential {
         overlap,
         grad,
+        grad_len: g,
         grad_turn,
-        point: mid + (grad / g).perp() * mu,
+        point: mid + grad.perp() * (mu * inv_g),
     })
 }
 
@@ -229,7 +341,7 @@ fn general<const C: usize>(
     // t × dq = (t·n)/(e·n) · (perp(e)·v): for v = e_x, e_y, perp(q − centre)
     // perp(e)·v = −e.y, e.x, e·(q − centre).
     let turn = |x: &Crossing| {
-        let alpha = (t.x * x.n.x + t.y * x.n.y) / x.den;
+        let alpha = (t.x * x.n.x + t.y * x.n.y) * x.inv_den;
         let e = x.e;
         [-e.y * alpha, e.x * alpha, e.dot(x.q - centre) * alpha]
     };
@@ -248,42 +360,29 @@ fn general<const C: usize>(
 /// (the area is frame-free and the X extent is L), so
 /// dW = (2A/3L)·(2 d(2A) − (2A/L) dL). `None` (the sweep decides) when P
 /// overhangs an end of the chord.
+/// `p` is the corner, `moving` whether it is the subject's.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn triangle(
-    region: &Region,
-    subject: &[DVec2],
     centre: DVec2,
     x1: &Crossing,
     x2: &Crossing,
-    t: DVec2,
-    len: f64,
-    start: usize,
-    end: usize,
+    ch: &ChordFrame,
+    p: DVec2,
+    moving: bool,
 ) -> Option<(f64, [f64; 3])> {
     let (q1, q2) = (x1.q, x2.q);
-    // The corner: the vertex that is neither crossing. Its in- and
-    // out-edges are both the subject's or both the clipper's.
-    let j = 3 - start - end;
-    let moving = !region.on_clip[j];
-    let p = if moving {
-        let m = subject.len();
-        let e = region.edge[j] as usize;
-        subject[if e >= m { e - m } else { e }]
-    } else {
-        region.v[j]
-    };
+    let (t, len) = (ch.t, ch.len);
     let (chord, rp) = (q2 - q1, p - q1);
     let xp = rp.x * t.x + rp.y * t.y;
     if !(xp > 0.0 && xp < len) {
         return None;
     }
     let cr = chord.perp_dot(rp);
-    let w = cr * cr / (3.0 * len);
+    let (f, g) = (cr * (ch.inv * (1.0 / 3.0)), cr * ch.inv);
+    let w = cr * f;
     let (s1, s2) = (slide(x1, centre), slide(x2, centre));
     let rc = p - centre;
     let vp = [DVec2::X, DVec2::Y, DVec2::new(-rc.y, rc.x)];
-    let (f, g) = (cr / (3.0 * len), cr / len);
     let mut gw = [0.0; 3];
     for i in 0..3 {
         let dchord = s2[i] - s1[i];
@@ -301,7 +400,7 @@ fn triangle(
 #[inline(always)]
 fn slide(x: &Crossing, centre: DVec2) -> [DVec2; 3] {
     let tau = DVec2::new(-x.n.y, x.n.x);
-    let r = 1.0 / x.den;
+    let r = x.inv_den;
     [
         tau * (-x.e.y * r),
         tau * (x.e.x * r),
@@ -318,28 +417,17 @@ fn slide(x: &Crossing, centre: DVec2) -> [DVec2; 3] {
 /// W = (P² + Q²)/(3L) − 2PQ·I/L², I = ∫T_C T_S dX
 /// = L (2bL − a² − b²) / (6b (L − a)) with a ≤ b the two abscissae.
 /// `None` (the sweep decides) for any other quadrilateral or an overhang.
-#[allow(clippy::too_many_arguments)]
+/// `c` is the clipper's corner, `sv` the subject's.
 #[inline(always)]
 fn quad(
-    region: &Region,
-    subject: &[DVec2],
     centre: DVec2,
     x1: &Crossing,
     x2: &Crossing,
-    t: DVec2,
-    len: f64,
-    start: usize,
-    end: usize,
+    ch: &ChordFrame,
+    c: DVec2,
+    sv: DVec2,
 ) -> Option<(f64, [f64; 3])> {
-    let jc = if start == 3 { 0 } else { start + 1 };
-    let js = if end == 3 { 0 } else { end + 1 };
-    if jc == end || js == start || !region.on_clip[jc] || region.on_clip[js] {
-        return None;
-    }
-    let c = region.v[jc];
-    let m = subject.len();
-    let e = region.edge[js] as usize;
-    let sv = subject[if e >= m { e - m } else { e }];
+    let (t, len) = (ch.t, ch.len);
     let (q1, q2) = (x1.q, x2.q);
     let (chord, uc, us) = (q2 - q1, c - q1, sv - q1);
     let xc = uc.x * t.x + uc.y * t.y;
@@ -387,12 +475,12 @@ fn quad(
 }
 
 /// A crossing of the region's boundary: the point, the subject edge
-/// vector e it lies on, the clipper line's normal n and e·n.
-struct Crossing {
+/// vector e it lies on, the clipper line's normal n and 1/(e·n).
+pub struct Crossing {
     q: DVec2,
     e: DVec2,
     n: DVec2,
-    den: f64,
+    inv_den: f64,
 }
 
 /// The crossing at region vertex `j` (where the boundary passes between a
@@ -406,8 +494,6 @@ fn crossing_at(
     j: usize,
 ) -> Option<Crossing> {
     let k = region.v.len();
-    let m = subject.len();
-    let wrap = |i: usize| if i >= m { i - m } else { i };
     let h = if j == 0 { k - 1 } else { j - 1 };
     let (ein, eout) = (region.edge[h] as usize, region.edge[j] as usize);
     let (e, f) = if region.on_clip[h] {
@@ -415,20 +501,29 @@ fn crossing_at(
     } else {
         (ein, eout)
     };
-    let (n, c) = *lines.get(f)?;
-    let (p0, p1) = (subject[wrap(e)], subject[wrap(e + 1)]);
+    crossing_of(subject, e, *lines.get(f)?)
+}
+
+/// The crossing of the subject's edge `e` (from vertex e to e + 1, indices
+/// modulo the subject's size) with the clipper line n·x = c; `None` when
+/// they are parallel.
+#[inline(always)]
+pub fn crossing_of(subject: &[DVec2], e: usize, (n, c): (DVec2, f64)) -> Option<Crossing> {
+    let m = subject.len();
+    let (p0, p1) = (subject[wrap_index(e, m)], subject[wrap_index(e + 1, m)]);
     let e = p1 - p0;
     let den = e.x * n.x + e.y * n.y;
     if den.abs() < 1e-300 {
         return None;
     }
     let num = c - (p0.x * n.x + p0.y * n.y);
-    let s = num / den;
+    let inv_den = 1.0 / den;
+    let s = num * inv_den;
     Some(Crossing {
         q: DVec2::new(p0.x + e.x * s, p0.y + e.y * s),
         e,
         n,
-        den,
+        inv_den,
     })
 }
 
@@ -654,6 +749,7 @@ pub(crate) fn potential_dual<const C: usize>(
     Some(Potential {
         overlap: delta.v,
         grad,
+        grad_len: g,
         grad_turn,
         point: mid + (grad / g).perp() * mu,
     })

@@ -1,0 +1,247 @@
+//! The Winkler contact of the common shallow overlaps of small polygons,
+//! recognised without clipping: a corner poking into a face (a triangle) or
+//! a face across a face (a quadrilateral with one corner of each body).
+//!
+//! The overlap K = X ∩ Y of two convex polygons is convex, and a convex
+//! polygon Q ⊆ K whose every edge lies on the boundary of X or of Y is K
+//! itself (a point of K outside Q would make a point of Q's boundary
+//! interior to K). So:
+//! * *Triangle.* If a corner P of Y is inside X and both edges of Y at P
+//!   leave X through the same face f (each crosses f's line between the
+//!   lines of f's two neighbours, that is within the face), K is the
+//!   triangle of P and the two crossings.
+//! * *Quadrilateral.* If a corner P of Y is inside X, a corner U of X is
+//!   inside Y, and Y's edges at P leave X through the two faces of X at U
+//!   (the edge after P through the face before U), K is the quadrilateral
+//!   of the two crossings, U and P.
+//!
+//! The checks use the clip's arithmetic for "inside" (`n·p − c ≤ 0`), so the
+//! clip of b by a's faces gives the same region (up to a corner lying on a
+//! line to round-off), and [`winkler::triangle_potential`] and
+//! [`winkler::quad_potential`] give the contact [`winkler::potential`]
+//! gives for it. [`winkler_corner`] tries the corner of b deepest towards a
+//! and the corner of a deepest towards b. Those corners also give cheap
+//! separating axes: the line of centres, and the faces they are farthest
+//! beyond when both are outside.
+use glam::DVec2;
+
+use super::winkler::{self, Potential};
+
+/// Largest number of vertices of either polygon [`winkler_corner`] is used
+/// for.
+pub(super) const MAX_VERTICES: usize = 8;
+
+/// The two polygons of a pair in a's body frame, where the narrow phase
+/// works, and the map from a's frame into b's.
+pub(super) struct Pair<'a> {
+    /// a's vertices and face lines (outward normal n, offset c: n·x ≤ c
+    /// inside).
+    pub av: &'a [DVec2],
+    pub a_lines: &'a [(DVec2, f64)],
+    /// b's vertices in a's frame and b's face lines in b's own frame.
+    pub wb: &'a [DVec2],
+    pub b_lines: &'a [(DVec2, f64)],
+    /// b's centroid in a's frame and b's rotation relative to a
+    /// (cos, sin): a point x of b's frame is at `off + rel.rotate(x)`.
+    pub off: DVec2,
+    pub rel: DVec2,
+    /// The reference length ℓ of the Winkler overlap.
+    pub ell: f64,
+}
+
+impl Pair<'_> {
+    /// A point of a's frame in b's frame.
+    #[inline(always)]
+    fn to_b(&self, x: DVec2) -> DVec2 {
+        DVec2::new(self.rel.x, -self.rel.y).rotate(x - self.off)
+    }
+}
+
+/// What [`winkler_corner`] found.
+pub(super) enum Corner {
+    /// A corner in a face or a face across a face: the Winkler potential
+    /// of the triangle or quadrilateral (b is the subject, as in the clip
+    /// of b by a).
+    Contact(Potential),
+    /// The line of centres, or a face of a or b, separates the polygons.
+    Apart,
+    /// Neither configuration (or a degenerate region, or a corner
+    /// overhanging an end of the chord): the caller clips.
+    Unknown,
+}
+
+/// The signed distance of `p` beyond the face line (n, c), with the clip's
+/// arithmetic (positive outside).
+#[inline(always)]
+fn beyond((nrm, c): (DVec2, f64), p: DVec2) -> f64 {
+    nrm.dot(p) - c
+}
+
+/// The distances of `p` beyond each face line of the convex polygon of
+/// `lines` and the face whose line it is nearest to, if it is beyond none
+/// (inside, as the clip decides); else `Err` of the face it is farthest
+/// beyond.
+#[inline(always)]
+fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Result<([f64; MAX_VERTICES], usize), usize> {
+    let mut d = [0.0; MAX_VERTICES];
+    for (x, line) in d.iter_mut().zip(lines) {
+        *x = beyond(*line, p);
+    }
+    let (mut face, mut best) = (0, d[0]);
+    for (f, x) in d[..lines.len()].iter().enumerate().skip(1) {
+        if *x > best {
+            (face, best) = (f, *x);
+        }
+    }
+    if best <= 0.0 {
+        Ok((d, face))
+    } else {
+        Err(face)
+    }
+}
+
+/// Whether every point of `pts` is strictly beyond the face line `line`
+/// (a separating axis).
+#[inline(always)]
+fn all_beyond(line: (DVec2, f64), pts: &[DVec2]) -> bool {
+    pts.iter().all(|x| beyond(line, *x) > 0.0)
+}
+
+/// Whether the segment from `p_in` (inside the convex polygon of `lines`;
+/// `d_in` its distances beyond the lines) to `p_out` leaves the polygon
+/// through face `f`: `p_out` is beyond f's line and the crossing is beyond
+/// neither neighbouring face's line g (with d the distances beyond the
+/// lines, the crossing is beyond g when d_in,f·d_out,g < d_in,g·d_out,f).
+#[inline(always)]
+fn leaves_through(
+    lines: &[(DVec2, f64)],
+    f: usize,
+    d_in: &[f64; MAX_VERTICES],
+    p_out: DVec2,
+) -> bool {
+    let n = lines.len();
+    let (g0, g1) = (before(f, n), after(f, n));
+    let out_f = beyond(lines[f], p_out);
+    out_f > 0.0
+        && d_in[f] * beyond(lines[g0], p_out) - d_in[g0] * out_f >= 0.0
+        && d_in[f] * beyond(lines[g1], p_out) - d_in[g1] * out_f >= 0.0
+}
+
+/// The index before `j` among `k` (cyclically).
+#[inline(always)]
+fn before(j: usize, k: usize) -> usize {
+    if j == 0 { k - 1 } else { j - 1 }
+}
+
+/// The index after `j` among `k` (cyclically).
+#[inline(always)]
+fn after(j: usize, k: usize) -> usize {
+    if j + 1 == k { 0 } else { j + 1 }
+}
+
+/// The index of the point of `pts` with the largest projection on `dir`
+/// (the first on ties) and that projection.
+#[inline(always)]
+fn support(pts: &[DVec2], dir: DVec2) -> (usize, f64) {
+    let (mut best, mut top) = (0, dir.dot(pts[0]));
+    for (i, p) in pts.iter().enumerate().skip(1) {
+        let x = dir.dot(*p);
+        if x > top {
+            (best, top) = (i, x);
+        }
+    }
+    (best, top)
+}
+
+/// The Winkler contact of the pair when a corner of b pokes alone into a
+/// face of a, or a corner of a into a face of b, or both corners poke
+/// through the faces next to the other (a face across a face); the corners
+/// deepest towards the other body are tried, b's first. [`Corner::Apart`]
+/// when those corners show the polygons apart along the line of centres
+/// or along a face of either. Both
+/// polygons must have at most [`MAX_VERTICES`] vertices.
+#[inline(always)]
+pub(super) fn winkler_corner(p: &Pair) -> Corner {
+    let (n, m) = (p.av.len(), p.wb.len());
+    debug_assert!(n <= MAX_VERTICES && m <= MAX_VERTICES);
+    let (i, low_b) = support(p.wb, -p.off);
+    let (ib, ia) = (before(i, m), after(i, m));
+    let (prev_b, next_b) = (p.wb[ib], p.wb[ia]);
+    let in_a = inside(p.a_lines, p.wb[i]);
+    if let Ok((d, f)) = &in_a
+        && leaves_through(p.a_lines, *f, d, next_b)
+        && leaves_through(p.a_lines, *f, d, prev_b)
+    {
+        // b's corner i in a's face f: b leaves a along its edge i and
+        // enters it along its edge i − 1.
+        let line = p.a_lines[*f];
+        let (x1, x2) = (
+            winkler::crossing_of(p.wb, i, line),
+            winkler::crossing_of(p.wb, ib, line),
+        );
+        return contact(x1.zip(x2).and_then(|(x1, x2)| {
+            winkler::triangle_potential(&x1, &x2, p.wb[i], true, p.off, p.ell)
+        }));
+    }
+    // b's corner alone does not decide (a's corner and b's face lines are
+    // read only from here on).
+    let (u, high_a) = support(p.av, p.off);
+    // b lies beyond off·x = −low_b, a below off·x = high_a.
+    if -low_b >= high_a {
+        return Corner::Apart;
+    }
+    let (ub, ua) = (before(u, n), after(u, n));
+    let (prev_a, next_a) = (p.to_b(p.av[ub]), p.to_b(p.av[ua]));
+    let in_b = inside(p.b_lines, p.to_b(p.av[u]));
+    if let Ok((d, g)) = &in_b
+        && leaves_through(p.b_lines, *g, d, next_a)
+        && leaves_through(p.b_lines, *g, d, prev_a)
+    {
+        // a's corner u in b's face g: b leaves a on a's face u − 1 and
+        // enters it on a's face u, both along its edge g.
+        let (x1, x2) = (
+            winkler::crossing_of(p.wb, *g, p.a_lines[ub]),
+            winkler::crossing_of(p.wb, *g, p.a_lines[u]),
+        );
+        return contact(x1.zip(x2).and_then(|(x1, x2)| {
+            winkler::triangle_potential(&x1, &x2, p.av[u], false, p.off, p.ell)
+        }));
+    }
+    if let (Ok((d, _)), Ok(_)) = (&in_a, &in_b)
+        && leaves_through(p.a_lines, ub, d, next_b)
+        && leaves_through(p.a_lines, u, d, prev_b)
+    {
+        // Each corner inside the other body, b's edges leaving a through
+        // the faces at a's corner: the quadrilateral q1 (b's edge i on a's
+        // face u − 1), a's corner u, q2 (b's edge i − 1 on a's face u),
+        // b's corner i. Its edges all lie on the boundaries, so it is the
+        // whole overlap.
+        let (x1, x2) = (
+            winkler::crossing_of(p.wb, i, p.a_lines[ub]),
+            winkler::crossing_of(p.wb, ib, p.a_lines[u]),
+        );
+        return contact(x1.zip(x2).and_then(|(x1, x2)| {
+            winkler::quad_potential(&x1, &x2, p.av[u], p.wb[i], p.off, p.ell)
+        }));
+    }
+    if let (Err(fa), Err(fb)) = (in_a, in_b) {
+        // Both corners outside: the faces they are farthest beyond are
+        // the likely separating axes (b's face moved into a's frame).
+        let (nb, cb) = p.b_lines[fb];
+        let nrm = p.rel.rotate(nb);
+        if all_beyond(p.a_lines[fa], p.wb) || all_beyond((nrm, cb + nrm.dot(p.off)), p.av) {
+            return Corner::Apart;
+        }
+    }
+    Corner::Unknown
+}
+
+/// [`Corner::Contact`] of a potential, [`Corner::Unknown`] without one
+/// (the caller clips and decides).
+#[inline(always)]
+fn contact(pt: Option<Potential>) -> Corner {
+    match pt {
+        Some(pt) => Corner::Contact(pt),
+        None => Corner::Unknown,
+    }
+}
