@@ -50,8 +50,8 @@ fn one() -> f64 {
 ///
 /// A polygon is boxed: it keeps inline copies of a small polygon's vertices
 /// and face lines for the narrow phase (≈ 400 bytes), which would otherwise
-/// make every disk's `Shape` that large too (≈ 0.8 kB more per disk, in
-/// `ShapeComp` and `Bodies::shape`).
+/// make every disk's `ShapeComp` that large too (≈ 0.4 kB more per disk).
+/// `Bodies::shape` shares one copy per distinct shape.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Shape {
     Disk { radius: f64 },
