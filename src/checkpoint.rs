@@ -1375,11 +1375,6 @@ impl State {
             let mut bodies = world.resource_mut::<Bodies>();
             bodies.resize(shapes.len());
             for (i, s) in shapes {
-                bodies.bound[i] = s.bounding_radius();
-                bodies.state[i].disk_radius = match s {
-                    Shape::Disk { radius } => radius,
-                    Shape::Polygon(_) => 0.0,
-                };
                 bodies.set_shape(i, &s);
             }
             let nw = self.walls.len();

@@ -13,7 +13,7 @@ pub use broad::{BroadPhase, Candidate};
 
 use crate::model::*;
 use crate::schedule::{SimSet, Workers};
-use crate::shape::{ContactPoint, Shape};
+use crate::shape::ContactPoint;
 use glam::DVec2;
 
 /// Adds the detection systems to `Detect`.
@@ -85,12 +85,7 @@ pub fn pack_bodies(
                     let built = built.get(base..base + ps.len()).unwrap_or(&[]);
                     for k in 0..ps.len() {
                         in_order &= ps[k].index as usize == base + k;
-                        let st = &mut state[k];
-                        st.pos = poses[k].pos;
-                        st.angle = poses[k].angle;
-                        st.vel = vels[k].lin;
-                        st.spin = vels[k].ang;
-                        st.mass = masses[k].mass;
+                        state[k].set_motion(&poses[k], &vels[k], &masses[k]);
                         mat[k] = mats[k].0;
                     }
                     for (st, q) in state.iter().zip(built) {
@@ -121,12 +116,7 @@ pub fn pack_bodies(
                     ps.iter().zip(poses).zip(vels).zip(masses).zip(mats)
                 {
                     let i = p.index as usize;
-                    let st = &mut b.state[i];
-                    st.pos = pose.pos;
-                    st.angle = pose.angle;
-                    st.vel = vel.lin;
-                    st.spin = vel.ang;
-                    st.mass = mass.mass;
+                    b.state[i].set_motion(pose, vel, mass);
                     b.material[i] = mat.0;
                 }
             }
@@ -139,17 +129,9 @@ pub fn pack_bodies(
     let mut shapes_changed = false;
     for (p, shape) in &shapes {
         shapes_changed = true;
-        let i = p.index as usize;
-        let bound = shape.0.bounding_radius();
-        if bound.to_bits() != b.bound[i].to_bits() {
+        if b.set_shape(p.index as usize, &shape.0) {
             broad.dirty = true;
         }
-        b.bound[i] = bound;
-        b.state[i].disk_radius = match shape.0 {
-            Shape::Disk { radius } => radius,
-            Shape::Polygon(_) => 0.0,
-        };
-        b.set_shape(i, &shape.0);
     }
     if shapes_changed {
         b.prune_shapes();

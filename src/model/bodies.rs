@@ -8,6 +8,7 @@ use std::sync::Arc;
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
+use super::{MassProps, Pose, Velocity};
 use crate::shape::Shape;
 
 /// What the narrow phase and the contact laws read of one body, in one
@@ -23,6 +24,18 @@ pub struct BodyState {
     /// The radius of a disk, 0 for other shapes (narrow-phase fast path).
     pub disk_radius: f64,
     pub angle: f64,
+}
+
+impl BodyState {
+    /// Copy the body's motion (all but the disk radius) from its components.
+    #[inline(always)]
+    pub fn set_motion(&mut self, pose: &Pose, vel: &Velocity, mass: &MassProps) {
+        self.pos = pose.pos;
+        self.angle = pose.angle;
+        self.vel = vel.lin;
+        self.spin = vel.ang;
+        self.mass = mass.mass;
+    }
 }
 
 /// Particle state packed by [`crate::model::Particle::index`].
@@ -58,11 +71,21 @@ impl Bodies {
     pub fn is_empty(&self) -> bool {
         self.state.is_empty()
     }
-    /// Set body `i`'s shape to (the shared copy of) `s`.
-    pub fn set_shape(&mut self, i: usize, s: &Shape) {
+    /// Set body `i`'s shape to (the shared copy of) `s`, with its bounding
+    /// radius and disk radius (0 for other shapes). Returns whether the
+    /// bounding radius changed (bit for bit: the Verlet list then goes stale).
+    pub fn set_shape(&mut self, i: usize, s: &Shape) -> bool {
+        let bound = s.bounding_radius();
+        let moved = bound.to_bits() != self.bound[i].to_bits();
+        self.bound[i] = bound;
+        self.state[i].disk_radius = match s {
+            Shape::Disk { radius } => *radius,
+            Shape::Polygon(_) => 0.0,
+        };
         if *self.shape[i] != *s {
             self.shape[i] = self.shared(s);
         }
+        moved
     }
 
     /// Forget the distinct shapes no body uses any more (shapes that change
@@ -75,7 +98,8 @@ impl Bodies {
     }
 
     /// Number of distinct shapes kept.
-    pub fn distinct_shapes(&self) -> usize {
+    #[cfg(test)]
+    fn distinct_shapes(&self) -> usize {
         self.distinct.values().map(Vec::len).sum()
     }
 
