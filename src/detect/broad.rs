@@ -11,7 +11,6 @@ use glam::DVec2;
 use rayon::prelude::*;
 
 use crate::model::{Bodies, Other, WallBodies};
-use crate::shape::ContactPoint;
 
 /// A pair that may touch, with the contact entity while they do.
 #[derive(Clone, Copy, Debug)]
@@ -20,16 +19,6 @@ pub struct Candidate {
     pub b: Other,
     pub contact: Option<Entity>,
 }
-
-/// An empty contact point (the value of rows without a hit).
-pub const NO_CONTACT: ContactPoint = ContactPoint {
-    normal: DVec2::X,
-    overlap: 0.0,
-    point: DVec2::ZERO,
-    curvature_a: 1.0,
-    curvature_b: 1.0,
-    force_scale: 1.0,
-};
 
 /// The Verlet list and what it was built from.
 #[derive(Resource, Debug, Default)]

@@ -13,7 +13,7 @@ pub use broad::{BroadPhase, Candidate};
 
 use crate::model::*;
 use crate::schedule::{SimSet, Workers};
-use crate::shape::ContactPoint;
+use crate::shape::{ContactPoint, disk};
 use glam::DVec2;
 
 /// Adds the detection systems to `Detect`.
@@ -238,9 +238,9 @@ pub fn detect_contacts(
                     ended.clear();
                     let first = row0 + t * per_task;
                     for (k, (p, g)) in pairs.iter().zip(geom).enumerate() {
-                        match narrow_phase(p.a, p.b, b, w, Some(g.0.normal)) {
-                            Some(cp) => g.0 = cp,
-                            None => ended.push((first + k) as u32),
+                        let prev = Some(g.0.normal);
+                        if !narrow_phase(p.a, p.b, b, w, prev, &mut g.0) {
+                            ended.push((first + k) as u32);
                         }
                     }
                 })
@@ -264,10 +264,9 @@ pub fn detect_contacts(
             .enumerate()
             .for_each(|(t, (cands, hits))| {
                 hits.clear();
+                let mut cp = ContactPoint::NONE;
                 for (k, c) in cands.iter().enumerate() {
-                    if c.contact.is_none()
-                        && let Some(cp) = narrow_phase(c.a, c.b, b, w, None)
-                    {
+                    if c.contact.is_none() && narrow_phase(c.a, c.b, b, w, None, &mut cp) {
                         hits.push(((t * per_task + k) as u32, cp));
                     }
                 }
@@ -340,6 +339,9 @@ pub struct DetectScratch {
     hits: Vec<(u32, ContactPoint)>,
 }
 
+/// The contact of body `a` with `other`, written into `out` if they touch
+/// (`out` is left as it was otherwise); `prev` is last step's normal of a
+/// continuing contact. Disk pairs store in place ([`disk::disk_disk_into`]).
 #[inline(always)]
 fn narrow_phase(
     a: u32,
@@ -347,17 +349,18 @@ fn narrow_phase(
     bodies: &Bodies,
     walls: &WallBodies,
     prev: Option<DVec2>,
-) -> Option<ContactPoint> {
+    out: &mut ContactPoint,
+) -> bool {
     let a = a as usize;
     let sa = &bodies.state[a];
     let ra = sa.disk_radius;
-    match other {
+    let found = match other {
         Other::Particle(j) => {
             let j = j as usize;
             let sb = &bodies.state[j];
             let rb = sb.disk_radius;
             if ra > 0.0 && rb > 0.0 {
-                return crate::shape::disk::disk_disk(sa.pos, ra, sb.pos, rb);
+                return disk::disk_disk_into(sa.pos, ra, sb.pos, rb, out);
             }
             narrow::particle_particle(
                 sa.pos,
@@ -372,12 +375,13 @@ fn narrow_phase(
         Other::Wall(w) => {
             let w = w as usize;
             if ra > 0.0 {
-                return crate::shape::disk::disk_wall(
+                return disk::disk_wall_into(
                     sa.pos,
                     ra,
                     walls.center[w],
                     walls.normal[w],
                     walls.half_length[w],
+                    out,
                 );
             }
             narrow::particle_wall(
@@ -389,5 +393,12 @@ fn narrow_phase(
                 walls.half_length[w],
             )
         }
+    };
+    match found {
+        Some(cp) => {
+            *out = cp;
+            true
+        }
+        None => false,
     }
 }

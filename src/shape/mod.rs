@@ -42,6 +42,18 @@ pub struct ContactPoint {
     pub force_scale: f64,
 }
 
+impl ContactPoint {
+    /// A placeholder value (no contact): unit normal along x, no overlap.
+    pub const NONE: ContactPoint = ContactPoint {
+        normal: DVec2::X,
+        overlap: 0.0,
+        point: DVec2::ZERO,
+        curvature_a: 1.0,
+        curvature_b: 1.0,
+        force_scale: 1.0,
+    };
+}
+
 fn one() -> f64 {
     1.0
 }
