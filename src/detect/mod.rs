@@ -354,7 +354,7 @@ fn narrow_phase(
     let a = a as usize;
     let sa = &bodies.state[a];
     let ra = sa.disk_radius;
-    let found = match other {
+    match other {
         Other::Particle(j) => {
             let j = j as usize;
             let sb = &bodies.state[j];
@@ -370,6 +370,7 @@ fn narrow_phase(
                 bodies.rot[j],
                 &bodies.shape[j],
                 prev,
+                out,
             )
         }
         Other::Wall(w) => {
@@ -384,21 +385,15 @@ fn narrow_phase(
                     out,
                 );
             }
-            narrow::particle_wall(
+            let found = narrow::particle_wall(
                 sa.pos,
                 sa.angle,
                 &bodies.shape[a],
                 walls.center[w],
                 walls.normal[w],
                 walls.half_length[w],
-            )
+            );
+            narrow::store(found, out)
         }
-    };
-    match found {
-        Some(cp) => {
-            *out = cp;
-            true
-        }
-        None => false,
     }
 }

@@ -3,9 +3,12 @@ use glam::DVec2;
 
 use crate::shape::{ContactPoint, Shape, disk, polygon};
 
-/// Contact between particle a and particle b, if they touch. `rot_a`,
-/// `rot_b` are (cos, sin) of the bodies' angles (`DVec2::from_angle`).
+/// Contact between particle a and particle b, written into `out` if they
+/// touch (`out` is left as it was otherwise). `rot_a`, `rot_b` are
+/// (cos, sin) of the bodies' angles (`DVec2::from_angle`). Polygon pairs,
+/// the costly ones, store in place (`polygon_polygon_rot_into`).
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub fn particle_particle(
     pa: DVec2,
     rot_a: DVec2,
@@ -14,13 +17,14 @@ pub fn particle_particle(
     rot_b: DVec2,
     b: &Shape,
     prev: Option<DVec2>,
-) -> Option<ContactPoint> {
-    match (a, b) {
+    out: &mut ContactPoint,
+) -> bool {
+    let found = match (a, b) {
         (Shape::Disk { radius: ra }, Shape::Disk { radius: rb }) => {
-            disk::disk_disk(pa, *ra, pb, *rb)
+            return disk::disk_disk_into(pa, *ra, pb, *rb, out);
         }
         (Shape::Polygon(pa_), Shape::Polygon(pb_)) => {
-            polygon::polygon_polygon_rot(pa, rot_a, pa_, pb, rot_b, pb_, prev)
+            return polygon::polygon_polygon_rot_into(pa, rot_a, pa_, pb, rot_b, pb_, prev, out);
         }
         (Shape::Polygon(poly), Shape::Disk { radius }) => {
             polygon::polygon_disk_rot(pa, rot_a, poly, pb, *radius)
@@ -28,6 +32,19 @@ pub fn particle_particle(
         (Shape::Disk { radius }, Shape::Polygon(poly)) => {
             polygon::polygon_disk_rot(pb, rot_b, poly, pa, *radius).map(flip)
         }
+    };
+    store(found, out)
+}
+
+/// Write a found contact into `out`; whether there was one.
+#[inline(always)]
+pub fn store(found: Option<ContactPoint>, out: &mut ContactPoint) -> bool {
+    match found {
+        Some(cp) => {
+            *out = cp;
+            true
+        }
+        None => false,
     }
 }
 

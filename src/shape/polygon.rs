@@ -931,15 +931,34 @@ pub fn polygon_polygon_rot(
     b: &ConvexPolygon,
     prev: Option<DVec2>,
 ) -> Option<ContactPoint> {
+    let mut cp = ContactPoint::NONE;
+    polygon_polygon_rot_into(pa, rot_a, a, pb, rot_b, b, prev, &mut cp).then_some(cp)
+}
+
+/// [`polygon_polygon_rot`] written into `out` (left as it was when they do
+/// not touch), as the narrow phase stores it in place: returned as an
+/// `Option`, the contact went through a stack temporary whose reload
+/// stalled on store forwarding (2.5 % of a hexagon step, perf).
+#[allow(clippy::too_many_arguments)]
+pub fn polygon_polygon_rot_into(
+    pa: DVec2,
+    rot_a: DVec2,
+    a: &ConvexPolygon,
+    pb: DVec2,
+    rot_b: DVec2,
+    b: &ConvexPolygon,
+    prev: Option<DVec2>,
+    out: &mut ContactPoint,
+) -> bool {
     a.check_size();
     b.check_size();
     // Buffer sizes by polygon size, so that hexagons do not pay for
     // initialising 64-gon buffers.
     match a.vertices.len().max(b.vertices.len()) {
-        0..=8 => polygon_polygon_n::<8, 18, true>(pa, rot_a, a, pb, rot_b, b, prev),
-        9..=16 => polygon_polygon_n::<16, 34, true>(pa, rot_a, a, pb, rot_b, b, prev),
+        0..=8 => polygon_polygon_n::<8, 18, true>(pa, rot_a, a, pb, rot_b, b, prev, out),
+        9..=16 => polygon_polygon_n::<16, 34, true>(pa, rot_a, a, pb, rot_b, b, prev, out),
         _ => polygon_polygon_n::<MAX_VERTICES, { 2 * MAX_VERTICES + 2 }, true>(
-            pa, rot_a, a, pb, rot_b, b, prev,
+            pa, rot_a, a, pb, rot_b, b, prev, out,
         ),
     }
 }
@@ -958,11 +977,12 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
     rot_b: DVec2,
     b: &ConvexPolygon,
     prev: Option<DVec2>,
-) -> Option<ContactPoint> {
+    out: &mut ContactPoint,
+) -> bool {
     let (ra, rb) = (a.bounding_radius(), b.bounding_radius());
     let d = pb - pa;
     if d.length_squared() >= (ra + rb) * (ra + rb) {
-        return None;
+        return false;
     }
     let (n, m) = (a.vertices.len(), b.vertices.len());
     let av = &a.vertices[..];
@@ -999,8 +1019,11 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
             _ => Corner::Unknown,
         };
         match found {
-            Corner::Contact(pt) => return Some(contact(pt)),
-            Corner::Apart => return None,
+            Corner::Contact(pt) => {
+                *out = contact(pt);
+                return true;
+            }
+            Corner::Apart => return false,
             Corner::Unknown => {}
         }
     }
@@ -1017,11 +1040,12 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
         let mut b2 = ClipBuf::<C>::new();
         let region = clip_convex(wb, lines, start, &mut b1, &mut b2);
         if region.len < 3 {
-            return None;
+            return false;
         }
         let reg = region.winkler_region();
         if let Some(pt) = winkler::potential::<C>(&reg, wb, off, lines, ell) {
-            return Some(contact(pt));
+            *out = contact(pt);
+            return true;
         }
         // Degenerate region: the separating-axis contact below (Mean).
     }
@@ -1033,7 +1057,7 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
     let mut da = [0.0; N];
     let mut db = [0.0; N];
     if !face_depths(av, na, wb, &mut da) || !face_depths(wb, nb, av, &mut db) {
-        return None;
+        return false;
     }
     // Candidate c < n: face c of a (normal na[c]); c ≥ n: face c − n of b
     // (normal −nb[c − n], so that it points from a to b).
@@ -1052,7 +1076,7 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
         }
     }
     if dmin <= 0.0 {
-        return None;
+        return false;
     }
     if let Some(prev) = prev {
         let pl = rot_a_inv.rotate(prev);
@@ -1101,14 +1125,15 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
         let nl = if best < n { ch.n_len } else { -ch.n_len };
         let len = nl.length();
         if len > 0.0 {
-            return Some(ContactPoint {
+            *out = ContactPoint {
                 normal: rot_a.rotate(nl / len),
                 overlap: ch.area / ell,
                 point: pa + rot_a.rotate(ch.point),
                 curvature_a: ra,
                 curvature_b: rb,
                 force_scale: len / ell,
-            });
+            };
+            return true;
         }
     }
     if measure == OverlapMeasure::Chord
@@ -1124,14 +1149,15 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
         let len = reg.length();
         if len > 0.0 && len.is_finite() {
             let nc = reg / len;
-            return Some(ContactPoint {
+            *out = ContactPoint {
                 normal: rot_a.rotate(nc),
                 overlap: (ch.area / len).min(CHORD_DEPTH_CAP * dmin),
                 point: pa + rot_a.rotate(ch.point),
                 curvature_a: ra,
                 curvature_b: rb,
                 force_scale: 1.0,
-            });
+            };
+            return true;
         }
     }
     let pt = if region.len > 0 {
@@ -1159,14 +1185,15 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
     } else {
         depth
     };
-    Some(ContactPoint {
+    *out = ContactPoint {
         normal: rot_a.rotate(nrm),
         overlap: depth,
         point: pa + rot_a.rotate(pt),
         curvature_a: ra,
         curvature_b: rb,
         force_scale: 1.0,
-    })
+    };
+    true
 }
 
 /// The chord of an overlap region (see [`OverlapMeasure::Chord`]).
@@ -2312,8 +2339,11 @@ mod tests {
                 DVec2::from_angle(rng.range(-PI, PI)),
             );
             let prev = (k % 5 == 1).then_some(dir);
-            let new = polygon_polygon_n::<8, 18, true>(pa, ra, &a, pb, rb, &b, prev);
-            let old = polygon_polygon_n::<8, 18, false>(pa, ra, &a, pb, rb, &b, prev);
+            let (mut new, mut old) = (ContactPoint::NONE, ContactPoint::NONE);
+            let new = polygon_polygon_n::<8, 18, true>(pa, ra, &a, pb, rb, &b, prev, &mut new)
+                .then_some(new);
+            let old = polygon_polygon_n::<8, 18, false>(pa, ra, &a, pb, rb, &b, prev, &mut old)
+                .then_some(old);
             let (Some(new), Some(old)) = (new, old) else {
                 assert_eq!(new, old, "case {k}");
                 continue;
