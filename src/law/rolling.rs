@@ -15,16 +15,16 @@ pub fn tangential(
     mu: f64,
     fn_: f64,
 ) -> (f64, bool) {
-    let mut fs = history.shear - ks * input.tangential_velocity * input.dt;
+    let trial = history.shear - ks * input.tangential_velocity * input.dt;
     let cap = mu * fn_;
-    if fs.abs() > cap {
-        fs = cap.copysign(fs);
-        history.shear = fs;
-        (fs, true)
-    } else {
-        history.shear = fs;
-        (fs - cs * input.tangential_velocity, false)
-    }
+    // Both outcomes, then a select: whether a contact slides is data, and
+    // a branch on it was mispredicted.
+    let sliding = trial.abs() > cap;
+    let capped = cap.copysign(trial);
+    let viscous = trial - cs * input.tangential_velocity;
+    let fs = if sliding { capped } else { trial };
+    history.shear = fs;
+    (if sliding { capped } else { viscous }, sliding)
 }
 
 /// Rolling resistance (Iwashita & Oda; PFC `rrlinear`): R̄ = R1R2/(R1+R2)
