@@ -17,8 +17,8 @@ pub fn tangential(
 ) -> (f64, bool) {
     let trial = history.shear - ks * input.tangential_velocity * input.dt;
     let cap = mu * fn_;
-    // Both outcomes, then a select: whether a contact slides is data, and
-    // a branch on it was mispredicted.
+    // Both outcomes, then a select: whether a contact slides is data, so
+    // a branch on it can be mispredicted.
     let sliding = trial.abs() > cap;
     let capped = cap.copysign(trial);
     let viscous = trial - cs * input.tangential_velocity;
