@@ -16,14 +16,15 @@ impl crate::schedule::StagePlugin for DampingPlugin {
     }
 }
 
+/// `α·|F|·sign(v)` is written `copysign(α·|F|, v)`: the same number for
+/// v ≠ 0 (multiplying by ±1 is exact), without `signum`'s NaN branch; v = 0
+/// leaves F as it is. (A NaN v, which the guards stop on, now gives a
+/// finite F instead of NaN.)
 #[inline]
 fn damp(f: f64, v_half: f64, inv_m: f64, dt: f64, alpha: f64) -> f64 {
     let v = v_half + 0.5 * f * inv_m * dt;
-    if v == 0.0 {
-        f
-    } else {
-        f - alpha * f.abs() * v.signum()
-    }
+    let damped = f - (alpha * f.abs()).copysign(v);
+    if v != 0.0 { damped } else { f }
 }
 
 /// Reads `Velocity`, `MassProps`, [`Settings`], [`Clock`], [`Workers`];
