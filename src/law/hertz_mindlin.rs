@@ -3,6 +3,8 @@
 //! ks = 2(G²·3(1−ν)·R̂)^(1/3)/(2−ν)·Fn^(1/3) (initial Mindlin stiffness, no
 //! partial slip), incremental Coulomb shear; optional dashpots by damping
 //! ratio on the tangent stiffness; optional rolling resistance.
+use glam::DVec2;
+
 use super::params::{ParamReader, non_negative, positive};
 use super::rolling::{rolling, tangential};
 use super::{ContactInput, ContactLaw, ContactOutput, LawParams};
@@ -141,12 +143,29 @@ fn eval(k: &Consts, input: &ContactInput, history: &mut ContactHistory) -> Conta
     let r_hat = HertzMindlin::r_hat(input.curvature_a, input.curvature_b);
     let d = input.overlap.max(0.0);
     let q = (r_hat * d).sqrt();
+    let sm = if k.damped {
+        (input.effective_mass * q).sqrt()
+    } else {
+        0.0
+    };
+    eval_with(k, input, history, q, sm)
+}
+
+/// [`eval`] given q = √(R̂δ) and sm = √(m*·q) (0 when undamped).
+#[inline(always)]
+fn eval_with(
+    k: &Consts,
+    input: &ContactInput,
+    history: &mut ContactHistory,
+    q: f64,
+    sm: f64,
+) -> ContactOutput {
+    let d = input.overlap.max(0.0);
     let a = k.c_a * q;
     let elastic = a * d;
     let kn = 1.5 * a;
     let ks = k.c_ks * q;
     let (cn, cs) = if k.damped {
-        let sm = (input.effective_mass * q).sqrt();
         (k.c_cn * sm, k.c_cs * sm)
     } else {
         (0.0, 0.0)
@@ -161,6 +180,40 @@ fn eval(k: &Consts, input: &ContactInput, history: &mut ContactHistory) -> Conta
         stiffness: kn,
         sliding,
     }
+}
+
+/// q = √(R̂δ) and sm = √(m*·q) of two contacts at once: one two-lane
+/// division and two two-lane square roots (IEEE-exact like the scalar
+/// ones, so the same bits) instead of six divider operations in a chain
+/// per contact. A lane with a flat surface (infinite radius) takes the
+/// scalar R̂.
+#[inline(always)]
+fn roots2(k: &Consts, x: &ContactInput, y: &ContactInput) -> ([f64; 2], [f64; 2]) {
+    let (ra, rb) = (
+        DVec2::new(x.curvature_a, y.curvature_a),
+        DVec2::new(x.curvature_b, y.curvature_b),
+    );
+    let mut harm = (ra * rb) / (ra + rb);
+    if !(ra.is_finite() && rb.is_finite()) {
+        harm = DVec2::new(
+            super::harmonic(x.curvature_a, x.curvature_b),
+            super::harmonic(y.curvature_a, y.curvature_b),
+        );
+    }
+    let d = DVec2::new(x.overlap.max(0.0), y.overlap.max(0.0));
+    let q = sqrt2((2.0 * harm) * d);
+    let sm = if k.damped {
+        sqrt2(DVec2::new(x.effective_mass, y.effective_mass) * q)
+    } else {
+        DVec2::ZERO
+    };
+    (q.to_array(), sm.to_array())
+}
+
+/// Both lanes' square roots (one `sqrtpd`: LLVM pairs the two lanes).
+#[inline(always)]
+fn sqrt2(v: DVec2) -> DVec2 {
+    DVec2::new(v.x.sqrt(), v.y.sqrt())
 }
 
 impl ContactLaw for HertzMindlin {
@@ -179,8 +232,16 @@ impl ContactLaw for HertzMindlin {
         out: &mut [ContactOutput],
     ) {
         let k = self.consts();
-        for ((input, history), o) in inputs.iter().zip(histories).zip(out) {
-            *o = eval(&k, input, history);
+        let pairs = inputs.len() / 2;
+        for i in 0..pairs {
+            let (x, y) = (&inputs[2 * i], &inputs[2 * i + 1]);
+            let (q, sm) = roots2(&k, x, y);
+            out[2 * i] = eval_with(&k, x, &mut histories[2 * i], q[0], sm[0]);
+            out[2 * i + 1] = eval_with(&k, y, &mut histories[2 * i + 1], q[1], sm[1]);
+        }
+        if inputs.len() % 2 == 1 {
+            let last = inputs.len() - 1;
+            out[last] = eval(&k, &inputs[last], &mut histories[last]);
         }
     }
 
