@@ -184,7 +184,7 @@ fn eval_with(
 
 /// q = √(R̂δ) and sm = √(m*·q) of two contacts at once: one two-lane
 /// division and two two-lane square roots (IEEE-exact like the scalar
-/// ones, so the same bits) instead of six divider operations in a chain
+/// ones, so the same bits) instead of a division and two square roots
 /// per contact. A lane with a flat surface (infinite radius) takes the
 /// scalar R̂.
 #[inline(always)]
@@ -264,6 +264,64 @@ impl ContactLaw for HertzMindlin {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The batch (two contacts at a time, `roots2`) gives the bits of
+    /// one contact at a time, for odd and even batches, with wall lanes
+    /// (infinite radius) and with and without dashpots.
+    #[test]
+    fn batch_matches_single_contacts_bit_for_bit() {
+        for damping in [0.0, 0.05] {
+            let p: LawParams = [
+                ("shear_modulus".to_string(), 26e9),
+                ("poisson".to_string(), 0.3),
+                ("friction".to_string(), 0.2),
+                ("normal_damping".to_string(), damping),
+                ("shear_damping".to_string(), damping),
+            ]
+            .into();
+            let law = HertzMindlin::from_params(&p).unwrap();
+            let inputs: Vec<ContactInput> = (0..7)
+                .map(|k| {
+                    let x = k as f64;
+                    ContactInput {
+                        overlap: if k == 3 { -1e-6 } else { 1e-6 * (1.0 + x) },
+                        normal_velocity: 0.01 * (x - 3.0),
+                        tangential_velocity: 0.02 * (2.0 - x),
+                        relative_spin: 0.1 * x,
+                        curvature_a: 1e-3 * (1.0 + 0.1 * x),
+                        curvature_b: if k % 3 == 1 {
+                            f64::INFINITY
+                        } else {
+                            2e-3 / (1.0 + x)
+                        },
+                        effective_mass: 1e-3 * (2.0 + x),
+                        thickness: 0.05,
+                        dt: 1e-6,
+                        wall: k % 3 == 1,
+                    }
+                })
+                .collect();
+            let start = |k: usize| ContactHistory {
+                shear: if k == 5 { 1.0 } else { 1e-3 * k as f64 },
+                ..Default::default()
+            };
+            for n in [1, 2, 6, 7] {
+                let mut hist: Vec<ContactHistory> = (0..n).map(start).collect();
+                let mut out = vec![law.compute(&inputs[0], &mut start(0)); n];
+                law.compute_batch(&inputs[..n], &mut hist, &mut out);
+                for k in 0..n {
+                    let mut h = start(k);
+                    let one = law.compute(&inputs[k], &mut h);
+                    let bits = |o: &ContactOutput| {
+                        [o.normal, o.tangential, o.rolling, o.stiffness].map(f64::to_bits)
+                    };
+                    assert_eq!(bits(&out[k]), bits(&one), "n {n} contact {k}");
+                    assert_eq!(out[k].sliding, one.sliding, "n {n} contact {k}");
+                    assert_eq!(hist[k], h, "n {n} contact {k}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn shear_stiffness_forms_agree() {

@@ -14,8 +14,8 @@ pub fn disk_disk(pa: DVec2, ra: f64, pb: DVec2, rb: f64) -> Option<ContactPoint>
 /// [`disk_disk`] written into `out` (left as it was when they do not
 /// touch). The hot loops store the contact in place this way: returned
 /// as an `Option`, the point went through a stack temporary whose 8-byte
-/// stores a 16-byte reload could not forward, a stall that was 10 % of a
-/// 2-thread disk step (perf).
+/// stores a 16-byte reload could not forward, a stall that was 11 % of a
+/// disk step's samples (perf).
 #[inline(always)]
 pub fn disk_disk_into(pa: DVec2, ra: f64, pb: DVec2, rb: f64, out: &mut ContactPoint) -> bool {
     let d = pb - pa;
