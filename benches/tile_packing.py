@@ -2,10 +2,17 @@
 """Tile the peers' 2676-disk packing nx x ny times and write a packing CSV and a scene.
 
 usage: tile_packing.py PACKING.csv META.json NX NY OUT_DIR LAW [--order file|sorted]
+                       [--tiling mirror|shift]
 
-The packing fills [0, W] x [0, H] (W = 0.35 m, H = the meta's top wall). Copies are placed at
-(i W, j H); particles of neighbouring copies meet on the old wall lines, where each touched a
-wall before, so the contact density is the same everywhere. Walls enclose the whole tiling; the
+The packing fills [0, W] x [0, H] (W = 0.35 m, H = the meta's top wall). Copy (i, j) is placed
+at (i W, j H). With `--tiling mirror` (default) every other copy is mirrored (x -> W - x for odd
+i, y -> H - y for odd j), so each particle that touched an inner wall line meets its own mirror
+image there head-on: every wall contact becomes a particle contact, the tiling is as close to
+rest as the packing itself, and the contact density and the dynamics are those of the 2.7k
+sample. With `--tiling shift` the copies are only shifted: particles of neighbouring copies
+meet at random points of the seams, where many lose the support the wall gave them; the sample
+then relaxes (at 27k its contacts fall from 52k to 25k in 1000 steps, with ~1 % of them ending
+and starting each step), which makes it a stress test of contact churn, not of scale. Walls enclose the whole tiling; the
 top wall moves down at 5 mm/s as in the peer benchmark. `--order sorted` writes the particles
 in cell order (rows of 2 r_max cells, the order a locality sort would give); `file` (default)
 keeps the copies one after another with the file's random order inside each copy.
@@ -20,6 +27,13 @@ from pathlib import Path
 def main():
     args = sys.argv[1:]
     order = "file"
+    tiling = "mirror"
+    if "--tiling" in args:
+        k = args.index("--tiling")
+        tiling = args[k + 1]
+        del args[k : k + 2]
+    if tiling not in ("mirror", "shift"):
+        sys.exit(f"--tiling: expected mirror or shift, got {tiling}")
     if "--order" in args:
         k = args.index("--order")
         order = args[k + 1]
@@ -34,15 +48,18 @@ def main():
         for line in f:
             _, x, y, r = line.strip().split(",")
             rows.append((float(x), float(y), float(r)))
+    def place(v, k, size):
+        return k * size + (size - v if tiling == "mirror" and k % 2 else v)
+
     disks = [
-        (x + i * W, y + j * H, r) for j in range(ny) for i in range(nx) for (x, y, r) in rows
+        (place(x, i, W), place(y, j, H), r) for j in range(ny) for i in range(nx) for (x, y, r) in rows
     ]
     if order == "sorted":
         cell = 2.0 * max(r for _, _, r in rows)
         disks.sort(key=lambda d: (int(d[1] / cell), int(d[0] / cell), d[0], d[1]))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    name = f"tiled_{nx}x{ny}_{order}"
+    name = f"tiled_{nx}x{ny}_{order}" + ("_shift" if tiling == "shift" else "")
     with open(out / f"{name}.csv", "w") as f:
         f.write("id,x,y,radius\n")
         for k, (x, y, r) in enumerate(disks):

@@ -217,8 +217,19 @@ pub fn detect_contacts(
     let (b, w) = (&*bodies, &*walls);
 
     // 1. Existing contacts: refresh their geometry in place; list the rows
-    // (numbered across tables) that no longer touch.
+    // (numbered across tables) that no longer touch. 2. Candidates without
+    // a contact: do they touch now? (Listed with their geometry, in
+    // candidate order.) The two passes are independent; when the contacts
+    // are in one table and both passes split into the same number of
+    // tasks (the usual case), each task does its share of both, so the
+    // threads meet once instead of twice.
     ended.clear();
+    let candidates = &bp.candidates;
+    let cand_per = workers.rows_per_task(candidates.len());
+    let cand_tasks = candidates.len().div_ceil(cand_per);
+    hits_per_task.resize_with(cand_tasks, Vec::new);
+    let one_table = contacts.contiguous_iter().is_ok_and(|t| t.count() == 1);
+    let mut candidates_done = false;
     let mut row0 = 0usize;
     for (entities, pairs, mut geom) in contacts
         .contiguous_iter_mut()
@@ -227,53 +238,52 @@ pub fn detect_contacts(
         let n = entities.len();
         let geom: &mut [ContactGeometry] = geom.bypass_change_detection();
         let per_task = workers.rows_per_task(n);
-        ended_per_task.resize_with(n.div_ceil(per_task), Vec::new);
-        workers.install(|| {
-            pairs
-                .par_chunks(per_task)
-                .zip(geom.par_chunks_mut(per_task))
-                .zip(ended_per_task.par_iter_mut())
-                .enumerate()
-                .for_each(|(t, ((pairs, geom), ended))| {
-                    ended.clear();
-                    let first = row0 + t * per_task;
-                    for (k, (p, g)) in pairs.iter().zip(geom).enumerate() {
-                        let prev = Some(g.0.normal);
-                        if !narrow_phase(p.a, p.b, b, w, prev, &mut g.0) {
-                            ended.push((first + k) as u32);
-                        }
-                    }
-                })
-        });
-        for t in &ended_per_task[..n.div_ceil(per_task)] {
+        let tasks = n.div_ceil(per_task);
+        ended_per_task.resize_with(tasks, Vec::new);
+        if one_table && tasks == cand_tasks {
+            candidates_done = true;
+            workers.install(|| {
+                pairs
+                    .par_chunks(per_task)
+                    .zip(geom.par_chunks_mut(per_task))
+                    .zip(ended_per_task.par_iter_mut())
+                    .zip(candidates.par_chunks(cand_per))
+                    .zip(hits_per_task.par_iter_mut())
+                    .enumerate()
+                    .for_each(|(t, ((((pairs, geom), ended), cands), hits))| {
+                        let first = row0 + t * per_task;
+                        refresh_rows(pairs, geom, first, b, w, ended);
+                        new_touches(cands, t * cand_per, b, w, hits);
+                    })
+            });
+        } else {
+            workers.install(|| {
+                pairs
+                    .par_chunks(per_task)
+                    .zip(geom.par_chunks_mut(per_task))
+                    .zip(ended_per_task.par_iter_mut())
+                    .enumerate()
+                    .for_each(|(t, ((pairs, geom), ended))| {
+                        refresh_rows(pairs, geom, row0 + t * per_task, b, w, ended);
+                    })
+            });
+        }
+        for t in &ended_per_task[..tasks] {
             ended.extend_from_slice(t);
         }
         row0 += n;
     }
-
-    // 2. Candidates without a contact: do they touch now? (Listed with
-    // their geometry, in candidate order.)
-    let candidates = &bp.candidates;
-    let per_task = workers.rows_per_task(candidates.len());
-    let tasks = candidates.len().div_ceil(per_task);
-    hits_per_task.resize_with(tasks, Vec::new);
-    workers.install(|| {
-        candidates
-            .par_chunks(per_task)
-            .zip(hits_per_task.par_iter_mut())
-            .enumerate()
-            .for_each(|(t, (cands, hits))| {
-                hits.clear();
-                let mut cp = ContactPoint::NONE;
-                for (k, c) in cands.iter().enumerate() {
-                    if c.contact.is_none() && narrow_phase(c.a, c.b, b, w, None, &mut cp) {
-                        hits.push(((t * per_task + k) as u32, cp));
-                    }
-                }
-            })
-    });
+    if !candidates_done {
+        workers.install(|| {
+            candidates
+                .par_chunks(cand_per)
+                .zip(hits_per_task.par_iter_mut())
+                .enumerate()
+                .for_each(|(t, (cands, hits))| new_touches(cands, t * cand_per, b, w, hits))
+        });
+    }
     hits.clear();
-    for t in &hits_per_task[..tasks] {
+    for t in &hits_per_task[..cand_tasks] {
         hits.extend_from_slice(t);
     }
 
@@ -324,6 +334,44 @@ pub fn detect_contacts(
         );
         let e = commands.spawn(bundle).id();
         c.contact = Some(e);
+    }
+}
+
+/// The narrow phase of existing contacts `pairs` (table rows `first..`):
+/// geometry refreshed in place, the rows that no longer touch listed in
+/// `ended` (cleared first).
+fn refresh_rows(
+    pairs: &[ContactPair],
+    geom: &mut [ContactGeometry],
+    first: usize,
+    b: &Bodies,
+    w: &WallBodies,
+    ended: &mut Vec<u32>,
+) {
+    ended.clear();
+    for (k, (p, g)) in pairs.iter().zip(geom).enumerate() {
+        let prev = Some(g.0.normal);
+        if !narrow_phase(p.a, p.b, b, w, prev, &mut g.0) {
+            ended.push((first + k) as u32);
+        }
+    }
+}
+
+/// The candidates `cands` (list positions `first..`) without a contact
+/// that touch now, with their geometry, in `hits` (cleared first).
+fn new_touches(
+    cands: &[Candidate],
+    first: usize,
+    b: &Bodies,
+    w: &WallBodies,
+    hits: &mut Vec<(u32, ContactPoint)>,
+) {
+    hits.clear();
+    let mut cp = ContactPoint::NONE;
+    for (k, c) in cands.iter().enumerate() {
+        if c.contact.is_none() && narrow_phase(c.a, c.b, b, w, None, &mut cp) {
+            hits.push(((first + k) as u32, cp));
+        }
     }
 }
 
