@@ -18,7 +18,7 @@
 use glam::DVec2;
 use rayon::prelude::*;
 
-use crate::model::{ContactPair, Other};
+use crate::model::{ContactPair, Load, Other};
 
 /// What one contact row adds to its bodies: the force on `b` (−force on
 /// `a`), the torques on `a` and `b`, and the normal stiffness (walls' servo).
@@ -36,7 +36,11 @@ pub struct RowLoad {
 /// [`crate::schedule::Workers::particles_per_task`]). With `zero`, each
 /// task first clears its own range (so no other core writes it). Wall rows
 /// add to their particle only; their row numbers are returned in
-/// `wall_rows` (ascending), for the walls' sums in table order.
+/// `wall_rows` (ascending), for the walls' sums in table order. With
+/// `particle_loads` (one per body, in body order), each task then adds its
+/// bodies' sums to their `Load` as well (the last table's call), so no
+/// separate pass over the bodies is needed.
+#[allow(clippy::too_many_arguments)]
 pub fn add_per_body(
     pairs: &[ContactPair],
     loads: &[RowLoad],
@@ -45,23 +49,40 @@ pub fn add_per_body(
     per: usize,
     zero: bool,
     wall_rows: &mut WallRows,
+    particle_loads: Option<&mut [Load]>,
 ) {
     let per = per.max(1);
     let tasks = force.len().div_ceil(per);
+    if let Some(pl) = &particle_loads {
+        assert_eq!(pl.len(), force.len(), "one Load per body");
+    }
     wall_rows.per_task.resize_with(tasks, Vec::new);
-    force
+    let task = |k: usize, force: &mut [DVec2], torque: &mut [f64], walls: &mut Vec<u32>| {
+        if zero {
+            force.fill(DVec2::ZERO);
+            torque.fill(0.0);
+        }
+        walls.clear();
+        add_range(pairs, loads, k * per, force, torque, walls);
+    };
+    let sums = force
         .par_chunks_mut(per)
         .zip(torque.par_chunks_mut(per))
-        .zip(wall_rows.per_task.par_iter_mut())
-        .enumerate()
-        .for_each(|(k, ((force, torque), walls))| {
-            if zero {
-                force.fill(DVec2::ZERO);
-                torque.fill(0.0);
-            }
-            walls.clear();
-            add_range(pairs, loads, k * per, force, torque, walls);
-        });
+        .zip(wall_rows.per_task.par_iter_mut());
+    match particle_loads {
+        Some(pl) => sums.zip(pl.par_chunks_mut(per)).enumerate().for_each(
+            |(k, (((force, torque), walls), pl))| {
+                task(k, force, torque, walls);
+                for ((l, f), t) in pl.iter_mut().zip(&*force).zip(&*torque) {
+                    l.force += *f;
+                    l.torque += *t;
+                }
+            },
+        ),
+        None => sums
+            .enumerate()
+            .for_each(|(k, ((force, torque), walls))| task(k, force, torque, walls)),
+    }
     wall_rows.rows.clear();
     for t in &wall_rows.per_task[..tasks] {
         wall_rows.rows.extend_from_slice(t);

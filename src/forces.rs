@@ -21,7 +21,7 @@ pub struct ContactLawPlugin;
 impl crate::schedule::StagePlugin for ContactLawPlugin {
     fn build(&self, schedule: &mut Schedule) {
         schedule.add_systems(
-            (compute_contact_forces, apply_contact_loads)
+            (compute_contact_forces, apply_wall_loads)
                 .chain()
                 .in_set(SimSet::ContactLaw),
         );
@@ -177,13 +177,16 @@ fn compute_rows(
 /// Reads `ContactPair`, `ContactGeometry`, [`Bodies`], [`WallBodies`],
 /// [`Interactions`], [`Clock`], [`Settings`], [`Workers`]; writes
 /// `ContactHistory`, `ContactForce` and the force accumulators of
-/// [`Bodies`]/[`WallBodies`] (overwritten).
+/// [`Bodies`]/[`WallBodies`] (overwritten); adds each particle's sum to
+/// its `Load`.
 ///
 /// The laws run over the contiguous component slices of the contact table
 /// in parallel chunks; each contact's result depends only on its own row.
 /// Each body's forces are then summed in table order
 /// ([`add_per_body`]: tasks own ranges of bodies), so the numbers do not
-/// depend on the thread count.
+/// depend on the thread count. When the particles are one table in index
+/// order (the usual case) the tasks of that sum also add their bodies'
+/// sums to `Load`; otherwise a pass by particle index does.
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn compute_contact_forces(
     mut bodies: ResMut<Bodies>,
@@ -198,6 +201,7 @@ pub fn compute_contact_forces(
         &mut ContactHistory,
         &mut ContactForce,
     )>,
+    mut particle_loads: Query<(&Particle, &mut Load)>,
     mut loads: Local<Vec<RowLoad>>,
     mut wall_rows: Local<WallRows>,
 ) {
@@ -245,22 +249,62 @@ pub fn compute_contact_forces(
         w.contacts[i] = 0;
     }
     let per = workers.particles_per_task(b.len());
+    let tables = contacts.contiguous_iter().map_or(0, |t| t.count());
+    let mut load_tables = particle_loads
+        .contiguous_iter_mut()
+        .expect("particle components are table-stored");
+    let mut in_order = match (load_tables.next(), load_tables.next()) {
+        (Some(t), None) if b.rows_in_order && t.0.len() == b.len() => Some(t),
+        _ => None,
+    };
+    // The `Load`s of the particles, when they are one table in index order.
+    let mut to_add: Option<&mut [Load]> = in_order.as_mut().map(|t| t.1.bypass_change_detection());
     let mut row0 = 0usize;
-    for (pairs, ..) in contacts
+    for (t, (pairs, ..)) in contacts
         .contiguous_iter_mut()
         .expect("contact components are table-stored")
+        .enumerate()
     {
         let loads = &loads[row0..row0 + pairs.len()];
         let (force, torque) = (&mut b.force, &mut b.torque);
         let zero = row0 == 0;
         let wr = &mut *wall_rows;
-        workers.install(|| add_per_body(pairs, loads, force, torque, per, zero, wr));
+        let pl = if t + 1 == tables { to_add.take() } else { None };
+        workers.install(|| add_per_body(pairs, loads, force, torque, per, zero, wr, pl));
         add_to_walls(w, pairs, loads, &wr.rows);
         row0 += pairs.len();
     }
     if row0 == 0 {
         b.force.fill(DVec2::ZERO);
         b.torque.fill(0.0);
+    }
+    if to_add.is_some() || in_order.is_none() {
+        add_to_loads(b, &workers, &mut particle_loads);
+    }
+}
+
+/// Add the bodies' contact sums to the particles' `Load`s, by particle
+/// index, in parallel chunks of the particle tables.
+fn add_to_loads(b: &Bodies, workers: &Workers, loads: &mut Query<(&Particle, &mut Load)>) {
+    for (particles, mut load) in loads
+        .contiguous_iter_mut()
+        .expect("particle components are table-stored")
+    {
+        // Nothing reads change ticks of the hot components: skip marking them.
+        let load: &mut [Load] = load.bypass_change_detection();
+        let per = workers.particles_per_task(particles.len());
+        workers.install(|| {
+            particles
+                .par_chunks(per)
+                .zip(load.par_chunks_mut(per))
+                .for_each(|(particles, load)| {
+                    for (p, load) in particles.iter().zip(load) {
+                        let i = p.index as usize;
+                        load.force += b.force[i];
+                        load.torque += b.torque[i];
+                    }
+                })
+        });
     }
 }
 
@@ -279,35 +323,9 @@ fn add_to_walls(w: &mut WallBodies, pairs: &[ContactPair], loads: &[RowLoad], ro
     }
 }
 
-/// Reads the accumulators of [`Bodies`]/[`WallBodies`], [`Workers`]; adds
-/// to `Load` (in parallel chunks) and sets `WallLoad`.
-pub fn apply_contact_loads(
-    bodies: Res<Bodies>,
-    walls: Res<WallBodies>,
-    workers: Res<Workers>,
-    mut loads: Query<(&Particle, &mut Load)>,
-    mut wall_loads: Query<(&Wall, &mut WallLoad)>,
-) {
-    for (particles, mut load) in loads
-        .contiguous_iter_mut()
-        .expect("particle components are table-stored")
-    {
-        // Nothing reads change ticks of the hot components: skip marking them.
-        let load: &mut [Load] = load.bypass_change_detection();
-        let per = workers.particles_per_task(particles.len());
-        workers.install(|| {
-            particles
-                .par_chunks(per)
-                .zip(load.par_chunks_mut(per))
-                .for_each(|(particles, load)| {
-                    for (p, load) in particles.iter().zip(load) {
-                        let i = p.index as usize;
-                        load.force += bodies.force[i];
-                        load.torque += bodies.torque[i];
-                    }
-                })
-        });
-    }
+/// Reads the accumulators of [`WallBodies`]; sets `WallLoad` (and its
+/// running sums).
+pub fn apply_wall_loads(walls: Res<WallBodies>, mut wall_loads: Query<(&Wall, &mut WallLoad)>) {
     for (wall, mut wl) in &mut wall_loads {
         let k = wall.index as usize;
         wl.force = walls.force[k];

@@ -49,3 +49,72 @@ fn executors_and_thread_counts_agree() {
         assert_eq!(h, reference, "{executor} on {threads} threads");
     }
 }
+
+/// Marks some particles, so that the particles are two tables.
+#[derive(bevy_ecs::component::Component)]
+struct Tagged;
+
+/// Position, velocity and accumulated load of each particle (by index) and
+/// each wall's normal force, as bits, after `steps` steps of the bench
+/// packing; with `split`, every third particle is tagged first.
+fn bits_after(steps: u64, threads: usize, split: bool) -> Vec<u64> {
+    use grainbox::model::{Load, Particle, Pose, Velocity, Wall, WallLoad};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/bench_packing_2676_hertz.ron");
+    let loaded = scene::load(&path, &[format!("schedule.threads={threads}")]).unwrap();
+    let mut sim = Simulation::new(&loaded, &Registry::default()).unwrap();
+    if split {
+        let world = &mut sim.world;
+        let tagged: Vec<_> = world
+            .query::<(bevy_ecs::entity::Entity, &Particle)>()
+            .iter(world)
+            .filter(|(_, p)| p.index % 3 == 0)
+            .map(|(e, _)| e)
+            .collect();
+        for e in tagged {
+            world.entity_mut(e).insert(Tagged);
+        }
+    }
+    sim.steps(steps);
+    let world = &mut sim.world;
+    let tagged = world.query::<&Tagged>().iter(world).len();
+    assert_eq!(tagged, if split { 892 } else { 0 });
+    let mut rows: Vec<(u32, [f64; 7])> = world
+        .query::<(&Particle, &Pose, &Velocity, &Load)>()
+        .iter(world)
+        .map(|(p, pose, v, l)| {
+            let s = [
+                pose.pos.x, pose.pos.y, v.lin.x, v.lin.y, v.ang, l.force.x, l.torque,
+            ];
+            (p.index, s)
+        })
+        .collect();
+    rows.sort_by_key(|r| r.0);
+    let mut walls: Vec<(u32, f64)> = world
+        .query::<(&Wall, &WallLoad)>()
+        .iter(world)
+        .map(|(w, l)| (w.index, l.normal_force))
+        .collect();
+    walls.sort_by_key(|w| w.0);
+    let mut out: Vec<u64> = rows.iter().flat_map(|r| r.1.map(f64::to_bits)).collect();
+    out.extend(walls.iter().map(|w| w.1.to_bits()));
+    out
+}
+
+/// The per-particle passes take a fast path when the particles are one
+/// table in index order (packing copied by ranges, contact sums added to
+/// `Load` inside the force sum's tasks) and a path by particle index
+/// otherwise: both give the same bits, on 1 and 2 threads.
+#[test]
+fn particles_in_two_tables_give_the_same_bits() {
+    let one = bits_after(300, 1, false);
+    assert!(one.iter().any(|&b| f64::from_bits(b) != 0.0));
+    assert!(
+        one == bits_after(300, 1, true),
+        "1 thread: split tables differ"
+    );
+    assert!(
+        one == bits_after(300, 2, true),
+        "2 threads: split tables differ"
+    );
+    assert!(one == bits_after(300, 2, false), "2 threads differ");
+}

@@ -102,6 +102,7 @@ pub fn pack_bodies(
                 )
         });
     }
+    b.rows_in_order = packed.is_some();
     match packed {
         Some(moved) => {
             bp.packed_moved_sq = have_built.then_some(moved);

@@ -62,6 +62,10 @@ pub struct Bodies {
     /// Force and torque from contacts this step.
     pub force: Vec<DVec2>,
     pub torque: Vec<f64>,
+    /// The particles are one table whose rows are the indices 0..n in
+    /// order (checked by `pack_bodies` each step): per-particle passes may
+    /// then split the table's rows and the packed arrays alike.
+    pub rows_in_order: bool,
 }
 
 impl Bodies {
