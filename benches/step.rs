@@ -5,6 +5,8 @@
 //! * `hertz/executor_multi`       `schedule.executor="MultiThreaded"`
 //! * `hertz/threads_2`            `schedule.threads=2` (rayon workers: narrow phase and contact laws)
 //! * `hertz/skin_1e-6`            `schedule.skin=1e-6`: the Verlet list is rebuilt nearly every step
+//! * `hertz/unfused`              `schedule.fuse_contact_passes=false`: the laws in their own pass
+//! * `hertz/unfused_threads_2`    the same with `schedule.threads=2`
 //! * `rolling/baseline`           linear + rolling resistance
 //! * `rolling/threads_2`          the same with `schedule.threads=2`
 //!
@@ -73,6 +75,12 @@ fn bench_step(c: &mut Criterion) {
         ),
         ("hertz", "threads_2", &["schedule.threads=2"]),
         ("hertz", "skin_1e-6", &["schedule.skin=1e-6"]),
+        ("hertz", "unfused", &["schedule.fuse_contact_passes=false"]),
+        (
+            "hertz",
+            "unfused_threads_2",
+            &["schedule.fuse_contact_passes=false", "schedule.threads=2"],
+        ),
         ("rolling", "baseline", &[]),
         ("rolling", "threads_2", &["schedule.threads=2"]),
     ];

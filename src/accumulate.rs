@@ -22,7 +22,9 @@ use crate::model::{ContactPair, Load, Other};
 
 /// What one contact row adds to its bodies: the force on `b` (−force on
 /// `a`), the torques on `a` and `b`, and the normal stiffness (walls' servo).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// A component of every contact (required by `ContactPair`), written by
+/// the law each step and summed per body here.
+#[derive(bevy_ecs::component::Component, Clone, Copy, Debug, Default, PartialEq)]
 pub struct RowLoad {
     pub force: DVec2,
     pub torque_a: f64,

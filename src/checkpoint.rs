@@ -1455,7 +1455,9 @@ impl State {
 }
 
 /// Particles and contacts must each sit in archetypes of exactly their
-/// bundle (a restore spawns the bundle; anything else would be lost).
+/// bundle (a restore spawns the bundle; anything else would be lost). A
+/// contact also has the `RowLoad` that `ContactPair` requires: the law
+/// rewrites it every step before anything reads it, so it is not saved.
 fn check_archetypes(world: &World) -> R<()> {
     let particle = world.component_id::<Particle>();
     let pair = world.component_id::<ContactPair>();
@@ -1463,7 +1465,7 @@ fn check_archetypes(world: &World) -> R<()> {
         if arch.is_empty() {
             continue;
         }
-        for (cid, name, size) in [(particle, "Particle", 9usize), (pair, "ContactPair", 4)] {
+        for (cid, name, size) in [(particle, "Particle", 9usize), (pair, "ContactPair", 5)] {
             if let Some(cid) = cid
                 && arch.contains(cid)
                 && arch.component_count() != size

@@ -57,20 +57,40 @@ const NO_OUTPUT: ContactOutput = ContactOutput {
     sliding: false,
 };
 
-/// What the tasks read.
-struct Env<'a> {
-    bodies: &'a Bodies,
-    walls: &'a WallBodies,
-    interactions: &'a Interactions,
-    dt: f64,
-    thickness: f64,
+/// What the law tasks read.
+pub(crate) struct Env<'a> {
+    pub bodies: &'a Bodies,
+    pub walls: &'a WallBodies,
+    pub interactions: &'a Interactions,
+    pub dt: f64,
+    pub thickness: f64,
+}
+
+/// Whether `Detect` evaluates the laws of the contacts it refreshes, in the
+/// same pass as their narrow phase (`schedule.fuse_contact_passes`), and
+/// how many rows it left to `ContactLaw` this step.
+///
+/// With fusion, a contact row's law runs while the row and its two bodies
+/// are in cache, and the threads meet once less per step; each row's
+/// result depends only on the row, so the numbers are the same bits. The
+/// contacts that `Detect` spawns are the last rows of the table once its
+/// commands are applied (despawns fill holes from the end, spawns append),
+/// so `ContactLaw` evaluates just those. A system placed between the
+/// narrow phase and the laws (in `Detect` or `ContactLaw`) would not see
+/// the fused rows in between: scenes with such systems run unfused.
+#[derive(Resource, Debug, Default)]
+pub struct FusedLaw {
+    pub enabled: bool,
+    /// Set by `Detect` when it evaluated every row it found: the number
+    /// of rows it spawned after them. Taken by `ContactLaw`.
+    pub new_rows: Option<usize>,
 }
 
 /// Evaluate a run of contacts (rows of the contact table): gather the law
 /// inputs of up to [`BLOCK`] contacts into stack buffers, call each law once
 /// per run of equal law (on the contacts' history slice in place), and store
 /// the force and what the row adds to its bodies ([`RowLoad`]).
-fn compute_rows(
+pub(crate) fn compute_rows(
     env: &Env,
     pairs: &[ContactPair],
     geom: &[ContactGeometry],
@@ -175,8 +195,9 @@ fn compute_rows(
 }
 
 /// Reads `ContactPair`, `ContactGeometry`, [`Bodies`], [`WallBodies`],
-/// [`Interactions`], [`Clock`], [`Settings`], [`Workers`]; writes
-/// `ContactHistory`, `ContactForce` and the force accumulators of
+/// [`Interactions`], [`Clock`], [`Settings`], [`Workers`], [`FusedLaw`];
+/// writes `ContactHistory`, `ContactForce`, `RowLoad` (all rows, or only
+/// the rows `Detect` spawned when it evaluated the others) and the force accumulators of
 /// [`Bodies`]/[`WallBodies`] (overwritten); adds each particle's sum to
 /// its `Load`.
 ///
@@ -195,14 +216,15 @@ pub fn compute_contact_forces(
     clock: Res<Clock>,
     settings: Res<Settings>,
     workers: Res<Workers>,
+    mut fused: ResMut<FusedLaw>,
     mut contacts: Query<(
         &ContactPair,
         &ContactGeometry,
         &mut ContactHistory,
         &mut ContactForce,
+        &mut RowLoad,
     )>,
     mut particle_loads: Query<(&Particle, &mut Load)>,
-    mut loads: Local<Vec<RowLoad>>,
     mut wall_rows: Local<WallRows>,
 ) {
     let env = Env {
@@ -212,19 +234,24 @@ pub fn compute_contact_forces(
         dt: clock.dt,
         thickness: settings.thickness,
     };
-    let n: usize = contacts.iter().len();
-    loads.resize(n, RowLoad::default());
-    let mut row0 = 0usize;
-    for (pairs, geom, mut hist, mut force) in contacts
+    let tables = contacts.contiguous_iter().map_or(0, |t| t.count());
+    // Rows `Detect` evaluated (all but its new ones), when it fused.
+    let done = |n: usize| match fused.new_rows {
+        Some(new) if tables == 1 && new <= n => n - new,
+        _ => 0,
+    };
+    for (pairs, geom, mut hist, mut force, mut loads) in contacts
         .contiguous_iter_mut()
         .expect("contact components are table-stored")
     {
-        let n = pairs.len();
-        let (hist, force): (&mut [ContactHistory], &mut [ContactForce]) = (
-            hist.bypass_change_detection(),
-            force.bypass_change_detection(),
+        let from = done(pairs.len());
+        let (hist, force, loads): (&mut [ContactHistory], &mut [ContactForce], &mut [RowLoad]) = (
+            &mut hist.bypass_change_detection()[from..],
+            &mut force.bypass_change_detection()[from..],
+            &mut loads.bypass_change_detection()[from..],
         );
-        let loads = &mut loads[row0..row0 + n];
+        let (pairs, geom) = (&pairs[from..], &geom[from..]);
+        let n = pairs.len();
         let task = workers.rows_per_task(n);
         workers.install(|| {
             pairs
@@ -234,8 +261,8 @@ pub fn compute_contact_forces(
                 .zip(loads.par_chunks_mut(task))
                 .for_each(|(((p, g), (h, f)), l)| compute_rows(&env, p, g, h, f, l))
         });
-        row0 += n;
     }
+    fused.new_rows = None;
 
     // Per body, in table order: bodies by ranges in parallel (each task
     // notes its wall rows), then the walls over those rows only.
@@ -249,7 +276,6 @@ pub fn compute_contact_forces(
         w.contacts[i] = 0;
     }
     let per = workers.particles_per_task(b.len());
-    let tables = contacts.contiguous_iter().map_or(0, |t| t.count());
     let mut load_tables = particle_loads
         .contiguous_iter_mut()
         .expect("particle components are table-stored");
@@ -260,12 +286,12 @@ pub fn compute_contact_forces(
     // The `Load`s of the particles, when they are one table in index order.
     let mut to_add: Option<&mut [Load]> = in_order.as_mut().map(|t| t.1.bypass_change_detection());
     let mut row0 = 0usize;
-    for (t, (pairs, ..)) in contacts
+    for (t, (pairs, _, _, _, loads)) in contacts
         .contiguous_iter_mut()
         .expect("contact components are table-stored")
         .enumerate()
     {
-        let loads = &loads[row0..row0 + pairs.len()];
+        let loads: &[RowLoad] = &loads;
         let (force, torque) = (&mut b.force, &mut b.torque);
         let zero = row0 == 0;
         let wr = &mut *wall_rows;

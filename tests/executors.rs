@@ -58,9 +58,15 @@ struct Tagged;
 /// each wall's normal force, as bits, after `steps` steps of the bench
 /// packing; with `split`, every third particle is tagged first.
 fn bits_after(steps: u64, threads: usize, split: bool) -> Vec<u64> {
+    let sets = [format!("schedule.threads={threads}")];
+    scene_bits_after("scenes/bench_packing_2676_hertz.ron", &sets, steps, split)
+}
+
+/// [`bits_after`] for any scene and overrides.
+fn scene_bits_after(scene_file: &str, sets: &[String], steps: u64, split: bool) -> Vec<u64> {
     use grainbox::model::{Load, Particle, Pose, Velocity, Wall, WallLoad};
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/bench_packing_2676_hertz.ron");
-    let loaded = scene::load(&path, &[format!("schedule.threads={threads}")]).unwrap();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(scene_file);
+    let loaded = scene::load(&path, sets).unwrap();
     let mut sim = Simulation::new(&loaded, &Registry::default()).unwrap();
     if split {
         let world = &mut sim.world;
@@ -77,7 +83,7 @@ fn bits_after(steps: u64, threads: usize, split: bool) -> Vec<u64> {
     sim.steps(steps);
     let world = &mut sim.world;
     let tagged = world.query::<&Tagged>().iter(world).len();
-    assert_eq!(tagged, if split { 892 } else { 0 });
+    assert_eq!(tagged > 0, split);
     let mut rows: Vec<(u32, [f64; 7])> = world
         .query::<(&Particle, &Pose, &Velocity, &Load)>()
         .iter(world)
@@ -117,4 +123,25 @@ fn particles_in_two_tables_give_the_same_bits() {
         "2 threads: split tables differ"
     );
     assert!(one == bits_after(300, 2, false), "2 threads differ");
+}
+
+/// `Detect` evaluating the laws of the contacts it refreshes
+/// (`schedule.fuse_contact_passes`, the default) gives the bits of the
+/// separate `ContactLaw` pass, on 1 and 2 threads: through the quick
+/// biaxial scene's generation (radii growing, thousands of contacts
+/// spawned and despawned) and into its isotropic phase.
+#[test]
+fn fused_and_separate_contact_passes_give_the_same_bits() {
+    let run = |fuse: bool, threads: usize| {
+        let sets = [
+            format!("schedule.fuse_contact_passes={fuse}"),
+            format!("schedule.threads={threads}"),
+        ];
+        scene_bits_after("scenes/quick_disks_hertz.ron", &sets, 6_000, false)
+    };
+    let separate = run(false, 1);
+    assert!(separate.iter().any(|&b| f64::from_bits(b) != 0.0));
+    assert!(separate == run(true, 1), "1 thread: fused differs");
+    assert!(separate == run(true, 2), "2 threads: fused differs");
+    assert!(separate == run(false, 2), "2 threads, separate: differs");
 }

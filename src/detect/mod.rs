@@ -11,6 +11,8 @@ use rayon::prelude::*;
 
 pub use broad::{BroadPhase, Candidate};
 
+use crate::accumulate::RowLoad;
+use crate::forces::{Env, FusedLaw, compute_rows};
 use crate::model::*;
 use crate::schedule::{SimSet, Workers};
 use crate::shape::{ContactPoint, disk};
@@ -172,10 +174,13 @@ pub fn pack_bodies(
 /// Fewest items per parallel task of the narrow phase and the contact laws.
 pub const CHUNK: usize = 512;
 
-/// Reads [`Bodies`], [`WallBodies`], [`Interactions`], `ContactPair`;
-/// writes [`BroadPhase`], `ContactGeometry` of every contact, and spawns /
-/// despawns contact entities (`ContactPair`, `ContactGeometry`,
-/// `ContactHistory`, `ContactForce`).
+/// Reads [`Bodies`], [`WallBodies`], [`Interactions`], [`Clock`],
+/// [`Settings`], `ContactPair`; writes [`BroadPhase`], `ContactGeometry` of
+/// every contact, [`FusedLaw`], and spawns / despawns contact entities
+/// (`ContactPair`, `ContactGeometry`, `ContactHistory`, `ContactForce`,
+/// `RowLoad`). With [`FusedLaw::enabled`] it also writes `ContactHistory`,
+/// `ContactForce` and `RowLoad` of the contacts it refreshes (their laws,
+/// evaluated right after their narrow phase, as `ContactLaw` would).
 ///
 /// Two data-parallel passes on [`Workers`]: the existing contacts are
 /// updated in place over the contiguous component slices of their table
@@ -194,7 +199,16 @@ pub fn detect_contacts(
     walls: Res<WallBodies>,
     interactions: Res<Interactions>,
     workers: Res<Workers>,
-    mut contacts: Query<(Entity, &ContactPair, &mut ContactGeometry)>,
+    (clock, settings): (Res<Clock>, Res<Settings>),
+    mut fused: ResMut<FusedLaw>,
+    mut contacts: Query<(
+        Entity,
+        &ContactPair,
+        &mut ContactGeometry,
+        &mut ContactHistory,
+        &mut ContactForce,
+        &mut RowLoad,
+    )>,
     mut scratch: Local<DetectScratch>,
 ) {
     let bp = &mut *broad;
@@ -231,8 +245,16 @@ pub fn detect_contacts(
     hits_per_task.resize_with(cand_tasks, Vec::new);
     let one_table = contacts.contiguous_iter().is_ok_and(|t| t.count() == 1);
     let mut candidates_done = false;
+    let mut laws_done = false;
+    let env = Env {
+        bodies: b,
+        walls: w,
+        interactions: &interactions,
+        dt: clock.dt,
+        thickness: settings.thickness,
+    };
     let mut row0 = 0usize;
-    for (entities, pairs, mut geom) in contacts
+    for (entities, pairs, mut geom, mut hist, mut force, mut loads) in contacts
         .contiguous_iter_mut()
         .expect("contact components are table-stored")
     {
@@ -241,7 +263,36 @@ pub fn detect_contacts(
         let per_task = workers.rows_per_task(n);
         let tasks = n.div_ceil(per_task);
         ended_per_task.resize_with(tasks, Vec::new);
-        if one_table && tasks == cand_tasks {
+        if one_table && tasks == cand_tasks && fused.enabled {
+            // Fused: each task's rows get their law right after their
+            // narrow phase (rows that stopped touching too: they are
+            // despawned below, with what the law wrote).
+            candidates_done = true;
+            laws_done = true;
+            let hist: &mut [ContactHistory] = hist.bypass_change_detection();
+            let force: &mut [ContactForce] = force.bypass_change_detection();
+            let loads: &mut [RowLoad] = loads.bypass_change_detection();
+            workers.install(|| {
+                pairs
+                    .par_chunks(per_task)
+                    .zip(geom.par_chunks_mut(per_task))
+                    .zip(ended_per_task.par_iter_mut())
+                    .zip(candidates.par_chunks(cand_per))
+                    .zip(hits_per_task.par_iter_mut())
+                    .zip(hist.par_chunks_mut(per_task))
+                    .zip(force.par_chunks_mut(per_task))
+                    .zip(loads.par_chunks_mut(per_task))
+                    .enumerate()
+                    .for_each(
+                        |(t, (((((((pairs, geom), ended), cands), hits), h), f), l))| {
+                            let first = row0 + t * per_task;
+                            refresh_rows(pairs, geom, first, b, w, ended);
+                            compute_rows(&env, pairs, geom, h, f, l);
+                            new_touches(cands, t * cand_per, b, w, hits);
+                        },
+                    )
+            });
+        } else if one_table && tasks == cand_tasks {
             candidates_done = true;
             workers.install(|| {
                 pairs
@@ -297,7 +348,7 @@ pub fn detect_contacts(
     if !ended.is_empty() {
         let mut next = ended.iter().copied().peekable();
         let mut row0 = 0u32;
-        for (entities, pairs, _) in contacts
+        for (entities, pairs, ..) in contacts
             .contiguous_iter_mut()
             .expect("contact components are table-stored")
         {
@@ -336,6 +387,8 @@ pub fn detect_contacts(
         let e = commands.spawn(bundle).id();
         c.contact = Some(e);
     }
+    // The spawned rows follow the evaluated ones once the commands apply.
+    fused.new_rows = laws_done.then_some(hits.len());
 }
 
 /// The narrow phase of existing contacts `pairs` (table rows `first..`):

@@ -14,8 +14,10 @@ pub enum Other {
 }
 
 /// The two bodies of a contact (`a` is always a particle) and the index of
-/// the interaction law that governs it.
+/// the interaction law that governs it. Requires the row's
+/// [`crate::accumulate::RowLoad`] (what the law adds to the two bodies).
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+#[require(crate::accumulate::RowLoad)]
 pub struct ContactPair {
     pub a: u32,
     pub b: Other,

@@ -300,6 +300,17 @@ pub fn build_world_with(
     world.insert_resource(Bodies::default());
     world.insert_resource(WallBodies::default());
     world.insert_resource(Workers::new(scene.schedule.threads));
+    let between = |s: &crate::scene::schema::SystemSpec| {
+        use crate::schedule::SimSet;
+        matches!(
+            SimSet::from_name(&s.stage),
+            Ok(SimSet::Detect | SimSet::ContactLaw)
+        )
+    };
+    world.insert_resource(crate::forces::FusedLaw {
+        enabled: scene.schedule.fuse_contact_passes && !scene.systems.iter().any(between),
+        new_rows: None,
+    });
 
     // Walls.
     let walls = match &scene.walls {

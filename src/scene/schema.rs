@@ -11,6 +11,9 @@ fn one() -> f64 {
 fn default_skin() -> f64 {
     0.1
 }
+fn default_fuse() -> bool {
+    true
+}
 fn default_threads() -> usize {
     1
 }
@@ -403,6 +406,11 @@ pub struct ScheduleSpec {
     /// Verlet skin as a fraction of the mean particle radius.
     #[serde(default = "default_skin")]
     pub skin: f64,
+    /// Evaluate the laws of continuing contacts inside `Detect`'s narrow-phase
+    /// pass ([`crate::forces::FusedLaw`]; the same numbers). Scenes whose
+    /// `systems` sit in `Detect` or `ContactLaw` run unfused anyway.
+    #[serde(default = "default_fuse")]
+    pub fuse_contact_passes: bool,
 }
 
 impl Default for ScheduleSpec {
@@ -411,6 +419,7 @@ impl Default for ScheduleSpec {
             executor: Executor::SingleThreaded,
             threads: 1,
             skin: default_skin(),
+            fuse_contact_passes: default_fuse(),
         }
     }
 }
