@@ -1,16 +1,18 @@
 #!/bin/bash
 # Particle-steps/s at 2.7k, 27k and 270k disks (issue 7 goal 3: within 15 % of the 2.7k figure)
 # and memory per particle. The peers' 2676-disk packing is tiled 1x1, 5x2 and 10x10
-# (benches/tile_packing.py), in file order (copies one after another, random inside) and in
-# cell order. Each size runs twice (A and B steps); the rate is the marginal one,
+# (benches/tile_packing.py; every other copy mirrored, so each wall contact of the packing becomes
+# a contact with its mirror image and the tiling stays at rest like the 2.7k sample; TILING=shift
+# places plain copies, whose seams relax: a contact-churn stress test, not a scale test), in file
+# order (copies one after another, random inside) and in cell order. Each size runs twice (A and B steps); the rate is the marginal one,
 # N (B - A) / (cpu_B - cpu_A), so start-up (reading, first Verlet list, spawning contacts) is
 # left out. cpu_seconds (summary.json) is the stepping loop's CPU time, which stays meaningful
 # on a shared machine; peak RSS from /usr/bin/time.
 #
-# usage: benches/scaling.sh            env: LAW (hertz|rolling), THREADS (1), OUT (temp dir)
+# usage: benches/scaling.sh            env: LAW (hertz|rolling), THREADS (1), TILING (mirror|shift), OUT (temp dir)
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd); cd "$ROOT"
-PEERS=${PEERS:-$ROOT/../shared/peers}; LAW=${LAW:-hertz}; THREADS=${THREADS:-1}
+PEERS=${PEERS:-$ROOT/../shared/peers}; LAW=${LAW:-hertz}; THREADS=${THREADS:-1}; TILING=${TILING:-mirror}
 OUT=${OUT:-$(mktemp -d /tmp/scaling.XXXXXX)}; mkdir -p "$OUT"
 cargo build --release --quiet
 GB=$OUT/grainbox; cp target/release/grainbox "$GB"
@@ -21,7 +23,7 @@ for tiles in "1 1" "5 2" "10 10"; do
   case $1 in 1) A=1000; B=5000;; 5) A=200; B=1200;; *) A=20; B=120;; esac
   for order in sorted file; do
     scene=$(python3 benches/tile_packing.py "$PEERS/packing_2676.csv" "$PEERS/packing_2676_meta.json" \
-      "$1" "$2" "$OUT" "$LAW" --order "$order" | cut -d' ' -f1)
+      "$1" "$2" "$OUT" "$LAW" --order "$order" --tiling "$TILING" | cut -d' ' -f1)
     for n in $A $B; do
       /usr/bin/time -o "$OUT/time_$1x$2_${order}_$n" -f "%M" "$GB" run "$scene" --quiet \
         --out "$OUT/run_$1x$2_${order}_$n" --set protocol.steps=$n --set schedule.threads=$THREADS >/dev/null 2>&1

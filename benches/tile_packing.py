@@ -11,9 +11,9 @@ image there head-on: every wall contact becomes a particle contact, the tiling i
 rest as the packing itself, and the contact density and the dynamics are those of the 2.7k
 sample. With `--tiling shift` the copies are only shifted: particles of neighbouring copies
 meet at random points of the seams, where many lose the support the wall gave them; the sample
-then relaxes (at 27k its contacts fall from 52k to 25k in 1000 steps, with ~1 % of them ending
-and starting each step), which makes it a stress test of contact churn, not of scale. Walls enclose the whole tiling; the
-top wall moves down at 5 mm/s as in the peer benchmark. `--order sorted` writes the particles
+then relaxes (5x2: 45k contacts at step 100, 25k at step 1100, about 160 ending and 110-160
+starting per step; the mirrored tiling keeps 51.7k with about 2 ending per step), which makes it a
+stress test of contact churn, not of scale. Walls enclose the whole tiling; the top wall moves down at 5 mm/s as in the peer benchmark. `--order sorted` writes the particles
 in cell order (rows of 2 r_max cells, the order a locality sort would give); `file` (default)
 keeps the copies one after another with the file's random order inside each copy.
 The scene mirrors scenes/bench_packing_2676_<LAW>.ron (same laws and dt), so particle-steps/s
