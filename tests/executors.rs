@@ -145,3 +145,31 @@ fn fused_and_separate_contact_passes_give_the_same_bits() {
     assert!(separate == run(true, 2), "2 threads: fused differs");
     assert!(separate == run(false, 2), "2 threads, separate: differs");
 }
+
+/// A scene system placed in `Detect` or `ContactLaw` could not see the rows
+/// between the narrow phase and the laws of a fused pass: such scenes run
+/// unfused, others fused unless `schedule.fuse_contact_passes=false`.
+#[test]
+fn scene_systems_between_detect_and_laws_turn_fusion_off() {
+    use grainbox::forces::FusedLaw;
+    use grainbox::scene::schema::SystemSpec;
+    let fused = |sets: &[&str], stage: Option<&str>| {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/quick_disks_hertz.ron");
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let mut loaded = scene::load(&path, &sets).unwrap();
+        if let Some(stage) = stage {
+            loaded.scene.systems.push(SystemSpec {
+                name: "gravity".into(),
+                stage: stage.into(),
+                params: [("gx".to_string(), 0.0), ("gy".to_string(), -9.81)].into(),
+            });
+        }
+        let sim = Simulation::new(&loaded, &Registry::default()).unwrap();
+        sim.world.resource::<FusedLaw>().enabled
+    };
+    assert!(fused(&[], None));
+    assert!(!fused(&["schedule.fuse_contact_passes=false"], None));
+    assert!(fused(&[], Some("Control")));
+    assert!(!fused(&[], Some("contactlaw")));
+    assert!(!fused(&[], Some("Detect")));
+}
