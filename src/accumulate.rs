@@ -21,7 +21,8 @@ use rayon::prelude::*;
 use crate::model::{ContactPair, Load, Other};
 
 /// What one contact row adds to its bodies: the force on `b` (−force on
-/// `a`), the torques on `a` and `b`, and the normal stiffness (walls' servo).
+/// `a`) and the torques on `a` and `b`: 32 bytes, two rows per cache line
+/// (the walls' servo reads the normal stiffness from `ContactForce`).
 /// A component of every contact (required by `ContactPair`), written by
 /// the law each step and summed per body here.
 #[derive(bevy_ecs::component::Component, Clone, Copy, Debug, Default, PartialEq)]
@@ -29,7 +30,6 @@ pub struct RowLoad {
     pub force: DVec2,
     pub torque_a: f64,
     pub torque_b: f64,
-    pub stiffness: f64,
 }
 
 /// Add the rows' loads to `force` and `torque` (one entry per body), in

@@ -188,7 +188,6 @@ pub(crate) fn compute_rows(
                 force: fv,
                 torque_a: -(ra.perp_dot(fv) + mroll),
                 torque_b: rb.perp_dot(fv) + mroll,
-                stiffness,
             };
         }
     }
@@ -286,7 +285,7 @@ pub fn compute_contact_forces(
     // The `Load`s of the particles, when they are one table in index order.
     let mut to_add: Option<&mut [Load]> = in_order.as_mut().map(|t| t.1.bypass_change_detection());
     let mut row0 = 0usize;
-    for (t, (pairs, _, _, _, loads)) in contacts
+    for (t, (pairs, _, _, cforce, loads)) in contacts
         .contiguous_iter_mut()
         .expect("contact components are table-stored")
         .enumerate()
@@ -297,7 +296,7 @@ pub fn compute_contact_forces(
         let wr = &mut *wall_rows;
         let pl = if t + 1 == tables { to_add.take() } else { None };
         workers.install(|| add_per_body(pairs, loads, force, torque, per, zero, wr, pl));
-        add_to_walls(w, pairs, loads, &wr.rows);
+        add_to_walls(w, pairs, loads, &cforce, &wr.rows);
         row0 += pairs.len();
     }
     if row0 == 0 {
@@ -334,8 +333,15 @@ fn add_to_loads(b: &Bodies, workers: &Workers, loads: &mut Query<(&Particle, &mu
     }
 }
 
-/// Add the wall rows' loads to their walls, in table order.
-fn add_to_walls(w: &mut WallBodies, pairs: &[ContactPair], loads: &[RowLoad], rows: &[u32]) {
+/// Add the wall rows' loads to their walls, in table order (the normal
+/// stiffness from the rows' `ContactForce`).
+fn add_to_walls(
+    w: &mut WallBodies,
+    pairs: &[ContactPair],
+    loads: &[RowLoad],
+    forces: &[ContactForce],
+    rows: &[u32],
+) {
     for &row in rows {
         let (p, l) = (&pairs[row as usize], &loads[row as usize]);
         if let Other::Wall(k) = p.b {
@@ -343,7 +349,7 @@ fn add_to_walls(w: &mut WallBodies, pairs: &[ContactPair], loads: &[RowLoad], ro
             w.force[k] += l.force;
             w.normal_force[k] -= l.force.dot(w.normal[k]);
             w.tangential_force[k] += l.force.dot(w.tangent(k));
-            w.stiffness[k] += l.stiffness;
+            w.stiffness[k] += forces[row as usize].stiffness;
             w.contacts[k] += 1;
         }
     }
