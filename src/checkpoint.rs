@@ -1461,9 +1461,18 @@ impl State {
 fn check_archetypes(world: &World) -> R<()> {
     let particle = world.component_id::<Particle>();
     let pair = world.component_id::<ContactPair>();
+    let row_load = world.component_id::<crate::accumulate::RowLoad>();
     for arch in world.archetypes().iter() {
         if arch.is_empty() {
             continue;
+        }
+        if let (Some(pair), Some(row_load)) = (pair, row_load)
+            && arch.contains(pair)
+            && !arch.contains(row_load)
+        {
+            return Err(
+                "cannot checkpoint: contact entities without their RowLoad component".to_string(),
+            );
         }
         for (cid, name, size) in [(particle, "Particle", 9usize), (pair, "ContactPair", 5)] {
             if let Some(cid) = cid

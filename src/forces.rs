@@ -1,12 +1,15 @@
-//! Stage 3, `ContactLaw`: evaluate each contact's law and accumulate the
-//! forces on particles and walls.
+//! Stage 3, `ContactLaw`: evaluate the contacts' laws (all of them, or only
+//! those `Detect` did not evaluate in its fused pass: [`FusedLaw`]) and
+//! accumulate the forces on particles and walls.
 //!
 //! The contact components are the packed table of the hot loop: the laws
 //! run over their contiguous slices (bevy's contiguous query iteration), in
 //! parallel chunks on [`Workers`]; each contact's result depends only on its
-//! own row, and the forces are then summed serially in table order, so the
-//! numbers do not depend on the thread count.
+//! own row, and the forces are then summed per body in a fixed order
+//! ([`add_per_body`]), so the numbers do not depend on the thread count.
+use bevy_ecs::entity::Entities;
 use bevy_ecs::prelude::*;
+use bevy_ecs::storage::TableId;
 use glam::DVec2;
 use rayon::prelude::*;
 
@@ -68,22 +71,35 @@ pub(crate) struct Env<'a> {
 
 /// Whether `Detect` evaluates the laws of the contacts it refreshes, in the
 /// same pass as their narrow phase (`schedule.fuse_contact_passes`), and
-/// how many rows it left to `ContactLaw` this step.
+/// which rows it evaluated this step.
 ///
 /// With fusion, a contact row's law runs while the row and its two bodies
 /// are in cache, and the threads meet once less per step; each row's
-/// result depends only on the row, so the numbers are the same bits. The
-/// contacts that `Detect` spawns are the last rows of the table once its
-/// commands are applied (despawns fill holes from the end, spawns append),
-/// so `ContactLaw` evaluates just those. A system placed between the
-/// narrow phase and the laws (in `Detect` or `ContactLaw`) would not see
-/// the fused rows in between: scenes with such systems run unfused.
+/// result depends only on the row, so the numbers are the same bits.
+/// `Detect` fuses only when the contacts are one table. Once its commands
+/// are applied, the rows it evaluated and kept are that table's first rows
+/// (despawns fill holes from the end); what it spawned follows them, or
+/// sits in another table when the user gave the existing contacts an extra
+/// component. `ContactLaw` evaluates everything else.
+///
+/// A system placed between the narrow phase and the laws (in `Detect` or
+/// `ContactLaw`) would not see the fused rows in between: scenes with such
+/// systems in `systems` run unfused. Code that adds systems to those
+/// stages directly should set `enabled` to false.
 #[derive(Resource, Debug, Default)]
 pub struct FusedLaw {
     pub enabled: bool,
-    /// Set by `Detect` when it evaluated every row it found: the number
-    /// of rows it spawned after them. Taken by `ContactLaw`.
-    pub new_rows: Option<usize>,
+    /// Set by `Detect` when it evaluated the rows of the one contact table:
+    /// that table and how many of its rows survive its despawns. Taken by
+    /// `ContactLaw`.
+    pub evaluated: Option<EvaluatedRows>,
+}
+
+/// The rows `Detect` evaluated: the first `rows` rows of `table`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EvaluatedRows {
+    pub table: TableId,
+    pub rows: usize,
 }
 
 /// Evaluate a run of contacts (rows of the contact table): gather the law
@@ -216,7 +232,9 @@ pub fn compute_contact_forces(
     settings: Res<Settings>,
     workers: Res<Workers>,
     mut fused: ResMut<FusedLaw>,
+    entities: &Entities,
     mut contacts: Query<(
+        Entity,
         &ContactPair,
         &ContactGeometry,
         &mut ContactHistory,
@@ -234,16 +252,26 @@ pub fn compute_contact_forces(
         thickness: settings.thickness,
     };
     let tables = contacts.contiguous_iter().map_or(0, |t| t.count());
-    // Rows `Detect` evaluated (all but its new ones), when it fused.
-    let done = |n: usize| match fused.new_rows {
-        Some(new) if tables == 1 && new <= n => n - new,
+    // The leading rows of a table that `Detect` evaluated, when it fused.
+    let evaluated = fused.evaluated.take();
+    let done = |ents: &[Entity]| match (evaluated, ents.first()) {
+        (Some(ev), Some(&e))
+            if entities
+                .get_spawned(e)
+                .is_ok_and(|l| l.table_id == ev.table) =>
+        {
+            ev.rows.min(ents.len())
+        }
         _ => 0,
     };
-    for (pairs, geom, mut hist, mut force, mut loads) in contacts
+    for (ents, pairs, geom, mut hist, mut force, mut loads) in contacts
         .contiguous_iter_mut()
         .expect("contact components are table-stored")
     {
-        let from = done(pairs.len());
+        let from = done(ents);
+        if from == pairs.len() {
+            continue;
+        }
         let (hist, force, loads): (&mut [ContactHistory], &mut [ContactForce], &mut [RowLoad]) = (
             &mut hist.bypass_change_detection()[from..],
             &mut force.bypass_change_detection()[from..],
@@ -261,7 +289,6 @@ pub fn compute_contact_forces(
                 .for_each(|(((p, g), (h, f)), l)| compute_rows(&env, p, g, h, f, l))
         });
     }
-    fused.new_rows = None;
 
     // Per body, in table order: bodies by ranges in parallel (each task
     // notes its wall rows), then the walls over those rows only.
@@ -285,18 +312,18 @@ pub fn compute_contact_forces(
     // The `Load`s of the particles, when they are one table in index order.
     let mut to_add: Option<&mut [Load]> = in_order.as_mut().map(|t| t.1.bypass_change_detection());
     let mut row0 = 0usize;
-    for (t, (pairs, _, _, cforce, loads)) in contacts
-        .contiguous_iter_mut()
+    for (t, (_, pairs, _, _, cforce, loads)) in contacts
+        .contiguous_iter()
         .expect("contact components are table-stored")
         .enumerate()
     {
-        let loads: &[RowLoad] = &loads;
+        let loads: &[RowLoad] = loads;
         let (force, torque) = (&mut b.force, &mut b.torque);
         let zero = row0 == 0;
         let wr = &mut *wall_rows;
         let pl = if t + 1 == tables { to_add.take() } else { None };
         workers.install(|| add_per_body(pairs, loads, force, torque, per, zero, wr, pl));
-        add_to_walls(w, pairs, loads, &cforce, &wr.rows);
+        add_to_walls(w, pairs, loads, cforce, &wr.rows);
         row0 += pairs.len();
     }
     if row0 == 0 {

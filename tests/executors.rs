@@ -125,25 +125,102 @@ fn particles_in_two_tables_give_the_same_bits() {
     assert!(one == bits_after(300, 2, false), "2 threads differ");
 }
 
+/// Marks contacts, so that they leave the table new contacts are spawned in.
+#[derive(bevy_ecs::component::Component)]
+struct TaggedContact;
+
+/// Bits of [`scene_bits_after`] for the quick biaxial scene with friction
+/// during generation (so that contacts carry shear history from the start),
+/// stepped one step at a time; with `tag`, every contact without
+/// [`TaggedContact`] gets it before each step. Also returns how many
+/// contacts carry a non-zero shear history at the end.
+fn quick_bits(fuse: bool, threads: usize, tag: bool) -> (Vec<u64>, usize) {
+    use grainbox::model::{ContactHistory, ContactPair, Load, Particle, Pose, Velocity};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/quick_disks_hertz.ron");
+    let sets = [
+        format!("schedule.fuse_contact_passes={fuse}"),
+        format!("schedule.threads={threads}"),
+        "protocol.generation_friction=0.2".to_string(),
+    ];
+    let mut sim =
+        Simulation::new(&scene::load(&path, &sets).unwrap(), &Registry::default()).unwrap();
+    for _ in 0..4_000 {
+        if tag {
+            let world = &mut sim.world;
+            let fresh: Vec<_> = world
+                .query_filtered::<bevy_ecs::entity::Entity, (
+                    bevy_ecs::query::With<ContactPair>,
+                    bevy_ecs::query::Without<TaggedContact>,
+                )>()
+                .iter(world)
+                .collect();
+            for e in fresh {
+                world.entity_mut(e).insert(TaggedContact);
+            }
+        }
+        sim.step();
+    }
+    let world = &mut sim.world;
+    let sheared = world
+        .query::<&ContactHistory>()
+        .iter(world)
+        .filter(|h| h.shear != 0.0)
+        .count();
+    let mut rows: Vec<(u32, [f64; 6])> = world
+        .query::<(&Particle, &Pose, &Velocity, &Load)>()
+        .iter(world)
+        .map(|(p, pose, v, l)| {
+            (
+                p.index,
+                [pose.pos.x, pose.pos.y, v.lin.x, v.ang, l.force.y, l.torque],
+            )
+        })
+        .collect();
+    rows.sort_by_key(|r| r.0);
+    (
+        rows.iter().flat_map(|r| r.1.map(f64::to_bits)).collect(),
+        sheared,
+    )
+}
+
 /// `Detect` evaluating the laws of the contacts it refreshes
 /// (`schedule.fuse_contact_passes`, the default) gives the bits of the
-/// separate `ContactLaw` pass, on 1 and 2 threads: through the quick
+/// separate `ContactLaw` pass, on 1 and 2 threads, through the quick
 /// biaxial scene's generation (radii growing, thousands of contacts
-/// spawned and despawned) and into its isotropic phase.
+/// spawned and despawned, with friction so that every contact carries
+/// shear history), also when the user's extra component on the existing
+/// contacts puts the new ones in another table (each is then evaluated
+/// once, in `ContactLaw`: evaluating a row twice would advance its shear
+/// history twice).
 #[test]
 fn fused_and_separate_contact_passes_give_the_same_bits() {
-    let run = |fuse: bool, threads: usize| {
-        let sets = [
-            format!("schedule.fuse_contact_passes={fuse}"),
-            format!("schedule.threads={threads}"),
-        ];
-        scene_bits_after("scenes/quick_disks_hertz.ron", &sets, 6_000, false)
-    };
-    let separate = run(false, 1);
+    let (separate, sheared) = quick_bits(false, 1, false);
+    assert!(sheared > 100, "only {sheared} contacts carry shear history");
     assert!(separate.iter().any(|&b| f64::from_bits(b) != 0.0));
-    assert!(separate == run(true, 1), "1 thread: fused differs");
-    assert!(separate == run(true, 2), "2 threads: fused differs");
-    assert!(separate == run(false, 2), "2 threads, separate: differs");
+    assert!(
+        separate == quick_bits(true, 1, false).0,
+        "1 thread: fused differs"
+    );
+    assert!(
+        separate == quick_bits(true, 2, false).0,
+        "2 threads: fused differs"
+    );
+    assert!(
+        separate == quick_bits(false, 2, false).0,
+        "2 threads, separate: differs"
+    );
+    // Two contact tables sum in another order than one: compare with the
+    // separate pass on the same layout.
+    let tagged = quick_bits(false, 1, true).0;
+    assert!(tagged != separate, "tagging should change the layout");
+    assert!(
+        tagged == quick_bits(true, 1, true).0,
+        "fused, tagged: differs"
+    );
+    assert!(
+        tagged == quick_bits(true, 2, true).0,
+        "fused, tagged, 2 threads: differs"
+    );
 }
 
 /// A scene system placed in `Detect` or `ContactLaw` could not see the rows

@@ -12,10 +12,12 @@ use rayon::prelude::*;
 pub use broad::{BroadPhase, Candidate};
 
 use crate::accumulate::RowLoad;
-use crate::forces::{Env, FusedLaw, compute_rows};
+use crate::forces::{Env, EvaluatedRows, FusedLaw, compute_rows};
 use crate::model::*;
 use crate::schedule::{SimSet, Workers};
 use crate::shape::{ContactPoint, disk};
+use bevy_ecs::entity::Entities;
+use bevy_ecs::storage::TableId;
 use glam::DVec2;
 
 /// Adds the detection systems to `Detect`.
@@ -182,7 +184,10 @@ pub const CHUNK: usize = 512;
 /// `ContactForce` and `RowLoad` of the contacts it refreshes (their laws,
 /// evaluated right after their narrow phase, as `ContactLaw` would).
 ///
-/// Two data-parallel passes on [`Workers`]: the existing contacts are
+/// A contact entity needs all five contact components (`ContactPair` adds
+/// `RowLoad` itself) to be seen here.
+///
+/// Two data-parallel passes (one region when they split alike) on [`Workers`]: the existing contacts are
 /// updated in place over the contiguous component slices of their table
 /// (narrow phase per contact entity), and the candidates without a contact
 /// are tested for a new touch. Each task lists its separated rows and its
@@ -201,6 +206,7 @@ pub fn detect_contacts(
     workers: Res<Workers>,
     (clock, settings): (Res<Clock>, Res<Settings>),
     mut fused: ResMut<FusedLaw>,
+    entity_locations: &Entities,
     mut contacts: Query<(
         Entity,
         &ContactPair,
@@ -245,7 +251,8 @@ pub fn detect_contacts(
     hits_per_task.resize_with(cand_tasks, Vec::new);
     let one_table = contacts.contiguous_iter().is_ok_and(|t| t.count() == 1);
     let mut candidates_done = false;
-    let mut laws_done = false;
+    // The table whose rows the fused pass evaluated, and its length.
+    let mut fused_table: Option<(TableId, usize)> = None;
     let env = Env {
         bodies: b,
         walls: w,
@@ -268,7 +275,10 @@ pub fn detect_contacts(
             // narrow phase (rows that stopped touching too: they are
             // despawned below, with what the law wrote).
             candidates_done = true;
-            laws_done = true;
+            fused_table = entities
+                .first()
+                .and_then(|&e| entity_locations.get_spawned(e).ok())
+                .map(|l| (l.table_id, n));
             let hist: &mut [ContactHistory] = hist.bypass_change_detection();
             let force: &mut [ContactForce] = force.bypass_change_detection();
             let loads: &mut [RowLoad] = loads.bypass_change_detection();
@@ -342,6 +352,7 @@ pub fn detect_contacts(
     // 3. Serial, in a fixed order: despawn orphans (pairs that left the
     // list) and separated contacts (table order), spawn new contacts
     // (candidate order).
+    let mut despawned = orphans.len();
     for &e in orphans.iter() {
         commands.entity(e).despawn();
     }
@@ -362,6 +373,7 @@ pub fn detect_contacts(
                 {
                     bp.candidates[i].contact = None;
                     commands.entity(e).despawn();
+                    despawned += 1;
                 }
             }
             row0 = end;
@@ -387,8 +399,12 @@ pub fn detect_contacts(
         let e = commands.spawn(bundle).id();
         c.contact = Some(e);
     }
-    // The spawned rows follow the evaluated ones once the commands apply.
-    fused.new_rows = laws_done.then_some(hits.len());
+    // Despawns fill the holes from the end: the evaluated rows that stay
+    // are the table's first ones once the commands apply.
+    fused.evaluated = fused_table.map(|(table, n)| EvaluatedRows {
+        table,
+        rows: n.saturating_sub(despawned),
+    });
 }
 
 /// The narrow phase of existing contacts `pairs` (table rows `first..`):

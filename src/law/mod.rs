@@ -17,7 +17,9 @@ pub use registry::{LawFactory, LawRegistry};
 /// What a law sees of one contact.
 #[derive(Clone, Copy, Debug)]
 pub struct ContactInput {
-    /// Overlap (m), > 0 in contact.
+    /// Overlap (m), > 0 in contact. With `schedule.fuse_contact_passes` a
+    /// law also sees, once, a contact that has just separated (last step's
+    /// geometry); that contact is then despawned with what the law wrote.
     pub overlap: f64,
     /// Relative normal velocity (m/s) of b with respect to a along the
     /// normal; negative when approaching.
