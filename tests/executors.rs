@@ -54,19 +54,31 @@ fn executors_and_thread_counts_agree() {
 #[derive(bevy_ecs::component::Component)]
 struct Tagged;
 
-/// Position, velocity and accumulated load of each particle (by index) and
-/// each wall's normal force, as bits, after `steps` steps of the bench
-/// packing; with `split`, every third particle is tagged first.
-fn bits_after(steps: u64, threads: usize, split: bool) -> Vec<u64> {
-    let sets = [format!("schedule.threads={threads}")];
-    scene_bits_after("scenes/bench_packing_2676_hertz.ron", &sets, steps, split)
+/// Position, velocity and accumulated load of each particle, by index, as
+/// bits.
+fn particle_bits(world: &mut bevy_ecs::world::World) -> Vec<u64> {
+    use grainbox::model::{Load, Particle, Pose, Velocity};
+    let mut rows: Vec<(u32, [f64; 7])> = world
+        .query::<(&Particle, &Pose, &Velocity, &Load)>()
+        .iter(world)
+        .map(|(p, pose, v, l)| {
+            let s = [
+                pose.pos.x, pose.pos.y, v.lin.x, v.lin.y, v.ang, l.force.x, l.torque,
+            ];
+            (p.index, s)
+        })
+        .collect();
+    rows.sort_by_key(|r| r.0);
+    rows.iter().flat_map(|r| r.1.map(f64::to_bits)).collect()
 }
 
-/// [`bits_after`] for any scene and overrides.
-fn scene_bits_after(scene_file: &str, sets: &[String], steps: u64, split: bool) -> Vec<u64> {
-    use grainbox::model::{Load, Particle, Pose, Velocity, Wall, WallLoad};
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(scene_file);
-    let loaded = scene::load(&path, sets).unwrap();
+/// [`particle_bits`] and each wall's normal force, as bits, after `steps`
+/// steps of the bench packing; with `split`, every third particle is
+/// tagged first.
+fn bits_after(steps: u64, threads: usize, split: bool) -> Vec<u64> {
+    use grainbox::model::{Particle, Wall, WallLoad};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/bench_packing_2676_hertz.ron");
+    let loaded = scene::load(&path, &[format!("schedule.threads={threads}")]).unwrap();
     let mut sim = Simulation::new(&loaded, &Registry::default()).unwrap();
     if split {
         let world = &mut sim.world;
@@ -84,24 +96,13 @@ fn scene_bits_after(scene_file: &str, sets: &[String], steps: u64, split: bool) 
     let world = &mut sim.world;
     let tagged = world.query::<&Tagged>().iter(world).len();
     assert_eq!(tagged > 0, split);
-    let mut rows: Vec<(u32, [f64; 7])> = world
-        .query::<(&Particle, &Pose, &Velocity, &Load)>()
-        .iter(world)
-        .map(|(p, pose, v, l)| {
-            let s = [
-                pose.pos.x, pose.pos.y, v.lin.x, v.lin.y, v.ang, l.force.x, l.torque,
-            ];
-            (p.index, s)
-        })
-        .collect();
-    rows.sort_by_key(|r| r.0);
     let mut walls: Vec<(u32, f64)> = world
         .query::<(&Wall, &WallLoad)>()
         .iter(world)
         .map(|(w, l)| (w.index, l.normal_force))
         .collect();
     walls.sort_by_key(|w| w.0);
-    let mut out: Vec<u64> = rows.iter().flat_map(|r| r.1.map(f64::to_bits)).collect();
+    let mut out = particle_bits(world);
     out.extend(walls.iter().map(|w| w.1.to_bits()));
     out
 }
@@ -129,13 +130,13 @@ fn particles_in_two_tables_give_the_same_bits() {
 #[derive(bevy_ecs::component::Component)]
 struct TaggedContact;
 
-/// Bits of [`scene_bits_after`] for the quick biaxial scene with friction
+/// [`particle_bits`] for the quick biaxial scene with friction
 /// during generation (so that contacts carry shear history from the start),
 /// stepped one step at a time; with `tag`, every contact without
 /// [`TaggedContact`] gets it before each step. Also returns how many
 /// contacts carry a non-zero shear history at the end.
 fn quick_bits(fuse: bool, threads: usize, tag: bool) -> (Vec<u64>, usize) {
-    use grainbox::model::{ContactHistory, ContactPair, Load, Particle, Pose, Velocity};
+    use grainbox::model::{ContactHistory, ContactPair};
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/quick_disks_hertz.ron");
     let sets = [
         format!("schedule.fuse_contact_passes={fuse}"),
@@ -166,21 +167,7 @@ fn quick_bits(fuse: bool, threads: usize, tag: bool) -> (Vec<u64>, usize) {
         .iter(world)
         .filter(|h| h.shear != 0.0)
         .count();
-    let mut rows: Vec<(u32, [f64; 6])> = world
-        .query::<(&Particle, &Pose, &Velocity, &Load)>()
-        .iter(world)
-        .map(|(p, pose, v, l)| {
-            (
-                p.index,
-                [pose.pos.x, pose.pos.y, v.lin.x, v.ang, l.force.y, l.torque],
-            )
-        })
-        .collect();
-    rows.sort_by_key(|r| r.0);
-    (
-        rows.iter().flat_map(|r| r.1.map(f64::to_bits)).collect(),
-        sheared,
-    )
+    (particle_bits(world), sheared)
 }
 
 /// `Detect` evaluating the laws of the contacts it refreshes

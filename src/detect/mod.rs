@@ -270,15 +270,18 @@ pub fn detect_contacts(
         let per_task = workers.rows_per_task(n);
         let tasks = n.div_ceil(per_task);
         ended_per_task.resize_with(tasks, Vec::new);
-        if one_table && tasks == cand_tasks && fused.enabled {
+        if one_table && tasks == cand_tasks {
             // Fused: each task's rows get their law right after their
             // narrow phase (rows that stopped touching too: they are
             // despawned below, with what the law wrote).
+            let fuse = fused.enabled;
             candidates_done = true;
-            fused_table = entities
-                .first()
-                .and_then(|&e| entity_locations.get_spawned(e).ok())
-                .map(|l| (l.table_id, n));
+            if fuse {
+                fused_table = entities
+                    .first()
+                    .and_then(|&e| entity_locations.get_spawned(e).ok())
+                    .map(|l| (l.table_id, n));
+            }
             let hist: &mut [ContactHistory] = hist.bypass_change_detection();
             let force: &mut [ContactForce] = force.bypass_change_detection();
             let loads: &mut [RowLoad] = loads.bypass_change_detection();
@@ -297,26 +300,12 @@ pub fn detect_contacts(
                         |(t, (((((((pairs, geom), ended), cands), hits), h), f), l))| {
                             let first = row0 + t * per_task;
                             refresh_rows(pairs, geom, first, b, w, ended);
-                            compute_rows(&env, pairs, geom, h, f, l);
+                            if fuse {
+                                compute_rows(&env, pairs, geom, h, f, l);
+                            }
                             new_touches(cands, t * cand_per, b, w, hits);
                         },
                     )
-            });
-        } else if one_table && tasks == cand_tasks {
-            candidates_done = true;
-            workers.install(|| {
-                pairs
-                    .par_chunks(per_task)
-                    .zip(geom.par_chunks_mut(per_task))
-                    .zip(ended_per_task.par_iter_mut())
-                    .zip(candidates.par_chunks(cand_per))
-                    .zip(hits_per_task.par_iter_mut())
-                    .enumerate()
-                    .for_each(|(t, ((((pairs, geom), ended), cands), hits))| {
-                        let first = row0 + t * per_task;
-                        refresh_rows(pairs, geom, first, b, w, ended);
-                        new_touches(cands, t * cand_per, b, w, hits);
-                    })
             });
         } else {
             workers.install(|| {
