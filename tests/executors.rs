@@ -210,6 +210,56 @@ fn fused_and_separate_contact_passes_give_the_same_bits() {
     );
 }
 
+/// Particle bits after `steps` steps of `scene` with the given settings,
+/// and how many pairs the last step's separation certificates skip.
+fn certified_bits(scene_file: &str, steps: usize, sets: &[&str]) -> (Vec<u64>, usize) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(scene_file);
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let mut sim =
+        Simulation::new(&scene::load(&path, &sets).unwrap(), &Registry::default()).unwrap();
+    for _ in 0..steps {
+        sim.step();
+    }
+    let skipped = sim
+        .world
+        .resource::<grainbox::detect::BroadPhase>()
+        .certified_apart();
+    (particle_bits(&mut sim.world), skipped)
+}
+
+/// Skipping the narrow phase of polygon pairs known to be apart
+/// (`schedule.separation_certificates`, the default) gives the bits of
+/// testing every pair, on 1 and 2 threads: the quick hexagon scene through
+/// its generation (particles growing and falling, pairs closing and opening
+/// all the time) and the hexagon sample at the start of shear. The
+/// certificates must be in use (pairs skipped), and there are none for
+/// disks.
+#[test]
+fn separation_certificates_give_the_same_bits() {
+    for (scene_file, steps) in [
+        ("scenes/quick_hexagons_hertz.ron", 6_000),
+        ("benches/data/shear_start_hexagons_hertz.ron", 150),
+    ] {
+        let (all, none_skipped) = certified_bits(
+            scene_file,
+            steps,
+            &["schedule.separation_certificates=false"],
+        );
+        assert_eq!(none_skipped, 0);
+        for threads in [1, 2] {
+            let t = format!("schedule.threads={threads}");
+            let (bits, skipped) = certified_bits(scene_file, steps, &[&t]);
+            assert!(skipped > 50, "{scene_file}: only {skipped} pairs skipped");
+            assert!(
+                bits == all,
+                "{scene_file}, {threads} threads: certificates change the bits"
+            );
+        }
+    }
+    let (_, disks) = certified_bits("scenes/quick_disks_hertz.ron", 500, &[]);
+    assert_eq!(disks, 0);
+}
+
 /// A scene system placed in `Detect` or `ContactLaw` could not see the rows
 /// between the narrow phase and the laws of a fused pass: such scenes run
 /// unfused, others fused unless `schedule.fuse_contact_passes=false`.

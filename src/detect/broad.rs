@@ -37,6 +37,24 @@ pub struct BroadPhase {
     /// `pack_bodies` while packing this step (taken by `detect_contacts`).
     pub(crate) packed_moved_sq: Option<f64>,
     pub rebuilds: u64,
+    /// Separation certificates, kept when some body is a polygon
+    /// (`certify`, set by the build), whose narrow phase is costly. A
+    /// body's `travel` bounds how far any of its points has moved since the
+    /// build: `pack_bodies` adds |Δx| + |Δy| + R|Δθ| each step (R its
+    /// bounding radius; a turn by Δθ moves a point at most R|Δθ|), so it
+    /// only grows, and the growth between two steps bounds the motion
+    /// between them. When the narrow phase finds a candidate apart by a gap
+    /// g, `apart_until` holds its two bodies' travels plus g/2; while their
+    /// travels sum to less, no point has moved g/2 since, so the pair is
+    /// still apart (by more than g/2) and its narrow phase is skipped.
+    /// 0: nothing known. One entry per body and per candidate (zeros for
+    /// disk samples), reset by the build.
+    pub(crate) certify: bool,
+    /// Whether to keep separation certificates for polygon samples
+    /// (`schedule.separation_certificates`; default true).
+    pub certificates: bool,
+    pub(crate) travel: Vec<f64>,
+    pub(crate) apart_until: Vec<f64>,
     cells: Vec<u32>,
     cell_start: Vec<u32>,
     fill: Vec<u32>,
@@ -50,6 +68,7 @@ impl BroadPhase {
         Self {
             skin,
             dirty: true,
+            certificates: true,
             ..Default::default()
         }
     }
@@ -139,7 +158,32 @@ impl BroadPhase {
         self.built_pos.extend(bodies.state.iter().map(|st| st.pos));
         self.built_walls.clone_from(&walls.center);
         self.built_bound.clone_from(&bodies.bound);
+        self.certify = self.certificates && bodies.any_polygon;
+        self.travel.clear();
+        self.travel.resize(bodies.len(), 0.0);
+        self.apart_until.clear();
+        self.apart_until.resize(self.candidates.len(), 0.0);
         self.dirty = false;
+    }
+
+    /// How many candidate pairs hold a separation certificate that the
+    /// bodies' travel has not used up: the next step skips their narrow
+    /// phase (0 without `certify`).
+    pub fn certified_apart(&self) -> usize {
+        if !self.certify {
+            return 0;
+        }
+        self.candidates
+            .iter()
+            .zip(&self.apart_until)
+            .filter(|(c, until)| {
+                let b = match c.b {
+                    Other::Particle(j) => j as usize,
+                    Other::Wall(_) => return false,
+                };
+                c.contact.is_none() && self.travel[c.a as usize] + self.travel[b] < **until
+            })
+            .count()
     }
 
     /// Index of the candidate for pair (a, b), if listed (binary search).

@@ -65,6 +65,12 @@ pub fn pack_bodies(
         &[]
     };
     let have_built = !built.is_empty();
+    // The separation certificates' travel (`BroadPhase::certify`), from the
+    // packed state before and after.
+    let certify = bp.certify;
+    let travel = &mut bp.travel;
+    travel.resize(n, 0.0);
+    let bound = &b.bound;
     let mut packed = None;
     if let Some((ps, poses, vels, masses, mats)) = first.filter(|t| !rest && t.0.len() == n) {
         // One table (the usual case): copy in one range per thread, checking
@@ -79,24 +85,33 @@ pub fn pack_bodies(
                 mats.par_chunks(per),
                 b.state.par_chunks_mut(per),
                 b.material.par_chunks_mut(per),
+                travel.par_chunks_mut(per),
+                bound.par_chunks(per),
             )
                 .into_par_iter()
                 .enumerate()
-                .map(|(c, (ps, poses, vels, masses, mats, state, mat))| {
-                    let base = c * per;
-                    let mut in_order = true;
-                    let mut moved = 0.0f64;
-                    let built = built.get(base..base + ps.len()).unwrap_or(&[]);
-                    for k in 0..ps.len() {
-                        in_order &= ps[k].index as usize == base + k;
-                        state[k].set_motion(&poses[k], &vels[k], &masses[k]);
-                        mat[k] = mats[k].0;
-                    }
-                    for (st, q) in state.iter().zip(built) {
-                        moved = moved.max(st.pos.distance_squared(*q));
-                    }
-                    in_order.then_some(moved)
-                })
+                .map(
+                    |(c, (ps, poses, vels, masses, mats, state, mat, travel, bound))| {
+                        let base = c * per;
+                        let mut in_order = true;
+                        let mut moved = 0.0f64;
+                        let built = built.get(base..base + ps.len()).unwrap_or(&[]);
+                        if certify {
+                            for k in 0..ps.len() {
+                                travel[k] += travel_between(&state[k], &poses[k], bound[k]);
+                            }
+                        }
+                        for k in 0..ps.len() {
+                            in_order &= ps[k].index as usize == base + k;
+                            state[k].set_motion(&poses[k], &vels[k], &masses[k]);
+                            mat[k] = mats[k].0;
+                        }
+                        for (st, q) in state.iter().zip(built) {
+                            moved = moved.max(st.pos.distance_squared(*q));
+                        }
+                        in_order.then_some(moved)
+                    },
+                )
                 .reduce(
                     || Some(0.0),
                     |x, y| match (x, y) {
@@ -121,6 +136,9 @@ pub fn pack_bodies(
                     ps.iter().zip(poses).zip(vels).zip(masses).zip(mats)
                 {
                     let i = p.index as usize;
+                    if certify {
+                        travel[i] += travel_between(&b.state[i], pose, b.bound[i]);
+                    }
                     b.state[i].set_motion(pose, vel, mass);
                     b.material[i] = mat.0;
                 }
@@ -171,6 +189,15 @@ pub fn pack_bodies(
         walls.velocity[i] = motion.velocity;
         walls.material[i] = mat.0;
     }
+}
+
+/// How far any point of a body of bounding radius `bound` can have moved
+/// from its packed state `last` to `pose`: |Δx| + |Δy| + bound·|Δθ| (a turn
+/// by Δθ moves a point at most bound·|Δθ|). See `BroadPhase::certify`.
+#[inline(always)]
+fn travel_between(last: &BodyState, pose: &Pose, bound: f64) -> f64 {
+    let d = pose.pos - last.pos;
+    d.x.abs() + d.y.abs() + bound * (pose.angle - last.angle).abs()
 }
 
 /// Fewest items per parallel task of the narrow phase and the contact laws.
@@ -246,6 +273,8 @@ pub fn detect_contacts(
     // threads meet once instead of twice.
     ended.clear();
     let candidates = &bp.candidates;
+    let apart_until = &mut bp.apart_until;
+    let certs = bp.certify.then_some(&bp.travel[..]);
     let cand_per = workers.rows_per_task(candidates.len());
     let cand_tasks = candidates.len().div_ceil(cand_per);
     hits_per_task.resize_with(cand_tasks, Vec::new);
@@ -291,19 +320,21 @@ pub fn detect_contacts(
                     .zip(geom.par_chunks_mut(per_task))
                     .zip(ended_per_task.par_iter_mut())
                     .zip(candidates.par_chunks(cand_per))
+                    .zip(apart_until.par_chunks_mut(cand_per))
                     .zip(hits_per_task.par_iter_mut())
                     .zip(hist.par_chunks_mut(per_task))
                     .zip(force.par_chunks_mut(per_task))
                     .zip(loads.par_chunks_mut(per_task))
                     .enumerate()
                     .for_each(
-                        |(t, (((((((pairs, geom), ended), cands), hits), h), f), l))| {
+                        |(t, ((((((((pairs, geom), ended), cands), until), hits), h), f), l))| {
                             let first = row0 + t * per_task;
                             refresh_rows(pairs, geom, first, b, w, ended);
                             if fuse {
                                 compute_rows(&env, pairs, geom, h, f, l);
                             }
-                            new_touches(cands, t * cand_per, b, w, hits);
+                            let first = t * cand_per;
+                            new_touches(cands, until, certs, first, b, w, hits);
                         },
                     )
             });
@@ -328,9 +359,12 @@ pub fn detect_contacts(
         workers.install(|| {
             candidates
                 .par_chunks(cand_per)
+                .zip(apart_until.par_chunks_mut(cand_per))
                 .zip(hits_per_task.par_iter_mut())
                 .enumerate()
-                .for_each(|(t, (cands, hits))| new_touches(cands, t * cand_per, b, w, hits))
+                .for_each(|(t, ((cands, until), hits))| {
+                    new_touches(cands, until, certs, t * cand_per, b, w, hits)
+                })
         });
     }
     hits.clear();
@@ -408,9 +442,10 @@ fn refresh_rows(
     ended: &mut Vec<u32>,
 ) {
     ended.clear();
+    let mut gap = 0.0;
     for (k, (p, g)) in pairs.iter().zip(geom).enumerate() {
         let prev = Some(g.0.normal);
-        if !narrow_phase(p.a, p.b, b, w, prev, &mut g.0) {
+        if !narrow_phase(p.a, p.b, b, w, prev, &mut g.0, &mut gap) {
             ended.push((first + k) as u32);
         }
     }
@@ -418,8 +453,16 @@ fn refresh_rows(
 
 /// The candidates `cands` (list positions `first..`) without a contact
 /// that touch now, with their geometry, in `hits` (cleared first).
+///
+/// With `certs` (polygon samples), `until` are the candidates' separation
+/// certificates ([`BroadPhase`]'s `apart_until`): a pair whose bodies have
+/// travelled less than its certificate allows is skipped, and a pair found
+/// apart by a gap of at least [`MIN_CERTIFIED_GAP`] of the bodies' bounding
+/// radii gets a new certificate.
 fn new_touches(
     cands: &[Candidate],
+    until: &mut [f64],
+    certs: Option<&[f64]>,
     first: usize,
     b: &Bodies,
     w: &WallBodies,
@@ -427,12 +470,44 @@ fn new_touches(
 ) {
     hits.clear();
     let mut cp = ContactPoint::NONE;
-    for (k, c) in cands.iter().enumerate() {
-        if c.contact.is_none() && narrow_phase(c.a, c.b, b, w, None, &mut cp) {
+    let mut gap = 0.0;
+    let Some(travel) = certs else {
+        for (k, c) in cands.iter().enumerate() {
+            if c.contact.is_none() && narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap) {
+                hits.push(((first + k) as u32, cp));
+            }
+        }
+        return;
+    };
+    for (k, (c, until)) in cands.iter().zip(until).enumerate() {
+        if c.contact.is_some() {
+            continue;
+        }
+        let Other::Particle(j) = c.b else {
+            if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap) {
+                hits.push(((first + k) as u32, cp));
+            }
+            continue;
+        };
+        let (i, j) = (c.a as usize, j as usize);
+        let moved = travel[i] + travel[j];
+        if moved < *until {
+            continue;
+        }
+        gap = 0.0;
+        if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap) {
             hits.push(((first + k) as u32, cp));
+        } else if gap >= MIN_CERTIFIED_GAP * (b.bound[i] + b.bound[j]) {
+            *until = moved + 0.5 * gap;
         }
     }
 }
+
+/// The smallest gap, relative to the sum of the two bounding radii, for
+/// which a pair found apart gets a separation certificate: far above the
+/// narrow phase's round-off, so that a pair still apart by half of it is
+/// found apart by the narrow phase too, and skipping it changes nothing.
+pub const MIN_CERTIFIED_GAP: f64 = 1e-9;
 
 /// Reusable buffers of [`detect_contacts`].
 #[derive(Default)]
@@ -449,6 +524,8 @@ pub struct DetectScratch {
 /// The contact of body `a` with `other`, written into `out` if they touch
 /// (`out` is left as it was otherwise); `prev` is last step's normal of a
 /// continuing contact. Disk pairs store in place ([`disk::disk_disk_into`]).
+/// `gap`: a polygon pair found apart sets it to a gap along a separating
+/// axis (or 0), see [`narrow::particle_particle`]; other pairs leave it.
 #[inline(always)]
 fn narrow_phase(
     a: u32,
@@ -457,6 +534,7 @@ fn narrow_phase(
     walls: &WallBodies,
     prev: Option<DVec2>,
     out: &mut ContactPoint,
+    gap: &mut f64,
 ) -> bool {
     let a = a as usize;
     let sa = &bodies.state[a];
@@ -478,6 +556,7 @@ fn narrow_phase(
                 &bodies.shape[j],
                 prev,
                 out,
+                gap,
             )
         }
         Other::Wall(w) => {

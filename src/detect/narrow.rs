@@ -7,6 +7,10 @@ use crate::shape::{ContactPoint, Shape, disk, polygon};
 /// touch (`out` is left as it was otherwise). `rot_a`, `rot_b` are
 /// (cos, sin) of the bodies' angles (`DVec2::from_angle`). Polygon pairs,
 /// the costly ones, store in place (`polygon_polygon_rot_into`).
+///
+/// `gap`: a distance the bodies are apart by when they do not touch and a
+/// polygon pair's test found a separating axis
+/// ([`polygon::polygon_polygon_gap`]); set to 0 otherwise.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn particle_particle(
@@ -18,13 +22,15 @@ pub fn particle_particle(
     b: &Shape,
     prev: Option<DVec2>,
     out: &mut ContactPoint,
+    gap: &mut f64,
 ) -> bool {
     let found = match (a, b) {
         (Shape::Disk { radius: ra }, Shape::Disk { radius: rb }) => {
+            *gap = 0.0;
             return disk::disk_disk_into(pa, *ra, pb, *rb, out);
         }
         (Shape::Polygon(pa_), Shape::Polygon(pb_)) => {
-            return polygon::polygon_polygon_rot_into(pa, rot_a, pa_, pb, rot_b, pb_, prev, out);
+            return polygon::polygon_polygon_gap(pa, rot_a, pa_, pb, rot_b, pb_, prev, out, gap);
         }
         (Shape::Polygon(poly), Shape::Disk { radius }) => {
             polygon::polygon_disk_rot(pa, rot_a, poly, pb, *radius)
@@ -33,6 +39,7 @@ pub fn particle_particle(
             polygon::polygon_disk_rot(pb, rot_b, poly, pa, *radius).map(flip)
         }
     };
+    *gap = 0.0;
     store(found, out)
 }
 

@@ -457,7 +457,9 @@ pub fn build_world_with(
         }
     }
     world.insert_resource(interactions);
-    world.insert_resource(BroadPhase::new(scene.schedule.skin * mean_r.max(1e-9)));
+    let mut broad = BroadPhase::new(scene.schedule.skin * mean_r.max(1e-9));
+    broad.certificates = scene.schedule.separation_certificates;
+    world.insert_resource(broad);
 
     if !is_restore {
         let dt = time_step(&mut world, &scene.time_step)?;

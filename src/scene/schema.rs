@@ -11,7 +11,7 @@ fn one() -> f64 {
 fn default_skin() -> f64 {
     0.1
 }
-fn default_fuse() -> bool {
+fn default_on() -> bool {
     true
 }
 fn default_threads() -> usize {
@@ -409,8 +409,14 @@ pub struct ScheduleSpec {
     /// Evaluate the laws of continuing contacts inside `Detect`'s narrow-phase
     /// pass ([`crate::forces::FusedLaw`]; the same numbers). Scenes whose
     /// `systems` sit in `Detect` or `ContactLaw` run unfused anyway.
-    #[serde(default = "default_fuse")]
+    #[serde(default = "default_on")]
     pub fuse_contact_passes: bool,
+    /// Skip the narrow phase of a candidate pair of polygons while its two
+    /// bodies have moved less than half the gap it was last found apart by
+    /// ([`crate::detect::BroadPhase`]'s separation certificates; the same
+    /// numbers). No effect on disk-only samples.
+    #[serde(default = "default_on")]
+    pub separation_certificates: bool,
 }
 
 impl Default for ScheduleSpec {
@@ -419,7 +425,8 @@ impl Default for ScheduleSpec {
             executor: Executor::SingleThreaded,
             threads: 1,
             skin: default_skin(),
-            fuse_contact_passes: default_fuse(),
+            fuse_contact_passes: default_on(),
+            separation_certificates: default_on(),
         }
     }
 }

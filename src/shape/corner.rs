@@ -63,8 +63,9 @@ pub(super) enum Corner {
     /// of the triangle or quadrilateral (b is the subject, as in the clip
     /// of b by a).
     Contact(Potential),
-    /// The line of centres, or a face of a or b, separates the polygons.
-    Apart,
+    /// The line of centres, or a face of a or b, separates the polygons,
+    /// by this distance (the gap between the two bodies along that axis).
+    Apart(f64),
     /// Neither configuration (or a degenerate region, or a corner
     /// overhanging an end of the chord): the caller clips.
     Unknown,
@@ -100,11 +101,19 @@ fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Result<([f64; MAX_VERTICES], usiz
     }
 }
 
-/// Whether every point of `pts` is strictly beyond the face line `line`
-/// (a separating axis).
+/// How far the nearest point of `pts` is beyond the face line `line` when
+/// every point is strictly beyond it (a separating axis, and the gap along
+/// it); −∞ otherwise (also for a NaN).
 #[inline(always)]
-fn all_beyond(line: (DVec2, f64), pts: &[DVec2]) -> bool {
-    pts.iter().all(|x| beyond(line, *x) > 0.0)
+fn least_beyond(line: (DVec2, f64), pts: &[DVec2]) -> f64 {
+    pts.iter().fold(f64::INFINITY, |gap, x| {
+        let d = beyond(line, *x);
+        if d > 0.0 {
+            gap.min(d)
+        } else {
+            f64::NEG_INFINITY
+        }
+    })
 }
 
 /// Whether the segment from `p_in` (inside the convex polygon of `lines`;
@@ -188,7 +197,8 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
     let (u, high_a) = support(p.av, p.off);
     // b lies beyond off·x = −low_b, a below off·x = high_a.
     if -low_b >= high_a {
-        return Corner::Apart;
+        // Gap along the unit line of centres.
+        return Corner::Apart((-low_b - high_a) / p.off.length());
     }
     let (ub, ua) = (before(u, n), after(u, n));
     let (prev_a, next_a) = (p.to_b(p.av[ub]), p.to_b(p.av[ua]));
@@ -229,8 +239,13 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
         // the likely separating axes (b's face moved into a's frame).
         let (nb, cb) = p.b_lines[fb];
         let nrm = p.rel.rotate(nb);
-        if all_beyond(p.a_lines[fa], p.wb) || all_beyond((nrm, cb + nrm.dot(p.off)), p.av) {
-            return Corner::Apart;
+        let gap = least_beyond(p.a_lines[fa], p.wb);
+        if gap > 0.0 {
+            return Corner::Apart(gap);
+        }
+        let gap = least_beyond((nrm, cb + nrm.dot(p.off)), p.av);
+        if gap > 0.0 {
+            return Corner::Apart(gap);
         }
     }
     Corner::Unknown

@@ -950,15 +950,35 @@ pub fn polygon_polygon_rot_into(
     prev: Option<DVec2>,
     out: &mut ContactPoint,
 ) -> bool {
+    polygon_polygon_gap(pa, rot_a, a, pb, rot_b, b, prev, out, &mut 0.0)
+}
+
+/// [`polygon_polygon_rot_into`] that also reports, when the polygons are
+/// apart, a distance they are apart by: `gap` is set to the gap along a
+/// separating axis the test found (the line of centres, a face normal, or
+/// the bounding circles), and to 0 when they touch or it found none. The narrow phase uses it to skip the pair while the two
+/// bodies have moved less than that.
+#[allow(clippy::too_many_arguments)]
+pub fn polygon_polygon_gap(
+    pa: DVec2,
+    rot_a: DVec2,
+    a: &ConvexPolygon,
+    pb: DVec2,
+    rot_b: DVec2,
+    b: &ConvexPolygon,
+    prev: Option<DVec2>,
+    out: &mut ContactPoint,
+    gap: &mut f64,
+) -> bool {
     a.check_size();
     b.check_size();
     // Buffer sizes by polygon size, so that hexagons do not pay for
     // initialising 64-gon buffers.
     match a.vertices.len().max(b.vertices.len()) {
-        0..=8 => polygon_polygon_n::<8, 18, true>(pa, rot_a, a, pb, rot_b, b, prev, out),
-        9..=16 => polygon_polygon_n::<16, 34, true>(pa, rot_a, a, pb, rot_b, b, prev, out),
+        0..=8 => polygon_polygon_n::<8, 18, true>(pa, rot_a, a, pb, rot_b, b, prev, out, gap),
+        9..=16 => polygon_polygon_n::<16, 34, true>(pa, rot_a, a, pb, rot_b, b, prev, out, gap),
         _ => polygon_polygon_n::<MAX_VERTICES, { 2 * MAX_VERTICES + 2 }, true>(
-            pa, rot_a, a, pb, rot_b, b, prev, out,
+            pa, rot_a, a, pb, rot_b, b, prev, out, gap,
         ),
     }
 }
@@ -978,10 +998,13 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
     b: &ConvexPolygon,
     prev: Option<DVec2>,
     out: &mut ContactPoint,
+    gap: &mut f64,
 ) -> bool {
     let (ra, rb) = (a.bounding_radius(), b.bounding_radius());
     let d = pb - pa;
+    *gap = 0.0;
     if d.length_squared() >= (ra + rb) * (ra + rb) {
+        *gap = d.length() - (ra + rb);
         return false;
     }
     let (n, m) = (a.vertices.len(), b.vertices.len());
@@ -1023,7 +1046,10 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
                 *out = contact(pt);
                 return true;
             }
-            Corner::Apart => return false,
+            Corner::Apart(g) => {
+                *gap = g;
+                return false;
+            }
             Corner::Unknown => {}
         }
     }
@@ -2340,10 +2366,13 @@ mod tests {
             );
             let prev = (k % 5 == 1).then_some(dir);
             let (mut new, mut old) = (ContactPoint::NONE, ContactPoint::NONE);
-            let new = polygon_polygon_n::<8, 18, true>(pa, ra, &a, pb, rb, &b, prev, &mut new)
-                .then_some(new);
-            let old = polygon_polygon_n::<8, 18, false>(pa, ra, &a, pb, rb, &b, prev, &mut old)
-                .then_some(old);
+            let mut gap = 0.0;
+            let new =
+                polygon_polygon_n::<8, 18, true>(pa, ra, &a, pb, rb, &b, prev, &mut new, &mut gap)
+                    .then_some(new);
+            let old =
+                polygon_polygon_n::<8, 18, false>(pa, ra, &a, pb, rb, &b, prev, &mut old, &mut 0.0)
+                    .then_some(old);
             let (Some(new), Some(old)) = (new, old) else {
                 assert_eq!(new, old, "case {k}");
                 continue;
@@ -2385,6 +2414,99 @@ mod tests {
             "corner path vs clip: {contacts} contacts ({corners} by the corner path), worst relative difference {worst:.1e}"
         );
         assert!(contacts > 15_000 && corners > 4_000, "{contacts} {corners}");
+    }
+
+    /// The gap `polygon_polygon_gap` reports for a pair it finds apart is a
+    /// true lower bound on their distance: after random rigid motions of
+    /// both bodies whose points move less than the gap in all (|Δx| + R|Δθ|
+    /// each, R the bounding radius), the clip-only reference still finds
+    /// them apart. Random hexagon and convex pairs near touching, most of
+    /// them inside each other's bounding circles (so that the gap comes
+    /// from the corner test's axes).
+    #[test]
+    fn reported_gaps_are_lower_bounds_on_the_distance() {
+        let mut rng = Rng(0x6a95_0001);
+        let (mut apart, mut inside_circles, mut moved_close) = (0, 0, 0);
+        for k in 0..40_000 {
+            let (a, b) = if k % 3 == 0 {
+                (random_convex(&mut rng, 8), random_convex(&mut rng, 8))
+            } else {
+                (
+                    ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap(),
+                    ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap(),
+                )
+            };
+            let (a, b) = (
+                a.with_overlap(OverlapMeasure::Winkler),
+                b.with_overlap(OverlapMeasure::Winkler),
+            );
+            let (ra_, rb_) = (a.bounding_radius(), b.bounding_radius());
+            let near = a.inscribed_radius() + b.inscribed_radius();
+            let dir = DVec2::from_angle(rng.range(-PI, PI));
+            let pa = DVec2::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0));
+            let pb = pa + dir * rng.range(near, (ra_ + rb_) * 1.05);
+            let (ta, tb) = (rng.range(-PI, PI), rng.range(-PI, PI));
+            let (mut cp, mut gap) = (ContactPoint::NONE, f64::NAN);
+            let rot = DVec2::from_angle;
+            if polygon_polygon_gap(pa, rot(ta), &a, pb, rot(tb), &b, None, &mut cp, &mut gap) {
+                assert_eq!(gap, 0.0, "case {k}");
+                continue;
+            }
+            assert!(gap >= 0.0, "case {k}: gap {gap}");
+            if gap == 0.0 {
+                continue;
+            }
+            apart += 1;
+            inside_circles += usize::from((pb - pa).length() < ra_ + rb_);
+            // Split 0.999 of the gap at random between the four motions.
+            let mut w = [0.0; 4];
+            for x in &mut w {
+                *x = rng.range(0.0, 1.0);
+            }
+            let sum: f64 = w.iter().sum();
+            let budget = w.map(|x| 0.999 * gap * x / sum);
+            let shift = |len: f64, rng: &mut Rng| DVec2::from_angle(rng.range(-PI, PI)) * len;
+            let (da, db) = (shift(budget[0], &mut rng), shift(budget[1], &mut rng));
+            let sign = |rng: &mut Rng| {
+                if rng.range(-1.0, 1.0) < 0.0 {
+                    -1.0
+                } else {
+                    1.0
+                }
+            };
+            let ta2 = ta + sign(&mut rng) * budget[2] / ra_;
+            let tb2 = tb + sign(&mut rng) * budget[3] / rb_;
+            let (pa2, pb2) = (pa + da, pb + db);
+            moved_close += usize::from(polygon_polygon_n::<8, 18, false>(
+                pa2,
+                rot(ta2),
+                &a,
+                pb2,
+                rot(tb2),
+                &b,
+                None,
+                &mut cp,
+                &mut 0.0,
+            ));
+            // The same with b moved straight at a by the whole gap budget.
+            let towards = (pa - pb).normalize() * (0.999 * gap);
+            moved_close += usize::from(polygon_polygon_n::<8, 18, false>(
+                pa,
+                rot(ta),
+                &a,
+                pb + towards,
+                rot(tb),
+                &b,
+                None,
+                &mut cp,
+                &mut 0.0,
+            ));
+        }
+        assert_eq!(moved_close, 0, "pairs that touched within their gap");
+        assert!(
+            apart > 10_000 && inside_circles > 5_000,
+            "{apart} {inside_circles}"
+        );
     }
 
     #[test]
