@@ -13,7 +13,12 @@
 //! `SHAPES_STEPS=n cargo bench --bench shapes` skips criterion and times `n` steps of each scene
 //! by process CPU time, in `SHAPES_ROUNDS` (5) alternated rounds, and prints the median ratio
 //! (robust on a loaded machine; also a fixed workload for `perf stat` or callgrind instruction
-//! counts); `SHAPES_ONLY=hexagons` keeps one scene.
+//! counts); `SHAPES_ONLY=hexagons` keeps one scene; `SHAPES_SET=path=value,...` overrides
+//! scene fields in both (e.g. `schedule.separation_certificates=false`).
+//!
+//! Criterion also times `shear_start_hexagons_hertz/no_certificates`: the hexagon sample with
+//! every candidate pair's narrow phase run each step (`schedule.separation_certificates=false`).
+
 use std::hint::black_box;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -25,13 +30,13 @@ use grainbox::sim::Simulation;
 
 const WARMUP_STEPS: u64 = 200;
 
-fn prepared(name: &str) -> Option<Simulation> {
+fn prepared(name: &str, sets: &[String]) -> Option<Simulation> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("benches/data/{name}.ron"));
     if !path.exists() {
         eprintln!("note: {} is missing; skipped", path.display());
         return None;
     }
-    let loaded = scene::load(&path, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let loaded = scene::load(&path, sets).unwrap_or_else(|e| panic!("{name}: {e}"));
     let mut sim = Simulation::new(&loaded, &Registry::default()).unwrap_or_else(|e| panic!("{e}"));
     for _ in 0..WARMUP_STEPS {
         sim.step();
@@ -55,11 +60,17 @@ fn cpu_time_steps(n: u64) {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(5);
+    let sets: Vec<String> = std::env::var("SHAPES_SET")
+        .unwrap_or_default()
+        .split(',')
+        .filter(|s| !s.is_empty())
+        .map(str::to_string)
+        .collect();
     let mut sims: Vec<(&str, Simulation)> =
         ["shear_start_disks_hertz", "shear_start_hexagons_hertz"]
             .into_iter()
             .filter(|name| name.contains(&only))
-            .filter_map(|name| prepared(name).map(|sim| (name, sim)))
+            .filter_map(|name| prepared(name, &sets).map(|sim| (name, sim)))
             .collect();
     let mut per_step = vec![Vec::new(); sims.len()];
     for _ in 0..rounds {
@@ -109,7 +120,7 @@ fn bench_shapes(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(5));
     let mut per_step = Vec::new();
     for name in ["shear_start_disks_hertz", "shear_start_hexagons_hertz"] {
-        let Some(mut sim) = prepared(name) else {
+        let Some(mut sim) = prepared(name, &[]) else {
             continue;
         };
         let n = sim.world.resource::<grainbox::model::Bodies>().len() as u64;
@@ -136,6 +147,16 @@ fn bench_shapes(c: &mut Criterion) {
     }
     if let [d, h] = per_step[..] {
         eprintln!("  hexagon/disk step cost ratio: {:.2}", h / d);
+    }
+    let off = ["schedule.separation_certificates=false".to_string()];
+    if let Some(mut sim) = prepared("shear_start_hexagons_hertz", &off) {
+        group.bench_function("shear_start_hexagons_hertz/no_certificates", |b| {
+            b.iter_custom(|iters| {
+                let t = Instant::now();
+                black_box(&mut sim).steps(iters);
+                t.elapsed()
+            })
+        });
     }
     group.finish();
 }

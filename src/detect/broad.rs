@@ -44,9 +44,10 @@ pub struct BroadPhase {
     /// bounding radius; a turn by Δθ moves a point at most R|Δθ|), so it
     /// only grows, and the growth between two steps bounds the motion
     /// between them. When the narrow phase finds a candidate apart by a gap
-    /// g, `apart_until` holds its two bodies' travels plus g/2; while their
-    /// travels sum to less, no point has moved g/2 since, so the pair is
-    /// still apart (by more than g/2) and its narrow phase is skipped.
+    /// g, `apart_until` holds its two bodies' travels plus 0.9 g
+    /// (`detect::CERTIFIED_SHARE`); while their travels sum to less, the two
+    /// bodies have come less than 0.9 g closer, so the pair is still apart
+    /// (by more than 0.1 g) and its narrow phase is skipped.
     /// 0: nothing known. One entry per body and per candidate (zeros for
     /// disk samples), reset by the build.
     pub(crate) certify: bool,

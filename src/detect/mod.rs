@@ -498,16 +498,21 @@ fn new_touches(
         if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap) {
             hits.push(((first + k) as u32, cp));
         } else if gap >= MIN_CERTIFIED_GAP * (b.bound[i] + b.bound[j]) {
-            *until = moved + 0.5 * gap;
+            *until = moved + CERTIFIED_SHARE * gap;
         }
     }
 }
 
 /// The smallest gap, relative to the sum of the two bounding radii, for
-/// which a pair found apart gets a separation certificate: far above the
-/// narrow phase's round-off, so that a pair still apart by half of it is
-/// found apart by the narrow phase too, and skipping it changes nothing.
-pub const MIN_CERTIFIED_GAP: f64 = 1e-9;
+/// which a pair found apart gets a separation certificate.
+pub const MIN_CERTIFIED_GAP: f64 = 1e-6;
+
+/// The share of its gap a certified pair may close before its narrow phase
+/// runs again. The pair is then still apart by (1 − this) of the gap,
+/// ≥ 1e-7 of the bounding radii: far above the narrow phase's round-off
+/// (≈ 1e-15 of them), so the narrow phase would find it apart too, and
+/// skipping it changes nothing.
+pub const CERTIFIED_SHARE: f64 = 0.9;
 
 /// Reusable buffers of [`detect_contacts`].
 #[derive(Default)]

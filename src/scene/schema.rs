@@ -412,7 +412,7 @@ pub struct ScheduleSpec {
     #[serde(default = "default_on")]
     pub fuse_contact_passes: bool,
     /// Skip the narrow phase of a candidate pair of polygons while its two
-    /// bodies have moved less than half the gap it was last found apart by
+    /// bodies have moved less than 0.9 of the gap it was last found apart by
     /// ([`crate::detect::BroadPhase`]'s separation certificates; the same
     /// numbers). No effect on disk-only samples.
     #[serde(default = "default_on")]
