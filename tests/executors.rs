@@ -260,6 +260,43 @@ fn separation_certificates_give_the_same_bits() {
     assert_eq!(disks, 0);
 }
 
+/// A shape changed without changing its bounding radius keeps the Verlet
+/// list but drops the certificates, which were found for the old shape:
+/// the hexagon sample's polygons replaced by their bounding disks after 150
+/// steps (no rebuild) give the bits of testing every pair.
+#[test]
+fn changed_shapes_drop_the_separation_certificates() {
+    use grainbox::detect::BroadPhase;
+    use grainbox::model::ShapeComp;
+    use grainbox::shape::Shape;
+    let run = |certificates: bool| {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("benches/data/shear_start_hexagons_hertz.ron");
+        let sets = [format!("schedule.separation_certificates={certificates}")];
+        let mut sim =
+            Simulation::new(&scene::load(&path, &sets).unwrap(), &Registry::default()).unwrap();
+        sim.steps(150);
+        let skipped = sim.world.resource::<BroadPhase>().certified_apart();
+        let rebuilds = sim.world.resource::<BroadPhase>().rebuilds;
+        let world = &mut sim.world;
+        for mut s in world.query::<&mut ShapeComp>().iter_mut(world) {
+            s.0 = Shape::Disk {
+                radius: s.0.bounding_radius(),
+            };
+        }
+        sim.step();
+        assert_eq!(sim.world.resource::<BroadPhase>().rebuilds, rebuilds);
+        (particle_bits(&mut sim.world), skipped)
+    };
+    let (all, _) = run(false);
+    let (bits, skipped) = run(true);
+    assert!(
+        skipped > 50,
+        "only {skipped} pairs certified before the change"
+    );
+    assert!(bits == all, "stale certificates after a shape change");
+}
+
 /// A scene system placed in `Detect` or `ContactLaw` could not see the rows
 /// between the narrow phase and the laws of a fused pass: such scenes run
 /// unfused, others fused unless `schedule.fuse_contact_passes=false`.

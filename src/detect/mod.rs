@@ -157,6 +157,10 @@ pub fn pack_bodies(
         }
     }
     if shapes_changed {
+        // A certificate holds for the shapes it was found with: a shape
+        // changed without changing its bounding radius keeps the list but
+        // not what is known about its pairs.
+        broad.apart_until.fill(0.0);
         b.prune_shapes();
         b.any_polygon = b.state.iter().any(|st| st.disk_radius == 0.0);
     }
@@ -272,6 +276,12 @@ pub fn detect_contacts(
     // tasks (the usual case), each task does its share of both, so the
     // threads meet once instead of twice.
     ended.clear();
+    if bp.apart_until.len() != bp.candidates.len() {
+        // A list not made by `rebuild` (restored from a checkpoint): nothing
+        // known yet. (The zips below stop at the shorter side.)
+        bp.apart_until.clear();
+        bp.apart_until.resize(bp.candidates.len(), 0.0);
+    }
     let candidates = &bp.candidates;
     let apart_until = &mut bp.apart_until;
     let certs = bp.certify.then_some(&bp.travel[..]);

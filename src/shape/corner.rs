@@ -196,7 +196,7 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
     // read only from here on).
     let (u, high_a) = support(p.av, p.off);
     // b lies beyond off·x = −low_b, a below off·x = high_a.
-    if -low_b >= high_a {
+    if -low_b >= high_a && p.off != DVec2::ZERO {
         // Gap along the unit line of centres.
         return Corner::Apart((-low_b - high_a) / p.off.length());
     }

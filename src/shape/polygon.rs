@@ -2417,7 +2417,9 @@ mod tests {
     }
 
     /// The gap `polygon_polygon_gap` reports for a pair it finds apart is a
-    /// true lower bound on their distance: after random rigid motions of
+    /// true lower bound on their distance: it does not exceed the distance
+    /// between the two boundaries (the least vertex–edge distance), and after
+    /// random rigid motions of
     /// both bodies whose points move less than the gap in all (|Δx| + R|Δθ|
     /// each, R the bounding radius), the clip-only reference still finds
     /// them apart. Random hexagon and convex pairs near touching, most of
@@ -2458,6 +2460,14 @@ mod tests {
             }
             apart += 1;
             inside_circles += usize::from((pb - pa).length() < ra_ + rb_);
+            let world = |p: &ConvexPolygon, at: DVec2, t: f64| -> Vec<DVec2> {
+                p.vertices.iter().map(|v| at + rot(t).rotate(*v)).collect()
+            };
+            let distance = boundary_distance(&world(&a, pa, ta), &world(&b, pb, tb));
+            assert!(
+                gap <= distance + 1e-12 * (ra_ + rb_),
+                "case {k}: gap {gap:e} > distance {distance:e}"
+            );
             // Split 0.999 of the gap at random between the four motions.
             let mut w = [0.0; 4];
             for x in &mut w {
@@ -2507,6 +2517,43 @@ mod tests {
             apart > 10_000 && inside_circles > 5_000,
             "{apart} {inside_circles}"
         );
+    }
+
+    /// The least distance between a vertex of one closed polygon and an
+    /// edge of the other: the distance between two disjoint convex polygons.
+    fn boundary_distance(x: &[DVec2], y: &[DVec2]) -> f64 {
+        let to_edge = |p: DVec2, a: DVec2, b: DVec2| {
+            let e = b - a;
+            let t = ((p - a).dot(e) / e.length_squared()).clamp(0.0, 1.0);
+            (a + e * t - p).length()
+        };
+        let mut d = f64::INFINITY;
+        for (p, q) in [(x, y), (y, x)] {
+            for v in p {
+                for i in 0..q.len() {
+                    d = d.min(to_edge(*v, q[i], q[(i + 1) % q.len()]));
+                }
+            }
+        }
+        d
+    }
+
+    /// Polygons with the same centre overlap: the corner test must not
+    /// call them apart along a line of centres of zero length.
+    #[test]
+    fn concentric_polygons_touch() {
+        let a = ConvexPolygon::regular(6, 1.0)
+            .unwrap()
+            .with_overlap(OverlapMeasure::Winkler);
+        let b = ConvexPolygon::regular(6, 0.8)
+            .unwrap()
+            .with_overlap(OverlapMeasure::Winkler);
+        let p = DVec2::new(0.3, -0.2);
+        let (rot_a, rot_b) = (DVec2::from_angle(0.1), DVec2::from_angle(0.4));
+        let mut cp = ContactPoint::NONE;
+        let mut gap = f64::NAN;
+        let touch = polygon_polygon_gap(p, rot_a, &a, p, rot_b, &b, None, &mut cp, &mut gap);
+        assert!(touch && gap == 0.0, "{touch} {gap}");
     }
 
     #[test]
