@@ -18,13 +18,16 @@ pub fn tangential(
     let trial = history.shear - ks * input.tangential_velocity * input.dt;
     let cap = mu * fn_;
     // Both outcomes, then a select: whether a contact slides is data, so
-    // a branch on it can be mispredicted.
+    // a branch on it can be mispredicted (and LLVM made one of the plain
+    // `if`: 15 % of a disk step's mispredictions, callgrind).
     let sliding = trial.abs() > cap;
     let capped = cap.copysign(trial);
     let viscous = trial - cs * input.tangential_velocity;
-    let fs = if sliding { capped } else { trial };
-    history.shear = fs;
-    (if sliding { capped } else { viscous }, sliding)
+    history.shear = std::hint::select_unpredictable(sliding, capped, trial);
+    (
+        std::hint::select_unpredictable(sliding, capped, viscous),
+        sliding,
+    )
 }
 
 /// Rolling resistance (Iwashita & Oda; PFC `rrlinear`): R̄ = R1R2/(R1+R2)
@@ -44,11 +47,10 @@ pub fn rolling(
     }
     let r_bar = harmonic(input.curvature_a, input.curvature_b);
     let kr = ks * r_bar * r_bar;
-    let mut m = history.rolling - kr * input.relative_spin * input.dt;
+    let trial = history.rolling - kr * input.relative_spin * input.dt;
     let cap = mu_r * r_bar * fn_;
-    if m.abs() > cap {
-        m = cap.copysign(m);
-    }
+    // A select, as in `tangential`.
+    let m = std::hint::select_unpredictable(trial.abs() > cap, cap.copysign(trial), trial);
     history.rolling = m;
     m
 }
