@@ -14,7 +14,8 @@
 //! by process CPU time, in `SHAPES_ROUNDS` (5) alternated rounds, and prints the median ratio
 //! (robust on a loaded machine; also a fixed workload for `perf stat` or callgrind instruction
 //! counts); `SHAPES_ONLY=hexagons` keeps one scene; `SHAPES_SET=path=value,...` overrides
-//! scene fields in both (e.g. `schedule.separation_certificates=false`).
+//! scene fields of both scenes in this mode (e.g. `schedule.separation_certificates=false`;
+//! comma-separated, so a value cannot contain a comma).
 //!
 //! Criterion also times `shear_start_hexagons_hertz/no_certificates`: the hexagon sample with
 //! every candidate pair's narrow phase run each step (`schedule.separation_certificates=false`).

@@ -297,6 +297,31 @@ fn changed_shapes_drop_the_separation_certificates() {
     assert!(bits == all, "stale certificates after a shape change");
 }
 
+/// A run resumed from a checkpoint keeps separation certificates from its
+/// first step (not only after its next Verlet rebuild) and continues with
+/// the bits of the uninterrupted run.
+#[test]
+fn resumed_runs_keep_separation_certificates() {
+    use grainbox::detect::BroadPhase;
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/data/shear_start_hexagons_hertz.ron");
+    let loaded = scene::load(&path, &[]).unwrap();
+    let mut sim = Simulation::new(&loaded, &Registry::default()).unwrap();
+    sim.steps(100);
+    let bytes = sim.checkpoint_bytes().unwrap();
+    let mut back = Simulation::from_checkpoint(&loaded, &Registry::default(), &bytes).unwrap();
+    let rebuilds = back.world.resource::<BroadPhase>().rebuilds;
+    sim.steps(5);
+    back.steps(5);
+    assert_eq!(back.world.resource::<BroadPhase>().rebuilds, rebuilds);
+    let skipped = back.world.resource::<BroadPhase>().certified_apart();
+    assert!(
+        skipped > 50,
+        "only {skipped} pairs certified after the resume"
+    );
+    assert!(particle_bits(&mut sim.world) == particle_bits(&mut back.world));
+}
+
 /// A scene system placed in `Detect` or `ContactLaw` could not see the rows
 /// between the narrow phase and the laws of a fused pass: such scenes run
 /// unfused, others fused unless `schedule.fuse_contact_passes=false`.

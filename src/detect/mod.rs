@@ -278,7 +278,11 @@ pub fn detect_contacts(
     ended.clear();
     if bp.apart_until.len() != bp.candidates.len() {
         // A list not made by `rebuild` (restored from a checkpoint): nothing
-        // known yet. (The zips below stop at the shorter side.)
+        // known yet, and travel counted from here. (The zips below stop at
+        // the shorter side.)
+        bp.certify = bp.certificates && bodies.any_polygon;
+        bp.travel.clear();
+        bp.travel.resize(bodies.len(), 0.0);
         bp.apart_until.clear();
         bp.apart_until.resize(bp.candidates.len(), 0.0);
     }
