@@ -137,14 +137,12 @@ struct TaggedContact;
 /// contacts carry a non-zero shear history at the end.
 fn quick_bits(fuse: bool, threads: usize, tag: bool) -> (Vec<u64>, usize) {
     use grainbox::model::{ContactHistory, ContactPair};
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/quick_disks_hertz.ron");
     let sets = [
         format!("schedule.fuse_contact_passes={fuse}"),
         format!("schedule.threads={threads}"),
         "protocol.generation_friction=0.2".to_string(),
     ];
-    let mut sim =
-        Simulation::new(&scene::load(&path, &sets).unwrap(), &Registry::default()).unwrap();
+    let mut sim = scene_sim("scenes/quick_disks_hertz.ron", &sets);
     for _ in 0..4_000 {
         if tag {
             let world = &mut sim.world;
@@ -210,16 +208,19 @@ fn fused_and_separate_contact_passes_give_the_same_bits() {
     );
 }
 
+/// The simulation of `scene_file` (relative to the crate) with `sets`
+/// overrides.
+fn scene_sim(scene_file: &str, sets: &[String]) -> Simulation {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(scene_file);
+    Simulation::new(&scene::load(&path, sets).unwrap(), &Registry::default()).unwrap()
+}
+
 /// Particle bits after `steps` steps of `scene` with the given settings,
 /// and how many pairs the last step's separation certificates skip.
-fn certified_bits(scene_file: &str, steps: usize, sets: &[&str]) -> (Vec<u64>, usize) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(scene_file);
+fn certified_bits(scene_file: &str, steps: u64, sets: &[&str]) -> (Vec<u64>, usize) {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let mut sim =
-        Simulation::new(&scene::load(&path, &sets).unwrap(), &Registry::default()).unwrap();
-    for _ in 0..steps {
-        sim.step();
-    }
+    let mut sim = scene_sim(scene_file, &sets);
+    sim.steps(steps);
     let skipped = sim
         .world
         .resource::<grainbox::detect::BroadPhase>()
@@ -256,8 +257,10 @@ fn separation_certificates_give_the_same_bits() {
             );
         }
     }
-    let (_, disks) = certified_bits("scenes/quick_disks_hertz.ron", 500, &[]);
-    assert_eq!(disks, 0);
+    let mut disks = scene_sim("scenes/quick_disks_hertz.ron", &[]);
+    disks.step();
+    let broad = disks.world.resource::<grainbox::detect::BroadPhase>();
+    assert!(!broad.certifying(), "certificates kept for disks");
 }
 
 /// A shape changed without changing its bounding radius keeps the Verlet
@@ -270,11 +273,8 @@ fn changed_shapes_drop_the_separation_certificates() {
     use grainbox::model::ShapeComp;
     use grainbox::shape::Shape;
     let run = |certificates: bool| {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("benches/data/shear_start_hexagons_hertz.ron");
         let sets = [format!("schedule.separation_certificates={certificates}")];
-        let mut sim =
-            Simulation::new(&scene::load(&path, &sets).unwrap(), &Registry::default()).unwrap();
+        let mut sim = scene_sim("benches/data/shear_start_hexagons_hertz.ron", &sets);
         sim.steps(150);
         let skipped = sim.world.resource::<BroadPhase>().certified_apart();
         let rebuilds = sim.world.resource::<BroadPhase>().rebuilds;

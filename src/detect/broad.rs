@@ -159,12 +159,23 @@ impl BroadPhase {
         self.built_pos.extend(bodies.state.iter().map(|st| st.pos));
         self.built_walls.clone_from(&walls.center);
         self.built_bound.clone_from(&bodies.bound);
+        self.reset_certificates(bodies);
+        self.dirty = false;
+    }
+
+    /// Start the separation certificates afresh for the current list:
+    /// kept if enabled and some body is a polygon, no travel, nothing known.
+    pub(crate) fn reset_certificates(&mut self, bodies: &Bodies) {
         self.certify = self.certificates && bodies.any_polygon;
         self.travel.clear();
         self.travel.resize(bodies.len(), 0.0);
         self.apart_until.clear();
         self.apart_until.resize(self.candidates.len(), 0.0);
-        self.dirty = false;
+    }
+
+    /// Whether this list keeps separation certificates (set by the build).
+    pub fn certifying(&self) -> bool {
+        self.certify
     }
 
     /// How many candidate pairs hold a separation certificate that the

@@ -280,11 +280,7 @@ pub fn detect_contacts(
         // A list not made by `rebuild` (restored from a checkpoint): nothing
         // known yet, and travel counted from here. (The zips below stop at
         // the shorter side.)
-        bp.certify = bp.certificates && bodies.any_polygon;
-        bp.travel.clear();
-        bp.travel.resize(bodies.len(), 0.0);
-        bp.apart_until.clear();
-        bp.apart_until.resize(bp.candidates.len(), 0.0);
+        bp.reset_certificates(&bodies);
     }
     let candidates = &bp.candidates;
     let apart_until = &mut bp.apart_until;

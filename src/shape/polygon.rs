@@ -1636,6 +1636,24 @@ mod tests {
         (a - b).abs() <= tol
     }
 
+    /// Case `k` of the corner-path tests: two random convex polygons of up
+    /// to 8 sides every third case, else two regular hexagons of random
+    /// size; both with the `Winkler` overlap.
+    fn winkler_pair(rng: &mut Rng, k: usize) -> (ConvexPolygon, ConvexPolygon) {
+        let (a, b) = if k.is_multiple_of(3) {
+            (random_convex(rng, 8), random_convex(rng, 8))
+        } else {
+            (
+                ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap(),
+                ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap(),
+            )
+        };
+        (
+            a.with_overlap(OverlapMeasure::Winkler),
+            b.with_overlap(OverlapMeasure::Winkler),
+        )
+    }
+
     fn random_convex(rng: &mut Rng, max_sides: usize) -> ConvexPolygon {
         loop {
             let k = 3 + (rng.next() * (max_sides - 2) as f64) as usize;
@@ -2341,18 +2359,7 @@ mod tests {
         let mut rng = Rng(0x0c07_7e57);
         let (mut contacts, mut corners, mut worst) = (0, 0, 0.0f64);
         for k in 0..30_000 {
-            let (a, b) = if k % 3 == 0 {
-                (random_convex(&mut rng, 8), random_convex(&mut rng, 8))
-            } else {
-                (
-                    ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap(),
-                    ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap(),
-                )
-            };
-            let (a, b) = (
-                a.with_overlap(OverlapMeasure::Winkler),
-                b.with_overlap(OverlapMeasure::Winkler),
-            );
+            let (a, b) = winkler_pair(&mut rng, k);
             let reach = a.bounding_radius() + b.bounding_radius();
             let depth = [1e-6, 1e-3, 0.05, 0.4][k % 4];
             let dir = DVec2::from_angle(rng.range(-PI, PI));
@@ -2430,18 +2437,7 @@ mod tests {
         let mut rng = Rng(0x6a95_0001);
         let (mut apart, mut inside_circles, mut moved_close) = (0, 0, 0);
         for k in 0..40_000 {
-            let (a, b) = if k % 3 == 0 {
-                (random_convex(&mut rng, 8), random_convex(&mut rng, 8))
-            } else {
-                (
-                    ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap(),
-                    ConvexPolygon::regular(6, rng.range(0.5, 1.5)).unwrap(),
-                )
-            };
-            let (a, b) = (
-                a.with_overlap(OverlapMeasure::Winkler),
-                b.with_overlap(OverlapMeasure::Winkler),
-            );
+            let (a, b) = winkler_pair(&mut rng, k);
             let (ra_, rb_) = (a.bounding_radius(), b.bounding_radius());
             let near = a.inscribed_radius() + b.inscribed_radius();
             let dir = DVec2::from_angle(rng.range(-PI, PI));
