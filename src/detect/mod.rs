@@ -588,7 +588,7 @@ fn narrow_phase(
             }
             let found = narrow::particle_wall(
                 sa.pos,
-                sa.angle,
+                bodies.rot[a],
                 &bodies.shape[a],
                 walls.center[w],
                 walls.normal[w],

@@ -56,10 +56,12 @@ pub fn store(found: Option<ContactPoint>, out: &mut ContactPoint) -> bool {
 }
 
 /// Contact between a particle and a wall segment (body b is the wall).
+/// `rot` is (cos, sin) of the particle's angle (`DVec2::from_angle`; not
+/// read for a disk).
 #[inline]
 pub fn particle_wall(
     p: DVec2,
-    angle: f64,
+    rot: DVec2,
     shape: &Shape,
     center: DVec2,
     normal: DVec2,
@@ -67,9 +69,9 @@ pub fn particle_wall(
 ) -> Option<ContactPoint> {
     match shape {
         Shape::Disk { radius } => disk::disk_wall(p, *radius, center, normal, half_length),
-        Shape::Polygon(poly) => polygon::polygon_wall(
+        Shape::Polygon(poly) => polygon::polygon_wall_rot(
             p,
-            angle,
+            rot,
             poly,
             center,
             normal,

@@ -174,23 +174,13 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
     let (n, m) = (p.av.len(), p.wb.len());
     debug_assert!(n <= MAX_VERTICES && m <= MAX_VERTICES);
     let (i, low_b) = support(p.wb, -p.off);
-    let (ib, ia) = (before(i, m), after(i, m));
-    let (prev_b, next_b) = (p.wb[ib], p.wb[ia]);
+    let ib = before(i, m);
+    let (prev_b, next_b) = (p.wb[ib], p.wb[after(i, m)]);
     let in_a = inside(p.a_lines, p.wb[i]);
     if let Ok((d, f)) = &in_a
-        && leaves_through(p.a_lines, *f, d, next_b)
-        && leaves_through(p.a_lines, *f, d, prev_b)
+        && let Some(found) = b_in_face(p, i, d, *f)
     {
-        // b's corner i in a's face f: b leaves a along its edge i and
-        // enters it along its edge i − 1.
-        let line = p.a_lines[*f];
-        let (x1, x2) = (
-            winkler::crossing_of(p.wb, i, line),
-            winkler::crossing_of(p.wb, ib, line),
-        );
-        return contact(x1.zip(x2).and_then(|(x1, x2)| {
-            winkler::triangle_potential(&x1, &x2, p.wb[i], true, p.off, p.ell)
-        }));
+        return found;
     }
     // b's corner alone does not decide (a's corner and b's face lines are
     // read only from here on).
@@ -200,22 +190,12 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
         // Gap along the unit line of centres.
         return Corner::Apart((-low_b - high_a) / p.off.length());
     }
-    let (ub, ua) = (before(u, n), after(u, n));
-    let (prev_a, next_a) = (p.to_b(p.av[ub]), p.to_b(p.av[ua]));
+    let ub = before(u, n);
     let in_b = inside(p.b_lines, p.to_b(p.av[u]));
     if let Ok((d, g)) = &in_b
-        && leaves_through(p.b_lines, *g, d, next_a)
-        && leaves_through(p.b_lines, *g, d, prev_a)
+        && let Some(found) = a_in_face(p, u, d, *g)
     {
-        // a's corner u in b's face g: b leaves a on a's face u − 1 and
-        // enters it on a's face u, both along its edge g.
-        let (x1, x2) = (
-            winkler::crossing_of(p.wb, *g, p.a_lines[ub]),
-            winkler::crossing_of(p.wb, *g, p.a_lines[u]),
-        );
-        return contact(x1.zip(x2).and_then(|(x1, x2)| {
-            winkler::triangle_potential(&x1, &x2, p.av[u], false, p.off, p.ell)
-        }));
+        return found;
     }
     if let (Ok((d, _)), Ok(_)) = (&in_a, &in_b)
         && leaves_through(p.a_lines, ub, d, next_b)
@@ -234,12 +214,12 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
             winkler::quad_potential(&x1, &x2, p.av[u], p.wb[i], p.off, p.ell)
         }));
     }
-    if let (Err(fa), Err(fb)) = (in_a, in_b) {
+    if let (Err(fa), Err(fb)) = (&in_a, &in_b) {
         // Both corners outside: the faces they are farthest beyond are
         // the likely separating axes (b's face moved into a's frame).
-        let (nb, cb) = p.b_lines[fb];
+        let (nb, cb) = p.b_lines[*fb];
         let nrm = p.rel.rotate(nb);
-        let gap = least_beyond(p.a_lines[fa], p.wb);
+        let gap = least_beyond(p.a_lines[*fa], p.wb);
         if gap > 0.0 {
             return Corner::Apart(gap);
         }
@@ -248,7 +228,194 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
             return Corner::Apart(gap);
         }
     }
+    // The deepest corners were outside (or decided nothing): a face
+    // meeting a face nearly parallel often has the other corner of the
+    // face inside instead, so try the next deepest corner of each body.
+    if in_a.is_err() {
+        let j = deeper_neighbour(p.wb, i, -p.off);
+        if let Ok((d, f)) = inside(p.a_lines, p.wb[j])
+            && let Some(found) = b_in_face(p, j, &d, f)
+        {
+            return found;
+        }
+    }
+    if in_b.is_err() {
+        let v = deeper_neighbour(p.av, u, p.off);
+        if let Ok((d, g)) = inside(p.b_lines, p.to_b(p.av[v]))
+            && let Some(found) = a_in_face(p, v, &d, g)
+        {
+            return found;
+        }
+    }
     Corner::Unknown
+}
+
+/// Of the two neighbours of corner `i` of `pts`, the one with the larger
+/// projection on `dir` (the first on ties).
+#[inline(always)]
+fn deeper_neighbour(pts: &[DVec2], i: usize, dir: DVec2) -> usize {
+    let k = pts.len();
+    let (ib, ia) = (before(i, k), after(i, k));
+    if dir.dot(pts[ia]) > dir.dot(pts[ib]) {
+        ia
+    } else {
+        ib
+    }
+}
+
+/// The contact when b's corner `i`, inside a (`d` its distances beyond
+/// a's face lines, `f` the nearest face), pokes alone into a's face f (a
+/// triangle), or with a neighbouring corner that is inside a too (a's face
+/// f holds b's face: a trapezoid); `None` for any other configuration.
+#[inline(always)]
+fn b_in_face(p: &Pair, i: usize, d: &[f64; MAX_VERTICES], f: usize) -> Option<Corner> {
+    let m = p.wb.len();
+    let (ib, ia) = (before(i, m), after(i, m));
+    let line = p.a_lines[f];
+    let leaves_next = leaves_through(p.a_lines, f, d, p.wb[ia]);
+    if leaves_next && leaves_through(p.a_lines, f, d, p.wb[ib]) {
+        // b's corner i in a's face f: b leaves a along its edge i and
+        // enters it along its edge i − 1.
+        let (x1, x2) = (
+            winkler::crossing_of(p.wb, i, line),
+            winkler::crossing_of(p.wb, ib, line),
+        );
+        return Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
+            winkler::triangle_potential(&x1, &x2, p.wb[i], true, p.off, p.ell)
+        })));
+    }
+    // b's face (lo, lo + 1) in a's face f: the neighbour on the side b
+    // does not leave through f is inside a too, and the edges beyond the
+    // two corners leave through f. b leaves a along its edge lo + 1 and
+    // enters it along its edge lo − 1.
+    let (lo, hi, other, far) = if leaves_next {
+        (ib, i, ib, p.wb[before(ib, m)])
+    } else {
+        (i, ia, ia, p.wb[after(ia, m)])
+    };
+    let Ok((d2, _)) = inside(p.a_lines, p.wb[other]) else {
+        return None;
+    };
+    if !(leaves_through(p.a_lines, f, &d2, far)
+        && (leaves_next || leaves_through(p.a_lines, f, d, p.wb[ib])))
+    {
+        return None;
+    }
+    let (x1, x2) = (
+        winkler::crossing_of(p.wb, hi, line),
+        winkler::crossing_of(p.wb, before(lo, m), line),
+    );
+    Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
+        winkler::trapezoid_potential(&x1, &x2, p.wb[lo], p.wb[hi], true, p.off, p.ell)
+    })))
+}
+
+/// The contact when a's corner `u`, inside b (`d` its distances beyond
+/// b's face lines in b's frame, `g` the nearest face), pokes alone into
+/// b's face g (a triangle), or with a neighbouring corner that is inside b
+/// too (a trapezoid); `None` for any other configuration.
+#[inline(always)]
+fn a_in_face(p: &Pair, u: usize, d: &[f64; MAX_VERTICES], g: usize) -> Option<Corner> {
+    let n = p.av.len();
+    let (ub, ua) = (before(u, n), after(u, n));
+    let (prev_a, next_a) = (p.to_b(p.av[ub]), p.to_b(p.av[ua]));
+    let leaves_next = leaves_through(p.b_lines, g, d, next_a);
+    if leaves_next && leaves_through(p.b_lines, g, d, prev_a) {
+        // a's corner u in b's face g: b leaves a on a's face u − 1 and
+        // enters it on a's face u, both along its edge g.
+        let (x1, x2) = (
+            winkler::crossing_of(p.wb, g, p.a_lines[ub]),
+            winkler::crossing_of(p.wb, g, p.a_lines[u]),
+        );
+        return Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
+            winkler::triangle_potential(&x1, &x2, p.av[u], false, p.off, p.ell)
+        })));
+    }
+    // a's face (lo, lo + 1) in b's face g (as in `b_in_face`): b leaves a
+    // on a's face lo − 1 and enters it on a's face lo + 1, both along its
+    // edge g.
+    let (lo, hi, other, far) = if leaves_next {
+        (ub, u, prev_a, p.to_b(p.av[before(ub, n)]))
+    } else {
+        (u, ua, next_a, p.to_b(p.av[after(ua, n)]))
+    };
+    let Ok((d2, _)) = inside(p.b_lines, other) else {
+        return None;
+    };
+    if !(leaves_through(p.b_lines, g, &d2, far)
+        && (leaves_next || leaves_through(p.b_lines, g, d, prev_a)))
+    {
+        return None;
+    }
+    let (x1, x2) = (
+        winkler::crossing_of(p.wb, g, p.a_lines[before(lo, n)]),
+        winkler::crossing_of(p.wb, g, p.a_lines[hi]),
+    );
+    Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
+        winkler::trapezoid_potential(&x1, &x2, p.av[lo], p.av[hi], false, p.off, p.ell)
+    })))
+}
+
+/// The Winkler contact of a polygon (the subject, vertices `subject` in
+/// the world frame, centroid `centre`) with a wall segment (the clipper:
+/// the face line `line` = (n, c), n·x ≤ c inside the wall's half-plane;
+/// tangent `tangent`, the segment |tangent·x − mid| < `half`) when one
+/// corner or one face (two adjacent corners) is beyond the wall line and
+/// the region (the corners and the two crossings) lies strictly within the
+/// segment, so that the end caps clip nothing: the triangle or trapezoid
+/// of [`winkler::potential`]. `None` for any other configuration (the
+/// caller clips).
+#[inline(always)]
+pub(super) fn winkler_wall(
+    subject: &[DVec2],
+    line: (DVec2, f64),
+    tangent: DVec2,
+    mid: f64,
+    half: f64,
+    centre: DVec2,
+    ell: f64,
+) -> Option<Potential> {
+    let n = subject.len();
+    debug_assert!(n <= MAX_VERTICES);
+    let mut d = [0.0; MAX_VERTICES];
+    for (x, v) in d.iter_mut().zip(subject) {
+        *x = beyond(line, *v);
+    }
+    let (i, _) = support(subject, -line.0);
+    if !(d[i] <= 0.0) {
+        return None;
+    }
+    let (ib, ia) = (before(i, n), after(i, n));
+    let within = |x: DVec2| (tangent.dot(x) - mid).abs() < half;
+    let inside_count = d[..n].iter().filter(|x| **x <= 0.0).count();
+    if inside_count == 1 {
+        // The corner i in the wall: the subject leaves the wall along its
+        // edge i and enters it along its edge i − 1.
+        let x1 = winkler::crossing_of(subject, i, line)?;
+        let x2 = winkler::crossing_of(subject, ib, line)?;
+        if !(within(subject[i]) && within(x1.point()) && within(x2.point())) {
+            return None;
+        }
+        return winkler::triangle_potential(&x1, &x2, subject[i], true, centre, ell);
+    }
+    if inside_count != 2 {
+        return None;
+    }
+    // The face (lo, lo + 1) in the wall: the other corner inside is a
+    // neighbour of the deepest one.
+    let (lo, hi) = if d[ia] <= 0.0 {
+        (i, ia)
+    } else if d[ib] <= 0.0 {
+        (ib, i)
+    } else {
+        return None;
+    };
+    let x1 = winkler::crossing_of(subject, hi, line)?;
+    let x2 = winkler::crossing_of(subject, before(lo, n), line)?;
+    if !(within(subject[lo]) && within(subject[hi]) && within(x1.point()) && within(x2.point())) {
+        return None;
+    }
+    winkler::trapezoid_potential(&x1, &x2, subject[lo], subject[hi], true, centre, ell)
 }
 
 /// [`Corner::Contact`] of a potential, [`Corner::Unknown`] without one

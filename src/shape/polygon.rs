@@ -1342,37 +1342,44 @@ pub fn polygon_wall(
     wall_tangent: DVec2,
     wall_half_length: f64,
 ) -> Option<ContactPoint> {
-    poly.check_size();
-    match poly.vertices.len() {
-        0..=8 => polygon_wall_n::<12>(
-            p,
-            angle,
-            poly,
-            wall_point,
-            wall_normal,
-            wall_tangent,
-            wall_half_length,
-        ),
-        _ => polygon_wall_n::<{ MAX_VERTICES + 4 }>(
-            p,
-            angle,
-            poly,
-            wall_point,
-            wall_normal,
-            wall_tangent,
-            wall_half_length,
-        ),
-    }
+    polygon_wall_rot(
+        p,
+        DVec2::from_angle(angle),
+        poly,
+        wall_point,
+        wall_normal,
+        wall_tangent,
+        wall_half_length,
+    )
 }
 
-fn polygon_wall_n<const C: usize>(
+/// [`polygon_wall`] with the body's rotation given as (cos, sin)
+/// (`DVec2::from_angle`), as the narrow phase packs it once per step.
+pub fn polygon_wall_rot(
     p: DVec2,
-    angle: f64,
+    rot: DVec2,
     poly: &ConvexPolygon,
     wall_point: DVec2,
     wall_normal: DVec2,
     wall_tangent: DVec2,
     wall_half_length: f64,
+) -> Option<ContactPoint> {
+    poly.check_size();
+    let w = (wall_point, wall_normal, wall_tangent, wall_half_length);
+    match poly.vertices.len() {
+        0..=8 => polygon_wall_n::<12, true>(p, rot, poly, w),
+        _ => polygon_wall_n::<{ MAX_VERTICES + 4 }, false>(p, rot, poly, w),
+    }
+}
+
+/// [`polygon_wall_rot`] with the clip buffers' capacity `C`; `CORNER`: try
+/// the corner path (`corner::winkler_wall`) before clipping (at most
+/// [`corner::MAX_VERTICES`] vertices).
+fn polygon_wall_n<const C: usize, const CORNER: bool>(
+    p: DVec2,
+    rot: DVec2,
+    poly: &ConvexPolygon,
+    (wall_point, wall_normal, wall_tangent, wall_half_length): (DVec2, DVec2, DVec2, f64),
 ) -> Option<ContactPoint> {
     let r = poly.bounding_radius();
     let rel = p - wall_point;
@@ -1388,17 +1395,49 @@ fn polygon_wall_n<const C: usize>(
         // Centroid beyond the end (as disk_wall): the end point, if inside
         // the polygon, pushes on the nearest face.
         let end = wall_point + wall_tangent * wall_half_length.copysign(st);
-        return polygon_disk(p, angle, poly, end, 0.0).map(|c| ContactPoint {
+        return polygon_disk_rot(p, rot, poly, end, 0.0).map(|c| ContactPoint {
             curvature_b: f64::INFINITY,
             ..c
         });
     }
-    let rot = DVec2::from_angle(angle);
-    let mut b1 = ClipBuf::<C>::new();
-    let mut b2 = ClipBuf::<C>::new();
-    b1.load(poly.vertices.iter().map(|v| p + rot.rotate(*v)));
     let wn = wall_normal.dot(wall_point);
     let wt = wall_tangent.dot(wall_point);
+    // The polygon is the subject and body a: the normal a → b is
+    // +grad/|grad|.
+    let wall_contact = |pt: winkler::Potential| {
+        let s = pt.grad_len;
+        ContactPoint {
+            normal: pt.grad / s,
+            overlap: pt.overlap,
+            point: pt.point,
+            curvature_a: r,
+            curvature_b: f64::INFINITY,
+            force_scale: s,
+        }
+    };
+    let n = poly.vertices.len();
+    let mut subject = [DVec2::ZERO; C];
+    for (w, v) in subject.iter_mut().zip(&poly.vertices) {
+        *w = p + rot.rotate(*v);
+    }
+    if CORNER
+        && poly.overlap == OverlapMeasure::Winkler
+        && n <= corner::MAX_VERTICES
+        && let Some(pt) = corner::winkler_wall(
+            &subject[..n],
+            (wall_normal, wn),
+            wall_tangent,
+            wt,
+            wall_half_length,
+            p,
+            poly.mean_side(),
+        )
+    {
+        return Some(wall_contact(pt));
+    }
+    let mut b1 = ClipBuf::<C>::new();
+    let mut b2 = ClipBuf::<C>::new();
+    b1.load(subject[..n].iter().copied());
     clip_half_plane(&b1, wall_normal, wn, 0, &mut b2);
     // The chord: the part of the wall line inside the polygon (the edge the
     // wall clip created), limited to the segment, as a tangent range.
@@ -1419,11 +1458,6 @@ fn polygon_wall_n<const C: usize>(
         clip_half_plane(&b1, -wall_tangent, -wt + wall_half_length, 2, &mut b2);
     }
     if poly.overlap == OverlapMeasure::Winkler {
-        let n = poly.vertices.len();
-        let mut subject = [DVec2::ZERO; C];
-        for (w, v) in subject.iter_mut().zip(&poly.vertices) {
-            *w = p + rot.rotate(*v);
-        }
         let lines = [
             (wall_normal, wn),
             (wall_tangent, wt + wall_half_length),
@@ -1432,17 +1466,7 @@ fn polygon_wall_n<const C: usize>(
         let reg = b2.winkler_region();
         if let Some(pt) = winkler::potential::<C>(&reg, &subject[..n], p, &lines, poly.mean_side())
         {
-            // The polygon is the subject and body a: the normal a → b is
-            // +grad/|grad|.
-            let s = pt.grad_len;
-            return Some(ContactPoint {
-                normal: pt.grad / s,
-                overlap: pt.overlap,
-                point: pt.point,
-                curvature_a: r,
-                curvature_b: f64::INFINITY,
-                force_scale: s,
-            });
+            return Some(wall_contact(pt));
         }
     }
     if poly.overlap == OverlapMeasure::Conservative
@@ -2290,6 +2314,7 @@ mod tests {
     fn winkler_closed_form_matches_dual_numbers() {
         let mut rng = Rng(0x00c1_05ed);
         let (mut checked, mut worst, mut triangles, mut quads) = (0, 0.0f64, 0, 0);
+        let mut trapezoids = 0;
         for k in 0..20_000 {
             let (a, b) = if k % 2 == 0 {
                 (random_convex(&mut rng, 12), random_convex(&mut rng, 12))
@@ -2340,13 +2365,16 @@ mod tests {
             checked += 1;
             triangles += usize::from(region.len == 3);
             quads += usize::from(region.len == 4);
+            // One clipper edge or one subject edge: a face in a face.
+            let clipper_edges = reg.on_clip.iter().filter(|c| **c).count();
+            trapezoids += usize::from(region.len == 4 && clipper_edges != 2);
         }
         println!(
-            "closed form vs dual numbers: {checked} regions ({triangles} triangles, {quads} quadrilaterals), worst relative difference {worst:.1e}"
+            "closed form vs dual numbers: {checked} regions ({triangles} triangles, {quads} quadrilaterals, {trapezoids} of them a face in a face), worst relative difference {worst:.1e}"
         );
         assert!(
-            checked > 5_000 && triangles > 1_000,
-            "{checked} {triangles}"
+            checked > 5_000 && triangles > 1_000 && trapezoids > 200,
+            "{checked} {triangles} {trapezoids}"
         );
     }
 
@@ -2421,6 +2449,80 @@ mod tests {
             "corner path vs clip: {contacts} contacts ({corners} by the corner path), worst relative difference {worst:.1e}"
         );
         assert!(contacts > 15_000 && corners > 4_000, "{contacts} {corners}");
+    }
+
+    /// The `Winkler` polygon–wall contact with the corner path
+    /// (`corner::winkler_wall`: a corner or a face of the polygon in the
+    /// wall) against the clip-only reference, on random hexagons and convex
+    /// polygons of up to 8 sides pressed into a wall segment at random
+    /// angles and depths, some across the segment's ends: the same
+    /// `None`/`Some` and the same contact to 1e-9, and both configurations
+    /// taken by the corner path.
+    #[test]
+    fn winkler_wall_corner_path_matches_the_clip() {
+        let mut rng = Rng(0x3a11_c0de);
+        let (mut contacts, mut corners, mut faces, mut worst) = (0, 0, 0, 0.0f64);
+        for k in 0..30_000 {
+            let (poly, _) = winkler_pair(&mut rng, k);
+            let normal = DVec2::from_angle(rng.range(-PI, PI));
+            let tangent = DVec2::new(normal.y, -normal.x);
+            let (wall, half) = (DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)), 3.0);
+            let r = poly.bounding_radius();
+            let depth = [1e-6, 1e-3, 0.05, 0.4][k % 4];
+            let along = rng.range(-half - r, half + r);
+            let p = wall
+                + tangent * along
+                + normal * rng.range(poly.inscribed_radius() * (1.0 - depth), r);
+            // A face nearly flat on the wall every other case.
+            let angle = if k % 2 == 0 {
+                let face = poly.normals[k % poly.normals.len()];
+                face.angle_to(-normal) + rng.range(-1e-2, 1e-2)
+            } else {
+                rng.range(-PI, PI)
+            };
+            let rot = DVec2::from_angle(angle);
+            let w = (wall, normal, tangent, half);
+            let new = polygon_wall_n::<12, true>(p, rot, &poly, w);
+            let old = polygon_wall_n::<12, false>(p, rot, &poly, w);
+            let (Some(new), Some(old)) = (new, old) else {
+                assert_eq!(new, old, "case {k}");
+                continue;
+            };
+            let err = [
+                (new.normal - old.normal).length(),
+                (new.overlap - old.overlap).abs() / old.overlap,
+                (new.point - old.point).length() / r,
+                (new.force_scale - old.force_scale).abs() / old.force_scale,
+            ];
+            for (i, e) in err.iter().enumerate() {
+                assert!(
+                    *e <= 1e-9,
+                    "case {k}, component {i}: {e:e}\n{new:?}\n{old:?}"
+                );
+                worst = worst.max(*e);
+            }
+            contacts += 1;
+            let subject: Vec<DVec2> = poly.vertices.iter().map(|v| p + rot.rotate(*v)).collect();
+            let line = (normal, normal.dot(wall));
+            let wt = tangent.dot(wall);
+            if corner::winkler_wall(&subject, line, tangent, wt, half, p, poly.mean_side())
+                .is_some()
+            {
+                let inside = subject
+                    .iter()
+                    .filter(|v| normal.dot(**v) - line.1 <= 0.0)
+                    .count();
+                corners += usize::from(inside == 1);
+                faces += usize::from(inside == 2);
+            }
+        }
+        println!(
+            "wall corner path vs clip: {contacts} contacts ({corners} corners and {faces} faces by the corner path), worst relative difference {worst:.1e}"
+        );
+        assert!(
+            contacts > 8_000 && corners > 3_000 && faces > 1_500,
+            "{contacts} {corners} {faces}"
+        );
     }
 
     /// The gap `polygon_polygon_gap` reports for a pair it finds apart is a

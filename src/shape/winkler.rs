@@ -149,7 +149,17 @@ pub fn potential<const C: usize>(
             // after q2.
             let jc = if start == 3 { 0 } else { start + 1 };
             let js = if end == 3 { 0 } else { end + 1 };
-            if jc == end || js == start || !region.on_clip[jc] || region.on_clip[js] {
+            if jc == end && !region.on_clip[js] {
+                // q1, q2, S1, S2: the subject's face in the clipper's.
+                let s2 = if js == 3 { 0 } else { js + 1 };
+                let p1 = subject[wrap_index(region.edge[js] as usize, m)];
+                let p2 = subject[wrap_index(region.edge[s2] as usize, m)];
+                trapezoid(centre, &x1, &x2, &ch, p1, p2, true)
+            } else if js == start && region.on_clip[jc] {
+                // q1, C1, C2, q2: the clipper's face in the subject's.
+                let c2 = if jc == 3 { 0 } else { jc + 1 };
+                trapezoid(centre, &x1, &x2, &ch, region.v[jc], region.v[c2], false)
+            } else if jc == end || js == start || !region.on_clip[jc] || region.on_clip[js] {
                 None
             } else {
                 let sv = subject[wrap_index(region.edge[js] as usize, m)];
@@ -237,6 +247,28 @@ pub fn quad_potential(
 ) -> Option<Potential> {
     let ch = ChordFrame::new(x1, x2)?;
     let (w, gw) = quad(centre, x1, x2, &ch, c, sv)?;
+    finish(w, gw, x1, x2, centre, ell)
+}
+
+/// The Winkler potential of the trapezoidal region of a face in a face:
+/// the corners `p1`, `p2` of one body's face (the subject's when `moving`)
+/// inside a face of the other, between the crossings `x1` (where the
+/// subject's boundary leaves the clipper) and `x2`; `centre` is the
+/// subject's centroid and `ell` the reference length. The same value as
+/// [`potential`] gives for that region; `None` when a corner overhangs an
+/// end of the chord or the region is degenerate.
+#[inline(always)]
+pub fn trapezoid_potential(
+    x1: &Crossing,
+    x2: &Crossing,
+    p1: DVec2,
+    p2: DVec2,
+    moving: bool,
+    centre: DVec2,
+    ell: f64,
+) -> Option<Potential> {
+    let ch = ChordFrame::new(x1, x2)?;
+    let (w, gw) = trapezoid(centre, x1, x2, &ch, p1, p2, moving)?;
     finish(w, gw, x1, x2, centre, ell)
 }
 
@@ -394,6 +426,74 @@ fn triangle(
     Some((w, gw))
 }
 
+/// W and ∂W/∂pose of a trapezoidal region q1, P1, P2, q2 (two corners of
+/// one body on the same side of the chord: a face lying in a face of the
+/// other body) whose corners project inside the chord. With
+/// d = (q2 − q1)·(P − q1) = L·X and A = (q2 − q1) × (P − q1) = L·h for
+/// each corner (abscissae in order, d1 ≤ d2), g is the polyline 0, h1, h2,
+/// 0 over X = 0, X1, X2, L, so
+/// W = ∫g² = (X2 h1² + (X2 − X1) h1 h2 + (L − X1) h2²)/3 = N/(3L³),
+/// N = d2 A1² + (d2 − d1) A1 A2 + (L² − d1) A2²,
+/// dW = dN/(3L³) − 3W dL/L (the triangle's W when P1 = P2). `None` (the
+/// sweep decides) when a corner overhangs an end of the chord.
+/// `moving`: the corners are the subject's.
+#[inline(always)]
+fn trapezoid(
+    centre: DVec2,
+    x1: &Crossing,
+    x2: &Crossing,
+    ch: &ChordFrame,
+    p1: DVec2,
+    p2: DVec2,
+    moving: bool,
+) -> Option<(f64, [f64; 3])> {
+    let (q1, q2) = (x1.q, x2.q);
+    let (t, len) = (ch.t, ch.len);
+    let chord = q2 - q1;
+    let ll = chord.dot(chord);
+    let (mut u1, mut u2) = (p1 - q1, p2 - q1);
+    let (mut d1, mut d2) = (chord.dot(u1), chord.dot(u2));
+    let (mut c1, mut c2) = (p1, p2);
+    if d1 > d2 {
+        (u1, u2, d1, d2, c1, c2) = (u2, u1, d2, d1, c2, c1);
+    }
+    if !(d1 > 0.0 && d2 < ll) {
+        return None;
+    }
+    let (a1, a2) = (chord.perp_dot(u1), chord.perp_dot(u2));
+    let n = d2 * a1 * a1 + (d2 - d1) * a1 * a2 + (ll - d1) * a2 * a2;
+    let k = 1.0 / (3.0 * ll * len);
+    let w = n * k;
+    let (s1, s2) = (slide(x1, centre), slide(x2, centre));
+    let (r1, r2) = (c1 - centre, c2 - centre);
+    let v1 = [DVec2::X, DVec2::Y, DVec2::new(-r1.y, r1.x)];
+    let v2 = [DVec2::X, DVec2::Y, DVec2::new(-r2.y, r2.x)];
+    let mut gw = [0.0; 3];
+    for i in 0..3 {
+        let dchord = s2[i] - s1[i];
+        let (dp1, dp2) = if moving {
+            (v1[i], v2[i])
+        } else {
+            (DVec2::ZERO, DVec2::ZERO)
+        };
+        let (du1, du2) = (dp1 - s1[i], dp2 - s1[i]);
+        let dd1 = dchord.dot(u1) + chord.dot(du1);
+        let dd2 = dchord.dot(u2) + chord.dot(du2);
+        let da1 = dchord.perp_dot(u1) + chord.perp_dot(du1);
+        let da2 = dchord.perp_dot(u2) + chord.perp_dot(du2);
+        let dll = 2.0 * chord.dot(dchord);
+        let dn = dd2 * a1 * a1
+            + 2.0 * d2 * a1 * da1
+            + (dd2 - dd1) * a1 * a2
+            + (d2 - d1) * (da1 * a2 + a1 * da2)
+            + (dll - dd1) * a2 * a2
+            + 2.0 * (ll - d1) * a2 * da2;
+        let dl = t.dot(dchord);
+        gw[i] = dn * k - 3.0 * w * dl * ch.inv;
+    }
+    Some((w, gw))
+}
+
 /// The motion of a crossing under the subject's x, y and θ: it slides
 /// along the clipper line, dq = perp(n)·β with β = perp(e)·v(q)/(e·n) and
 /// v = e_x, e_y, perp(q − centre).
@@ -481,6 +581,14 @@ pub struct Crossing {
     e: DVec2,
     n: DVec2,
     inv_den: f64,
+}
+
+impl Crossing {
+    /// The crossing point.
+    #[inline(always)]
+    pub fn point(&self) -> DVec2 {
+        self.q
+    }
 }
 
 /// The crossing at region vertex `j` (where the boundary passes between a
