@@ -20,18 +20,43 @@
 //! Criterion also times `shear_start_hexagons_hertz/no_certificates`: the hexagon sample with
 //! every candidate pair's narrow phase run each step (`schedule.separation_certificates=false`).
 
+//! `SHAPES_SAMPLE=full` (the reference for goal 2) takes both samples from the full biaxial
+//! runs instead (`scenes/biaxial_{disks,hexagons}_hertz.ron`, 1000 steps into the shear phase,
+//! with their velocities, contact histories and servo state): the first use runs both tests
+//! that far (≈ 2 min of CPU) and keeps checkpoints in `target/bench-data/`, keyed by the scene
+//! hash. The snapshot scenes start without velocities and rattle; the full hexagon sample
+//! lies face on face (twice the snapshot's faces across faces), and costs ≈ 20 % more
+//! instructions per step.
+
 use std::hint::black_box;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use grainbox::protocol::Phase;
 use grainbox::registry::Registry;
 use grainbox::scene;
 use grainbox::sim::Simulation;
 
 const WARMUP_STEPS: u64 = 200;
 
+/// Steps into the shear phase of the full runs' checkpoints.
+const FULL_SHEAR_STEPS: u64 = 1000;
+
+/// The two samples (disks, hexagons) of `SHAPES_SAMPLE`: `snapshot` (the default) or `full`.
+fn samples() -> [&'static str; 2] {
+    match std::env::var("SHAPES_SAMPLE").as_deref() {
+        Ok("full") => ["full_shear_disks_hertz", "full_shear_hexagons_hertz"],
+        _ => ["shear_start_disks_hertz", "shear_start_hexagons_hertz"],
+    }
+}
+
+/// A sample ready to step: a snapshot scene after `WARMUP_STEPS`, or (`full_shear_*`) the
+/// full run's state 1000 steps into shear.
 fn prepared(name: &str, sets: &[String]) -> Option<Simulation> {
+    if let Some(shape) = name.strip_prefix("full_shear_") {
+        return Some(full_shear(shape, sets));
+    }
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("benches/data/{name}.ron"));
     if !path.exists() {
         eprintln!("note: {} is missing; skipped", path.display());
@@ -43,6 +68,39 @@ fn prepared(name: &str, sets: &[String]) -> Option<Simulation> {
         sim.step();
     }
     Some(sim)
+}
+
+/// `scenes/biaxial_{shape}.ron` (with `sets`) `FULL_SHEAR_STEPS` into its shear phase, from
+/// the checkpoint in `target/bench-data/` (made on first use by running the test that far).
+fn full_shear(shape: &str, sets: &[String]) -> Simulation {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let path = root.join(format!("scenes/biaxial_{shape}.ron"));
+    let loaded = scene::load(&path, sets).unwrap_or_else(|e| panic!("{shape}: {e}"));
+    let registry = Registry::default();
+    let hash = grainbox::checkpoint::scene_hash(&loaded.scene);
+    let dir = root.join("target/bench-data");
+    let file = dir.join(format!("full_shear_{shape}_{hash:016x}.ckpt"));
+    if let Ok(bytes) = std::fs::read(&file)
+        && let Ok(sim) = Simulation::from_checkpoint(&loaded, &registry, &bytes)
+    {
+        return sim;
+    }
+    eprintln!(
+        "  making {} (the full {shape} test to {FULL_SHEAR_STEPS} steps into shear)",
+        file.display()
+    );
+    let mut sim = Simulation::new(&loaded, &registry).unwrap_or_else(|e| panic!("{e}"));
+    while sim.phase() != Phase::Shear {
+        sim.step();
+        assert!(sim.stop_reason().is_none(), "{shape}: stopped before shear");
+    }
+    sim.steps(FULL_SHEAR_STEPS);
+    let bytes = sim.checkpoint_bytes().unwrap_or_else(|e| panic!("{e}"));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    let tmp = file.with_extension("tmp");
+    std::fs::write(&tmp, &bytes).unwrap_or_else(|e| panic!("{}: {e}", tmp.display()));
+    std::fs::rename(&tmp, &file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    sim
 }
 
 fn contacts(sim: &mut Simulation) -> usize {
@@ -67,12 +125,11 @@ fn cpu_time_steps(n: u64) {
         .filter(|s| !s.is_empty())
         .map(str::to_string)
         .collect();
-    let mut sims: Vec<(&str, Simulation)> =
-        ["shear_start_disks_hertz", "shear_start_hexagons_hertz"]
-            .into_iter()
-            .filter(|name| name.contains(&only))
-            .filter_map(|name| prepared(name, &sets).map(|sim| (name, sim)))
-            .collect();
+    let mut sims: Vec<(&str, Simulation)> = samples()
+        .into_iter()
+        .filter(|name| name.contains(&only))
+        .filter_map(|name| prepared(name, &sets).map(|sim| (name, sim)))
+        .collect();
     let mut per_step = vec![Vec::new(); sims.len()];
     for _ in 0..rounds {
         for ((_, sim), times) in sims.iter_mut().zip(&mut per_step) {
@@ -120,7 +177,8 @@ fn bench_shapes(c: &mut Criterion) {
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(5));
     let mut per_step = Vec::new();
-    for name in ["shear_start_disks_hertz", "shear_start_hexagons_hertz"] {
+    let [_, hexagons] = samples();
+    for name in samples() {
         let Some(mut sim) = prepared(name, &[]) else {
             continue;
         };
@@ -150,8 +208,8 @@ fn bench_shapes(c: &mut Criterion) {
         eprintln!("  hexagon/disk step cost ratio: {:.2}", h / d);
     }
     let off = ["schedule.separation_certificates=false".to_string()];
-    if let Some(mut sim) = prepared("shear_start_hexagons_hertz", &off) {
-        group.bench_function("shear_start_hexagons_hertz/no_certificates", |b| {
+    if let Some(mut sim) = prepared(hexagons, &off) {
+        group.bench_function(format!("{hexagons}/no_certificates"), |b| {
             b.iter_custom(|iters| {
                 let t = Instant::now();
                 black_box(&mut sim).steps(iters);
