@@ -1021,7 +1021,8 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
     let contact = |pt: winkler::Potential| {
         let s = pt.grad_len;
         ContactPoint {
-            normal: rot_a.rotate(pt.grad * (-1.0 / s)),
+            // −1/s, bit for bit (IEEE negation and division commute).
+            normal: rot_a.rotate(pt.grad * -pt.inv_grad_len),
             overlap: pt.overlap,
             point: pa + rot_a.rotate(pt.point),
             curvature_a: ra,

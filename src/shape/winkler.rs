@@ -42,6 +42,8 @@ pub struct Potential {
     pub grad: DVec2,
     /// |∂δ/∂x|.
     pub grad_len: f64,
+    /// 1/|∂δ/∂x|.
+    pub inv_grad_len: f64,
     /// ∂δ/∂θ of the subject about its centroid.
     pub grad_turn: f64,
     /// The point on the line of action nearest to the chord midpoint.
@@ -306,6 +308,7 @@ fn finish(
         overlap,
         grad,
         grad_len: g,
+        inv_grad_len: inv_g,
         grad_turn,
         point: mid + grad.perp() * (mu * inv_g),
     })
@@ -858,6 +861,7 @@ pub(crate) fn potential_dual<const C: usize>(
         overlap: delta.v,
         grad,
         grad_len: g,
+        inv_grad_len: 1.0 / g,
         grad_turn,
         point: mid + (grad / g).perp() * mu,
     })
