@@ -1,6 +1,8 @@
 //! The Winkler contact of the common shallow overlaps of small polygons,
-//! recognised without clipping: a corner poking into a face (a triangle) or
-//! a face across a face (a quadrilateral with one corner of each body).
+//! recognised without clipping: a corner poking into a face (a triangle), a
+//! face across a face (a quadrilateral with one corner of each body), or a
+//! face lying in a face (a trapezoid: two corners of one body), also
+//! against a wall segment.
 //!
 //! The overlap K = X ∩ Y of two convex polygons is convex, and a convex
 //! polygon Q ⊆ K whose every edge lies on the boundary of X or of Y is K
@@ -14,15 +16,21 @@
 //!   inside Y, and Y's edges at P leave X through the two faces of X at U
 //!   (the edge after P through the face before U), K is the quadrilateral
 //!   of the two crossings, U and P.
+//! * *Trapezoid.* If two adjacent corners P₁, P₂ of Y are inside X and the
+//!   edges of Y beyond them both leave X through the same face f, K is the
+//!   quadrilateral of the two crossings, P₁ and P₂ ([`b_in_face`],
+//!   [`a_in_face`]).
 //!
 //! The checks use the clip's arithmetic for "inside" (`n·p − c ≤ 0`), so the
 //! clip of b by a's faces gives the same region (up to a corner lying on a
-//! line to round-off), and [`winkler::triangle_potential`] and
-//! [`winkler::quad_potential`] give the contact [`winkler::potential`]
-//! gives for it. [`winkler_corner`] tries the corner of b deepest towards a
-//! and the corner of a deepest towards b. Those corners also give cheap
-//! separating axes: the line of centres, and the faces they are farthest
-//! beyond when both are outside.
+//! line to round-off), and [`winkler::triangle_potential`],
+//! [`winkler::quad_potential`] and [`winkler::trapezoid_potential`] give
+//! the contact [`winkler::potential`] gives for it. [`winkler_corner`]
+//! tries the corner of b deepest towards a and the corner of a deepest
+//! towards b, then (when one of them is outside) its deeper neighbour.
+//! Those corners also give cheap separating axes: the line of centres, and
+//! the faces they are farthest beyond when both are outside.
+//! [`winkler_wall`] does the same for a polygon against a wall segment.
 use glam::DVec2;
 
 use super::winkler::{self, Potential};
@@ -236,6 +244,8 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
         if let Ok((d, f)) = inside(p.a_lines, p.wb[j])
             && let Some(found) = b_in_face(p, j, &d, f)
         {
+            #[cfg(test)]
+            counts::add(2);
             return found;
         }
     }
@@ -244,6 +254,8 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
         if let Ok((d, g)) = inside(p.b_lines, p.to_b(p.av[v]))
             && let Some(found) = a_in_face(p, v, &d, g)
         {
+            #[cfg(test)]
+            counts::add(3);
             return found;
         }
     }
@@ -301,6 +313,8 @@ fn b_in_face(p: &Pair, i: usize, d: &[f64; MAX_VERTICES], f: usize) -> Option<Co
     {
         return None;
     }
+    #[cfg(test)]
+    counts::add(0);
     let (x1, x2) = (
         winkler::crossing_of(p.wb, hi, line),
         winkler::crossing_of(p.wb, before(lo, m), line),
@@ -347,6 +361,8 @@ fn a_in_face(p: &Pair, u: usize, d: &[f64; MAX_VERTICES], g: usize) -> Option<Co
     {
         return None;
     }
+    #[cfg(test)]
+    counts::add(1);
     let (x1, x2) = (
         winkler::crossing_of(p.wb, g, p.a_lines[before(lo, n)]),
         winkler::crossing_of(p.wb, g, p.a_lines[hi]),
@@ -425,5 +441,27 @@ fn contact(pt: Option<Potential>) -> Corner {
     match pt {
         Some(pt) => Corner::Contact(pt),
         None => Corner::Unknown,
+    }
+}
+
+/// Test builds: how often each configuration added in session 10 was
+/// recognised on this thread (a face of b and of a in a face) or decided a
+/// contact (the deeper neighbour of b's and of a's deepest corner), so that
+/// the tests can tell that they ran.
+#[cfg(test)]
+pub(super) mod counts {
+    use std::cell::Cell;
+    thread_local! {
+        pub static TAKEN: Cell<[usize; 4]> = const { Cell::new([0; 4]) };
+    }
+    pub fn add(k: usize) {
+        TAKEN.with(|t| {
+            let mut v = t.get();
+            v[k] += 1;
+            t.set(v);
+        });
+    }
+    pub fn get() -> [usize; 4] {
+        TAKEN.with(Cell::get)
     }
 }

@@ -1417,12 +1417,15 @@ fn polygon_wall_n<const C: usize, const CORNER: bool>(
         }
     };
     let n = poly.vertices.len();
+    let winkler = poly.overlap == OverlapMeasure::Winkler;
     let mut subject = [DVec2::ZERO; C];
-    for (w, v) in subject.iter_mut().zip(&poly.vertices) {
-        *w = p + rot.rotate(*v);
+    if winkler {
+        for (w, v) in subject.iter_mut().zip(&poly.vertices) {
+            *w = p + rot.rotate(*v);
+        }
     }
     if CORNER
-        && poly.overlap == OverlapMeasure::Winkler
+        && winkler
         && n <= corner::MAX_VERTICES
         && let Some(pt) = corner::winkler_wall(
             &subject[..n],
@@ -1438,7 +1441,11 @@ fn polygon_wall_n<const C: usize, const CORNER: bool>(
     }
     let mut b1 = ClipBuf::<C>::new();
     let mut b2 = ClipBuf::<C>::new();
-    b1.load(subject[..n].iter().copied());
+    if winkler {
+        b1.load(subject[..n].iter().copied());
+    } else {
+        b1.load(poly.vertices.iter().map(|v| p + rot.rotate(*v)));
+    }
     clip_half_plane(&b1, wall_normal, wn, 0, &mut b2);
     // The chord: the part of the wall line inside the polygon (the edge the
     // wall clip created), limited to the segment, as a tangent range.
@@ -1458,7 +1465,7 @@ fn polygon_wall_n<const C: usize, const CORNER: bool>(
         clip_half_plane(&b2, wall_tangent, wt + wall_half_length, 1, &mut b1);
         clip_half_plane(&b1, -wall_tangent, -wt + wall_half_length, 2, &mut b2);
     }
-    if poly.overlap == OverlapMeasure::Winkler {
+    if winkler {
         let lines = [
             (wall_normal, wn),
             (wall_tangent, wt + wall_half_length),
@@ -2316,6 +2323,7 @@ mod tests {
         let mut rng = Rng(0x00c1_05ed);
         let (mut checked, mut worst, mut triangles, mut quads) = (0, 0.0f64, 0, 0);
         let mut trapezoids = 0;
+        let closed0 = winkler::TRAPEZOIDS.with(|t| t.get());
         for k in 0..20_000 {
             let (a, b) = if k % 2 == 0 {
                 (random_convex(&mut rng, 12), random_convex(&mut rng, 12))
@@ -2373,9 +2381,13 @@ mod tests {
         println!(
             "closed form vs dual numbers: {checked} regions ({triangles} triangles, {quads} quadrilaterals, {trapezoids} of them a face in a face), worst relative difference {worst:.1e}"
         );
+        // The trapezoid's closed form itself ran (not only the sweep after
+        // an overhang).
+        let closed = winkler::TRAPEZOIDS.with(|t| t.get()) - closed0;
+        println!("  faces in faces in closed form: {closed}");
         assert!(
-            checked > 5_000 && triangles > 1_000 && trapezoids > 200,
-            "{checked} {triangles} {trapezoids}"
+            checked > 5_000 && triangles > 1_000 && trapezoids > 200 && closed > 150,
+            "{checked} {triangles} {trapezoids} {closed}"
         );
     }
 
@@ -2387,6 +2399,7 @@ mod tests {
     fn winkler_corner_path_matches_the_clip() {
         let mut rng = Rng(0x0c07_7e57);
         let (mut contacts, mut corners, mut worst) = (0, 0, 0.0f64);
+        let taken0 = corner::counts::get();
         for k in 0..30_000 {
             let (a, b) = winkler_pair(&mut rng, k);
             let reach = a.bounding_radius() + b.bounding_radius();
@@ -2446,10 +2459,20 @@ mod tests {
             };
             corners += usize::from(matches!(corner::winkler_corner(&pair), Corner::Contact(_)));
         }
+        let taken = corner::counts::get().map(|x| x as i64);
+        let taken: Vec<i64> = taken
+            .iter()
+            .zip(taken0)
+            .map(|(t, t0)| t - t0 as i64)
+            .collect();
         println!(
-            "corner path vs clip: {contacts} contacts ({corners} by the corner path), worst relative difference {worst:.1e}"
+            "corner path vs clip: {contacts} contacts ({corners} by the corner path; faces of b / a in a face {} / {}, deeper neighbour of b / a {} / {}), worst relative difference {worst:.1e}",
+            taken[0], taken[1], taken[2], taken[3]
         );
         assert!(contacts > 15_000 && corners > 4_000, "{contacts} {corners}");
+        // Each configuration added in session 10 decided some contacts
+        // (checked against the clip above).
+        assert!(taken.iter().all(|t| *t > 20), "{taken:?}");
     }
 
     /// The `Winkler` polygon–wall contact with the corner path
@@ -2467,10 +2490,12 @@ mod tests {
             let (poly, _) = winkler_pair(&mut rng, k);
             let normal = DVec2::from_angle(rng.range(-PI, PI));
             let tangent = DVec2::new(normal.y, -normal.x);
-            let (wall, half) = (DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)), 3.0);
+            // An endless wall every fifth case.
+            let half = if k % 5 == 4 { f64::INFINITY } else { 3.0 };
+            let wall = DVec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
             let r = poly.bounding_radius();
             let depth = [1e-6, 1e-3, 0.05, 0.4][k % 4];
-            let along = rng.range(-half - r, half + r);
+            let along = rng.range(-3.0 - r, 3.0 + r);
             let p = wall
                 + tangent * along
                 + normal * rng.range(poly.inscribed_radius() * (1.0 - depth), r);

@@ -15,16 +15,18 @@
 //! W is a C¹ function of the configuration, and its gradient with respect
 //! to the subject body's pose is exact, so the force is the exact gradient
 //! of the energy. It is computed in closed form: for a triangular region
-//! (a corner in a face) W = (2A)²/(3L) and for the quadrilateral of a face
+//! (a corner in a face) W = (2A)²/(3L), for the quadrilateral of a face
 //! across a face (one corner of each body inside the other) W is the
-//! integral of two tents over the chord, both differentiated through the
-//! four points that define them; any other region goes through a sweep
+//! integral of two tents over the chord, and for the trapezoid of a face
+//! in a face (two corners of one body inside the other) the integral of
+//! the polyline through the two corners, each differentiated through the
+//! points that define it; any other region goes through a sweep
 //! that accumulates, with W, its first variation under the subject's
 //! motion (a boundary integral) and under the chord frame's turn. The
 //! crossings slide along the clipper's lines. The narrow phase calls the
-//! two closed forms directly when it recognises their regions without
-//! clipping ([`triangle_potential`], [`quad_potential`], see
-//! `super::corner`). The forward-mode dual-number
+//! closed forms directly when it recognises their regions without
+//! clipping ([`triangle_potential`], [`quad_potential`],
+//! [`trapezoid_potential`], see `super::corner`). The forward-mode dual-number
 //! version of session 3 (`potential_dual`, test builds only) is the
 //! reference the unit tests compare these with.
 use glam::DVec2;
@@ -429,6 +431,13 @@ fn triangle(
     Some((w, gw))
 }
 
+#[cfg(test)]
+thread_local! {
+    /// Test builds: trapezoids this thread took in closed form (not handed
+    /// to the sweep for an overhang).
+    pub(super) static TRAPEZOIDS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
 /// W and ∂W/∂pose of a trapezoidal region q1, P1, P2, q2 (two corners of
 /// one body on the same side of the chord: a face lying in a face of the
 /// other body) whose corners project inside the chord. With
@@ -464,6 +473,8 @@ fn trapezoid(
         return None;
     }
     let (a1, a2) = (chord.perp_dot(u1), chord.perp_dot(u2));
+    #[cfg(test)]
+    TRAPEZOIDS.with(|t| t.set(t.get() + 1));
     let n = d2 * a1 * a1 + (d2 - d1) * a1 * a2 + (ll - d1) * a2 * a2;
     let k = 1.0 / (3.0 * ll * len);
     let w = n * k;
