@@ -23,7 +23,7 @@
 //! `SHAPES_SAMPLE=full` (the reference for goal 2) takes both samples from the full biaxial
 //! runs instead (`scenes/biaxial_{disks,hexagons}_hertz.ron`, 1000 steps into the shear phase,
 //! with their velocities, contact histories and servo state): the first use runs both tests
-//! that far (≈ 2 min of CPU) and keeps checkpoints in `target/bench-data/`, keyed by the scene
+//! that far (≈ 70 s of CPU) and keeps checkpoints in `target/bench-data/`, keyed by the scene
 //! hash (delete the folder to remake them after a change of the physics). The snapshot scenes
 //! start without velocities and rattle; the full hexagon sample
 //! lies face on face (twice the snapshot's faces across faces), and costs ≈ 20 % more

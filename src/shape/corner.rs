@@ -397,7 +397,14 @@ pub(super) fn winkler_wall(
     for (x, v) in d.iter_mut().zip(subject) {
         *x = beyond(line, *v);
     }
-    let (i, _) = support(subject, -line.0);
+    // The deepest corner: the least distance beyond the line (the first on
+    // ties).
+    let mut i = 0;
+    for (j, x) in d[..n].iter().enumerate().skip(1) {
+        if *x < d[i] {
+            i = j;
+        }
+    }
     if !(d[i] <= 0.0) {
         return None;
     }

@@ -2391,6 +2391,25 @@ mod tests {
         );
     }
 
+    /// Asserts that case `k`'s contact by a fast path (`new`) is the clip
+    /// reference's (`old`) to 1e-9: normal, relative overlap, point (over the
+    /// size `r`) and relative force scale. Returns the largest difference.
+    fn same_contact(k: usize, new: &ContactPoint, old: &ContactPoint, r: f64) -> f64 {
+        let err = [
+            (new.normal - old.normal).length(),
+            (new.overlap - old.overlap).abs() / old.overlap,
+            (new.point - old.point).length() / r,
+            (new.force_scale - old.force_scale).abs() / old.force_scale,
+        ];
+        for (i, e) in err.iter().enumerate() {
+            assert!(
+                *e <= 1e-9,
+                "case {k}, component {i}: {e:e}\n{new:?}\n{old:?}"
+            );
+        }
+        err.into_iter().fold(0.0, f64::max)
+    }
+
     /// The `Winkler` contact with the corner path (`corner::winkler_corner`)
     /// against the clip-only reference, on random hexagon pairs and random
     /// convex pairs of up to 8 sides, shallow to deep, with and without a
@@ -2427,19 +2446,7 @@ mod tests {
                 continue;
             };
             let r = a.bounding_radius().max(b.bounding_radius());
-            let err = [
-                (new.normal - old.normal).length(),
-                (new.overlap - old.overlap).abs() / old.overlap,
-                (new.point - old.point).length() / r,
-                (new.force_scale - old.force_scale).abs() / old.force_scale,
-            ];
-            for (i, e) in err.iter().enumerate() {
-                assert!(
-                    *e <= 1e-9,
-                    "case {k}, component {i}: {e:e}\n{new:?}\n{old:?}"
-                );
-                worst = worst.max(*e);
-            }
+            worst = worst.max(same_contact(k, &new, &old, r));
             assert_eq!(
                 (new.curvature_a, new.curvature_b),
                 (old.curvature_a, old.curvature_b)
@@ -2514,19 +2521,7 @@ mod tests {
                 assert_eq!(new, old, "case {k}");
                 continue;
             };
-            let err = [
-                (new.normal - old.normal).length(),
-                (new.overlap - old.overlap).abs() / old.overlap,
-                (new.point - old.point).length() / r,
-                (new.force_scale - old.force_scale).abs() / old.force_scale,
-            ];
-            for (i, e) in err.iter().enumerate() {
-                assert!(
-                    *e <= 1e-9,
-                    "case {k}, component {i}: {e:e}\n{new:?}\n{old:?}"
-                );
-                worst = worst.max(*e);
-            }
+            worst = worst.max(same_contact(k, &new, &old, r));
             contacts += 1;
             let subject: Vec<DVec2> = poly.vertices.iter().map(|v| p + rot.rotate(*v)).collect();
             let line = (normal, normal.dot(wall));
