@@ -86,13 +86,33 @@ pub(crate) struct Env<'a> {
 /// `ContactLaw`) would not see the fused rows in between: scenes with such
 /// systems in `systems` run unfused. Code that adds systems to those
 /// stages directly should set `enabled` to false.
-#[derive(Resource, Debug, Default)]
+#[derive(Resource, Debug)]
 pub struct FusedLaw {
     pub enabled: bool,
     /// Set by `Detect` when it evaluated the rows of the one contact table:
     /// that table and how many of its rows survive its despawns. Taken by
     /// `ContactLaw`.
     pub evaluated: Option<EvaluatedRows>,
+    /// Rows per block of the fused pass (narrow phase, then law, block by
+    /// block) when the passes hint the cache
+    /// ([`crate::model::Bodies::prefetching`], large samples), so that the
+    /// law finds the geometry and the bodies' states the narrow phase just
+    /// read in cache. [`FUSED_BLOCK`] unless a test changes it.
+    pub block: usize,
+}
+
+/// Rows per block of the fused pass in large samples: what the law reads
+/// of 1024 rows and their bodies (≈ 0.3 MB) stays in L2.
+pub const FUSED_BLOCK: usize = 1024;
+
+impl Default for FusedLaw {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            evaluated: None,
+            block: FUSED_BLOCK,
+        }
+    }
 }
 
 /// The rows `Detect` evaluated: the first `rows` rows of `table`.

@@ -23,6 +23,7 @@ pub mod measure;
 pub mod model;
 pub mod output;
 pub mod plot;
+pub mod prefetch;
 pub mod protocol;
 pub mod registry;
 pub mod report;

@@ -136,6 +136,18 @@ struct TaggedContact;
 /// [`TaggedContact`] gets it before each step. Also returns how many
 /// contacts carry a non-zero shear history at the end.
 fn quick_bits(fuse: bool, threads: usize, tag: bool) -> (Vec<u64>, usize) {
+    quick_bits_hinted(fuse, threads, tag, None)
+}
+
+/// [`quick_bits`] with the cache hints and the fused pass's blocks forced
+/// on or off (`Bodies::cache_hints`; by default only samples of 16 384
+/// bodies and more use them).
+fn quick_bits_hinted(
+    fuse: bool,
+    threads: usize,
+    tag: bool,
+    hints: Option<bool>,
+) -> (Vec<u64>, usize) {
     use grainbox::model::{ContactHistory, ContactPair};
     let sets = [
         format!("schedule.fuse_contact_passes={fuse}"),
@@ -143,6 +155,13 @@ fn quick_bits(fuse: bool, threads: usize, tag: bool) -> (Vec<u64>, usize) {
         "protocol.generation_friction=0.2".to_string(),
     ];
     let mut sim = scene_sim("scenes/quick_disks_hertz.ron", &sets);
+    sim.world
+        .resource_mut::<grainbox::model::Bodies>()
+        .cache_hints = hints;
+    if hints == Some(true) {
+        // Many blocks in this small sample.
+        sim.world.resource_mut::<grainbox::forces::FusedLaw>().block = 64;
+    }
     for _ in 0..4_000 {
         if tag {
             let world = &mut sim.world;
@@ -194,6 +213,15 @@ fn fused_and_separate_contact_passes_give_the_same_bits() {
         separate == quick_bits(false, 2, false).0,
         "2 threads, separate: differs"
     );
+    // The fused pass in blocks (of 64 rows here) with cache hints (what
+    // samples of 16 384 bodies and more do): the same bits, with the rows
+    // that stopped touching numbered across blocks.
+    for threads in [1, 2] {
+        assert!(
+            separate == quick_bits_hinted(true, threads, false, Some(true)).0,
+            "{threads} thread(s): fused in blocks with hints differs"
+        );
+    }
     // Two contact tables sum in another order than one: compare with the
     // separate pass on the same layout.
     let tagged = quick_bits(false, 1, true).0;

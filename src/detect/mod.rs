@@ -14,6 +14,7 @@ pub use broad::{BroadPhase, Candidate};
 use crate::accumulate::RowLoad;
 use crate::forces::{Env, EvaluatedRows, FusedLaw, compute_rows};
 use crate::model::*;
+use crate::prefetch::AHEAD;
 use crate::schedule::{SimSet, Workers};
 use crate::shape::{ContactPoint, disk};
 use bevy_ecs::entity::Entities;
@@ -313,7 +314,7 @@ pub fn detect_contacts(
             // Fused: each task's rows get their law right after their
             // narrow phase (rows that stopped touching too: they are
             // despawned below, with what the law wrote).
-            let fuse = fused.enabled;
+            let (fuse, fuse_block) = (fused.enabled, fused.block.max(1));
             candidates_done = true;
             if fuse {
                 fused_table = entities
@@ -339,9 +340,30 @@ pub fn detect_contacts(
                     .for_each(
                         |(t, ((((((((pairs, geom), ended), cands), until), hits), h), f), l))| {
                             let first = row0 + t * per_task;
-                            refresh_rows(pairs, geom, first, b, w, ended);
+                            ended.clear();
                             if fuse {
-                                compute_rows(&env, pairs, geom, h, f, l);
+                                // Block by block in large samples, so that
+                                // the law finds the geometry and the bodies'
+                                // states the narrow phase just read in cache.
+                                let block = if b.prefetching() {
+                                    fuse_block
+                                } else {
+                                    pairs.len().max(1)
+                                };
+                                for (k, ((((pairs, geom), h), f), l)) in pairs
+                                    .chunks(block)
+                                    .zip(geom.chunks_mut(block))
+                                    .zip(h.chunks_mut(block))
+                                    .zip(f.chunks_mut(block))
+                                    .zip(l.chunks_mut(block))
+                                    .enumerate()
+                                {
+                                    let first = first + k * block;
+                                    refresh_rows(pairs, geom, first, b, w, ended);
+                                    compute_rows(&env, pairs, geom, h, f, l);
+                                }
+                            } else {
+                                refresh_rows(pairs, geom, first, b, w, ended);
                             }
                             let first = t * cand_per;
                             new_touches(cands, until, certs, first, b, w, hits);
@@ -356,6 +378,7 @@ pub fn detect_contacts(
                     .zip(ended_per_task.par_iter_mut())
                     .enumerate()
                     .for_each(|(t, ((pairs, geom), ended))| {
+                        ended.clear();
                         refresh_rows(pairs, geom, row0 + t * per_task, b, w, ended);
                     })
             });
@@ -441,8 +464,8 @@ pub fn detect_contacts(
 }
 
 /// The narrow phase of existing contacts `pairs` (table rows `first..`):
-/// geometry refreshed in place, the rows that no longer touch listed in
-/// `ended` (cleared first).
+/// geometry refreshed in place, the rows that no longer touch appended to
+/// `ended`.
 fn refresh_rows(
     pairs: &[ContactPair],
     geom: &mut [ContactGeometry],
@@ -451,9 +474,29 @@ fn refresh_rows(
     w: &WallBodies,
     ended: &mut Vec<u32>,
 ) {
-    ended.clear();
+    if b.prefetching() {
+        refresh::<true>(pairs, geom, first, b, w, ended);
+    } else {
+        refresh::<false>(pairs, geom, first, b, w, ended);
+    }
+}
+
+/// [`refresh_rows`], asking for the second body of the row [`AHEAD`] on
+/// when `HINT` ([`Bodies::prefetching`]).
+#[inline(always)]
+fn refresh<const HINT: bool>(
+    pairs: &[ContactPair],
+    geom: &mut [ContactGeometry],
+    first: usize,
+    b: &Bodies,
+    w: &WallBodies,
+    ended: &mut Vec<u32>,
+) {
     let mut gap = 0.0;
     for (k, (p, g)) in pairs.iter().zip(geom).enumerate() {
+        if HINT && let Some(ahead) = pairs.get(k + AHEAD) {
+            b.prefetch_other(ahead.b);
+        }
         let prev = Some(g.0.normal);
         if !narrow_phase(p.a, p.b, b, w, prev, &mut g.0, &mut gap) {
             ended.push((first + k) as u32);
@@ -482,10 +525,10 @@ fn new_touches(
     let mut cp = ContactPoint::NONE;
     let mut gap = 0.0;
     let Some(travel) = certs else {
-        for (k, c) in cands.iter().enumerate() {
-            if c.contact.is_none() && narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap) {
-                hits.push(((first + k) as u32, cp));
-            }
+        if b.prefetching() {
+            touches::<true>(cands, first, b, w, hits);
+        } else {
+            touches::<false>(cands, first, b, w, hits);
         }
         return;
     };
@@ -509,6 +552,29 @@ fn new_touches(
             hits.push(((first + k) as u32, cp));
         } else if gap >= MIN_CERTIFIED_GAP * (b.bound[i] + b.bound[j]) {
             *until = moved + CERTIFIED_SHARE * gap;
+        }
+    }
+}
+
+/// [`new_touches`] without separation certificates (disk samples), asking
+/// for the second body of the candidate [`AHEAD`] on when `HINT`
+/// ([`Bodies::prefetching`]).
+#[inline(always)]
+fn touches<const HINT: bool>(
+    cands: &[Candidate],
+    first: usize,
+    b: &Bodies,
+    w: &WallBodies,
+    hits: &mut Vec<(u32, ContactPoint)>,
+) {
+    let mut cp = ContactPoint::NONE;
+    let mut gap = 0.0;
+    for (k, c) in cands.iter().enumerate() {
+        if HINT && let Some(ahead) = cands.get(k + AHEAD) {
+            b.prefetch_other(ahead.b);
+        }
+        if c.contact.is_none() && narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap) {
+            hits.push(((first + k) as u32, cp));
         }
     }
 }

@@ -66,6 +66,11 @@ pub struct Bodies {
     /// order (checked by `pack_bodies` each step): per-particle passes may
     /// then split the table's rows and the packed arrays alike.
     pub rows_in_order: bool,
+    /// Whether the passes over pairs hint the cache ahead and the fused
+    /// pass works in blocks ([`Bodies::prefetching`]): `None` (the
+    /// default) decides by the sample's size; tests force it to check that
+    /// both ways give the same bits.
+    pub cache_hints: Option<bool>,
 }
 
 impl Bodies {
@@ -74,6 +79,24 @@ impl Bodies {
     }
     pub fn is_empty(&self) -> bool {
         self.state.is_empty()
+    }
+    /// Whether the passes over pairs hint the cache ahead
+    /// ([`crate::prefetch`]): when the packed states outgrow L2. Smaller
+    /// samples stay in cache and would only pay for the hints.
+    #[inline(always)]
+    pub fn prefetching(&self) -> bool {
+        self.cache_hints
+            .unwrap_or(self.state.len() >= crate::prefetch::MIN_BODIES)
+    }
+    /// Hint the cache to fetch the state of a pair's second body, if it is
+    /// a particle ([`crate::prefetch`]).
+    #[inline(always)]
+    pub fn prefetch_other(&self, other: super::Other) {
+        if let super::Other::Particle(j) = other
+            && let Some(s) = self.state.get(j as usize)
+        {
+            crate::prefetch::prefetch(s);
+        }
     }
     /// Set body `i`'s shape to (the shared copy of) `s`, with its bounding
     /// radius and disk radius (0 for other shapes). Returns whether the

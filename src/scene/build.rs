@@ -309,7 +309,7 @@ pub fn build_world_with(
     };
     world.insert_resource(crate::forces::FusedLaw {
         enabled: scene.schedule.fuse_contact_passes && !scene.systems.iter().any(between),
-        evaluated: None,
+        ..Default::default()
     });
 
     // Walls.
