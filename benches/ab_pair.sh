@@ -4,7 +4,9 @@
 # told from one run of each. This script pairs the runs and reports the ratio of each pair and
 # their median:
 #   MODE=side       A and B at the same time, one on each core (each with 1 thread), so both
-#                   see the same host conditions (and compete for memory bandwidth alike);
+#                   see the same host conditions (and compete for memory bandwidth alike); the
+#                   runs are not in step, so the faster build's slower partner finishes alone,
+#                   which pulls the ratios towards 1 (conservative);
 #   MODE=alternate  A then B (then B then A in the next round) on one core.
 # The rate is the marginal one, N (S2 - S1) / (cpu2 - cpu1) from two runs of S1 and S2 steps
 # (summary.json `cpu_seconds`, the stepping loop), so start-up is left out.
@@ -16,7 +18,7 @@
 #   bash benches/ab_pair.sh old/grainbox target/release/grainbox \
 #     /tmp/t/tiled_10x10_sorted_hertz.ron 20 220
 set -euo pipefail
-[ $# -eq 5 ] || { sed -n 2,18p "$0"; exit 2; }
+[ $# -eq 5 ] || { sed -n 2,19p "$0"; exit 2; }
 A=$1; B=$2; SCENE=$3; S1=$4; S2=$5; MODE=${MODE:-side}; ROUNDS=${ROUNDS:-5}
 OUT=$(mktemp -d /tmp/ab_pair.XXXXXX)
 rate() { # BIN TAG -> marginal particle-steps per CPU second

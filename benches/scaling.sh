@@ -17,6 +17,9 @@
 #                             ORDER (sorted|file), REPS (3), OUT (temp dir),
 #                             BIN (a grainbox binary to measure instead of this checkout's build)
 set -euo pipefail
+# A relative BIN or OUT is taken from where the script was started.
+[ -n "${BIN:-}" ] && BIN=$(realpath "$BIN")
+[ -n "${OUT:-}" ] && OUT=$(realpath -m "$OUT")
 ROOT=$(cd "$(dirname "$0")/.." && pwd); cd "$ROOT"
 PEERS=${PEERS:-$ROOT/../shared/peers}; LAW=${LAW:-hertz}; THREADS=${THREADS:-1}; TILING=${TILING:-mirror}
 ORDER=${ORDER:-sorted}; REPS=${REPS:-3}

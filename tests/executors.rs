@@ -136,32 +136,36 @@ struct TaggedContact;
 /// [`TaggedContact`] gets it before each step. Also returns how many
 /// contacts carry a non-zero shear history at the end.
 fn quick_bits(fuse: bool, threads: usize, tag: bool) -> (Vec<u64>, usize) {
-    quick_bits_hinted(fuse, threads, tag, None)
+    let (bits, sheared, _) = quick_bits_with(fuse, threads, tag, None, &[]);
+    (bits, sheared)
 }
 
-/// [`quick_bits`] with the cache hints and the fused pass's blocks forced
-/// on or off (`Bodies::cache_hints`; by default only samples of 16 384
-/// bodies and more use them).
-fn quick_bits_hinted(
+/// [`quick_bits`] with the cache hints forced on and the fused pass in
+/// blocks of `blocks` rows (`Bodies::cache_hints`, `FusedLaw::block`; by
+/// default only samples of 16 384 bodies and more use them) and extra
+/// `--set`s. Also returns the most contacts seen in a step.
+fn quick_bits_with(
     fuse: bool,
     threads: usize,
     tag: bool,
-    hints: Option<bool>,
-) -> (Vec<u64>, usize) {
+    blocks: Option<usize>,
+    extra: &[&str],
+) -> (Vec<u64>, usize, usize) {
     use grainbox::model::{ContactHistory, ContactPair};
-    let sets = [
+    let mut sets = vec![
         format!("schedule.fuse_contact_passes={fuse}"),
         format!("schedule.threads={threads}"),
         "protocol.generation_friction=0.2".to_string(),
     ];
+    sets.extend(extra.iter().map(|s| s.to_string()));
     let mut sim = scene_sim("scenes/quick_disks_hertz.ron", &sets);
-    sim.world
-        .resource_mut::<grainbox::model::Bodies>()
-        .cache_hints = hints;
-    if hints == Some(true) {
-        // Many blocks in this small sample.
-        sim.world.resource_mut::<grainbox::forces::FusedLaw>().block = 64;
+    if let Some(rows) = blocks {
+        sim.world
+            .resource_mut::<grainbox::model::Bodies>()
+            .cache_hints = Some(true);
+        sim.world.resource_mut::<grainbox::forces::FusedLaw>().block = rows;
     }
+    let mut most = 0;
     for _ in 0..4_000 {
         if tag {
             let world = &mut sim.world;
@@ -177,6 +181,8 @@ fn quick_bits_hinted(
             }
         }
         sim.step();
+        let world = &mut sim.world;
+        most = most.max(world.query::<&ContactPair>().iter(world).len());
     }
     let world = &mut sim.world;
     let sheared = world
@@ -184,7 +190,7 @@ fn quick_bits_hinted(
         .iter(world)
         .filter(|h| h.shear != 0.0)
         .count();
-    (particle_bits(world), sheared)
+    (particle_bits(world), sheared, most)
 }
 
 /// `Detect` evaluating the laws of the contacts it refreshes
@@ -213,15 +219,6 @@ fn fused_and_separate_contact_passes_give_the_same_bits() {
         separate == quick_bits(false, 2, false).0,
         "2 threads, separate: differs"
     );
-    // The fused pass in blocks (of 64 rows here) with cache hints (what
-    // samples of 16 384 bodies and more do): the same bits, with the rows
-    // that stopped touching numbered across blocks.
-    for threads in [1, 2] {
-        assert!(
-            separate == quick_bits_hinted(true, threads, false, Some(true)).0,
-            "{threads} thread(s): fused in blocks with hints differs"
-        );
-    }
     // Two contact tables sum in another order than one: compare with the
     // separate pass on the same layout.
     let tagged = quick_bits(false, 1, true).0;
@@ -234,6 +231,30 @@ fn fused_and_separate_contact_passes_give_the_same_bits() {
         tagged == quick_bits(true, 2, true).0,
         "fused, tagged, 2 threads: differs"
     );
+}
+
+/// The fused pass in blocks with cache hints (what samples of 16 384
+/// bodies and more do; forced here) gives the bits of the separate pass:
+/// the rows that stopped touching are numbered across blocks and tasks. A
+/// denser quick scene, so that on 2 threads the table splits into two
+/// tasks; blocks of 100 rows (not a multiple of the law's 64) and of 1.
+#[test]
+fn fused_pass_in_blocks_gives_the_same_bits() {
+    let dense = ["walls.width=0.25", "walls.height=0.25"];
+    let (separate, sheared, most) = quick_bits_with(false, 1, false, None, &dense);
+    assert!(sheared > 100, "only {sheared} contacts carry shear history");
+    assert!(
+        most > 2 * grainbox::detect::CHUNK,
+        "{most} contacts: 2 threads would run one task"
+    );
+    for threads in [1, 2] {
+        for rows in [100, 1] {
+            assert!(
+                separate == quick_bits_with(true, threads, false, Some(rows), &dense).0,
+                "{threads} thread(s), blocks of {rows}: differs"
+            );
+        }
+    }
 }
 
 /// The simulation of `scene_file` (relative to the crate) with `sets`
