@@ -125,7 +125,9 @@ pub struct EvaluatedRows {
 /// Evaluate a run of contacts (rows of the contact table): gather the law
 /// inputs of up to [`BLOCK`] contacts into stack buffers, call each law once
 /// per run of equal law (on the contacts' history slice in place), and store
-/// the force and what the row adds to its bodies ([`RowLoad`]).
+/// what the row adds to its bodies ([`RowLoad`]) and, with `records` or for
+/// wall rows (whose stiffness the walls' servo reads), the force
+/// ([`crate::contact_records`]).
 pub(crate) fn compute_rows(
     env: &Env,
     pairs: &[ContactPair],
@@ -133,6 +135,7 @@ pub(crate) fn compute_rows(
     hist: &mut [ContactHistory],
     force: &mut [ContactForce],
     row_loads: &mut [RowLoad],
+    records: bool,
 ) {
     let b = env.bodies;
     let mut inp = [NO_INPUT; BLOCK];
@@ -196,8 +199,9 @@ pub(crate) fn compute_rows(
             s = e;
         }
         // Store.
-        for ((((g, res), [ra, rb]), f), row) in geom
+        for (((((p, g), res), [ra, rb]), f), row) in pairs
             .iter()
+            .zip(geom)
             .zip(&out)
             .zip(&arm)
             .zip(force.iter_mut())
@@ -210,15 +214,16 @@ pub(crate) fn compute_rows(
             let s = g.0.force_scale;
             let (fnorm, ftan, mroll) = (s * res.normal, s * res.tangential, s * res.rolling);
             let fv = nrm * fnorm + t * ftan;
-            let stiffness = s * s * res.stiffness;
-            *f = ContactForce {
-                normal: fnorm,
-                tangential: ftan,
-                rolling: mroll,
-                stiffness,
-                force: fv,
-                sliding: res.sliding,
-            };
+            if records || matches!(p.b, Other::Wall(_)) {
+                *f = ContactForce {
+                    normal: fnorm,
+                    tangential: ftan,
+                    rolling: mroll,
+                    stiffness: s * s * res.stiffness,
+                    force: fv,
+                    sliding: res.sliding,
+                };
+            }
             // Force fv and moment Mr act on b; −fv and −Mr on a.
             *row = RowLoad {
                 force: fv,
@@ -230,8 +235,10 @@ pub(crate) fn compute_rows(
 }
 
 /// Reads `ContactPair`, `ContactGeometry`, [`Bodies`], [`WallBodies`],
-/// [`Interactions`], [`Clock`], [`Settings`], [`Workers`], [`FusedLaw`];
-/// writes `ContactHistory`, `ContactForce`, `RowLoad` (all rows, or only
+/// [`Interactions`], [`Clock`], [`Settings`], [`Workers`], [`FusedLaw`],
+/// [`crate::contact_records::ContactRecords`];
+/// writes `ContactHistory`, `ContactForce` (wall rows, and all rows on the
+/// steps that write the records), `RowLoad` (all rows, or only
 /// the rows `Detect` spawned when it evaluated the others) and the force accumulators of
 /// [`Bodies`]/[`WallBodies`] (overwritten); adds each particle's sum to
 /// its `Load`.
@@ -252,6 +259,7 @@ pub fn compute_contact_forces(
     settings: Res<Settings>,
     workers: Res<Workers>,
     mut fused: ResMut<FusedLaw>,
+    records: Res<crate::contact_records::ContactRecords>,
     entities: &Entities,
     mut contacts: Query<(
         Entity,
@@ -306,7 +314,7 @@ pub fn compute_contact_forces(
                 .zip(geom.par_chunks(task))
                 .zip(hist.par_chunks_mut(task).zip(force.par_chunks_mut(task)))
                 .zip(loads.par_chunks_mut(task))
-                .for_each(|(((p, g), (h, f)), l)| compute_rows(&env, p, g, h, f, l))
+                .for_each(|(((p, g), (h, f)), l)| compute_rows(&env, p, g, h, f, l, records.due))
         });
     }
 

@@ -12,6 +12,7 @@
 pub mod accumulate;
 pub mod analysis;
 pub mod checkpoint;
+pub mod contact_records;
 pub mod cputime;
 pub mod damping;
 pub mod detect;

@@ -337,6 +337,17 @@ impl Simulation {
         let (mut checkpoints, mut ck_seconds) = (0u32, 0.0);
         let mut warned = false;
         loop {
+            // The last step and a checkpoint's step write the contact
+            // records (crate::contact_records).
+            let next = self.clock().step + 1;
+            let read = max_steps.is_some_and(|m| next >= m)
+                || ck_every.is_some_and(|n| next.is_multiple_of(n));
+            if let Some(mut r) = self
+                .world
+                .get_resource_mut::<crate::contact_records::ContactRecords>()
+            {
+                r.forced = read;
+            }
             self.step();
             let step = self.clock().step;
             if step.is_multiple_of(every) {

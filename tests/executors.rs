@@ -257,6 +257,120 @@ fn fused_pass_in_blocks_gives_the_same_bits() {
     }
 }
 
+/// The contact records (`ContactPair`, `ContactGeometry`, `ContactForce`) as
+/// bits, sorted by pair.
+fn contact_record_bits(world: &mut bevy_ecs::world::World) -> Vec<u64> {
+    use grainbox::model::{ContactForce, ContactGeometry, ContactPair};
+    let mut rows: Vec<_> = world
+        .query::<(&ContactPair, &ContactGeometry, &ContactForce)>()
+        .iter(world)
+        .map(|(p, g, f)| {
+            let g = &g.0;
+            let v = [
+                g.normal.x,
+                g.normal.y,
+                g.overlap,
+                g.point.x,
+                g.point.y,
+                f.normal,
+                f.tangential,
+                f.rolling,
+                f.stiffness,
+                f.force.x,
+                f.force.y,
+            ];
+            ((p.a, p.b), v.map(f64::to_bits), f.sliding)
+        })
+        .collect();
+    rows.sort_by_key(|r| r.0);
+    rows.iter()
+        .flat_map(|r| r.1.into_iter().chain([u64::from(r.2)]))
+        .collect()
+}
+
+/// The dense quick scene with `schedule.contact_records=policy` on
+/// `threads`, the fused pass in blocks of 100 rows (as large samples run
+/// it): the contact records after `steps` steps and after one more, and
+/// the particles' and walls' bits then (the quick scene samples every 200 steps).
+fn records_after(policy: &str, threads: usize, steps: u64) -> [Vec<u64>; 3] {
+    let sets = [
+        "walls.width=0.25".to_string(),
+        "walls.height=0.25".to_string(),
+        "protocol.generation_friction=0.2".to_string(),
+        format!("schedule.threads={threads}"),
+        format!("schedule.contact_records={policy}"),
+    ];
+    let mut sim = scene_sim("scenes/quick_disks_hertz.ron", &sets);
+    sim.world
+        .resource_mut::<grainbox::model::Bodies>()
+        .cache_hints = Some(true);
+    sim.world.resource_mut::<grainbox::forces::FusedLaw>().block = 100;
+    sim.steps(steps);
+    let at = contact_record_bits(&mut sim.world);
+    sim.step();
+    let after = contact_record_bits(&mut sim.world);
+    let world = &mut sim.world;
+    let mut bits = particle_bits(world);
+    // The walls' loads, stiffness included (summed from the wall rows'
+    // records, which every step writes).
+    let mut walls: Vec<_> = world
+        .query::<(&grainbox::model::Wall, &grainbox::model::WallLoad)>()
+        .iter(world)
+        .map(|(w, l)| {
+            (
+                w.index,
+                [l.normal_force, l.stiffness, w.center.x, w.center.y],
+            )
+        })
+        .collect();
+    walls.sort_by_key(|w| w.0);
+    bits.extend(walls.iter().flat_map(|w| w.1.map(f64::to_bits)));
+    [bits, at, after]
+}
+
+/// Writing the contact records only on the steps whose records are read
+/// (`schedule.contact_records=SampleSteps`, what large samples do) gives
+/// the numbers of writing them every step (through generation and 600 steps
+/// of servo-controlled walls, which read the stiffness of wall rows), on 1
+/// and 2 threads, and the same
+/// records on a sample step and on the run loop's last step; between sample
+/// steps the records are really not written (else the option would be a
+/// no-op and this test could not tell).
+#[test]
+fn contact_records_on_sample_steps_give_the_same_bits() {
+    for threads in [1, 2] {
+        let [every_bits, every_at, every_after] = records_after("EveryStep", threads, 4400);
+        let [lazy_bits, lazy_at, lazy_after] = records_after("SampleSteps", threads, 4400);
+        assert!(every_at.len() > 12 * 1000, "few contacts");
+        assert!(
+            every_bits == lazy_bits,
+            "{threads} thread(s): the numbers differ"
+        );
+        assert!(
+            every_at == lazy_at,
+            "{threads} thread(s): records of a sample step differ"
+        );
+        assert!(
+            every_after != lazy_after,
+            "{threads} thread(s): records written off a sample step"
+        );
+    }
+    // `Simulation::run` writes its last step's records.
+    let sets = [
+        "walls.width=0.25".to_string(),
+        "walls.height=0.25".to_string(),
+        "protocol.generation_friction=0.2".to_string(),
+        "schedule.contact_records=SampleSteps".to_string(),
+    ];
+    let mut sim = scene_sim("scenes/quick_disks_hertz.ron", &sets);
+    sim.run(Some(4401), |_| {});
+    let [_, _, every_after] = records_after("EveryStep", 1, 4400);
+    assert!(
+        contact_record_bits(&mut sim.world) == every_after,
+        "the last step's records differ"
+    );
+}
+
 /// The simulation of `scene_file` (relative to the crate) with `sets`
 /// overrides.
 fn scene_sim(scene_file: &str, sets: &[String]) -> Simulation {

@@ -27,7 +27,11 @@ pub struct DetectPlugin;
 impl crate::schedule::StagePlugin for DetectPlugin {
     fn build(&self, schedule: &mut Schedule) {
         schedule.add_systems(
-            (pack_bodies, detect_contacts)
+            (
+                pack_bodies,
+                crate::contact_records::decide_contact_records,
+                detect_contacts,
+            )
                 .chain()
                 .in_set(SimSet::Detect),
         );
@@ -238,6 +242,7 @@ pub fn detect_contacts(
     workers: Res<Workers>,
     (clock, settings): (Res<Clock>, Res<Settings>),
     mut fused: ResMut<FusedLaw>,
+    records: Res<crate::contact_records::ContactRecords>,
     entity_locations: &Entities,
     mut contacts: Query<(
         Entity,
@@ -256,6 +261,7 @@ pub fn detect_contacts(
         ended,
         hits_per_task,
         hits,
+        geom_per_task,
     } = &mut *scratch;
     orphans.clear();
     let per = workers.particles_per_task(bodies.len());
@@ -315,6 +321,12 @@ pub fn detect_contacts(
             // narrow phase (rows that stopped touching too: they are
             // despawned below, with what the law wrote).
             let (fuse, fuse_block) = (fused.enabled, fused.block.max(1));
+            // Disk samples keep their contacts' geometry in a buffer of the
+            // block on the steps that write no records: only the law reads it
+            // (polygon pairs read last step's normal from the record).
+            let records_due = records.due;
+            let geom_in_block = !records_due && !b.any_polygon;
+            geom_per_task.resize_with(tasks, Vec::new);
             candidates_done = true;
             if fuse {
                 fused_table = entities
@@ -336,20 +348,27 @@ pub fn detect_contacts(
                     .zip(hist.par_chunks_mut(per_task))
                     .zip(force.par_chunks_mut(per_task))
                     .zip(loads.par_chunks_mut(per_task))
+                    .zip(geom_per_task.par_iter_mut())
                     .enumerate()
                     .for_each(
-                        |(t, ((((((((pairs, geom), ended), cands), until), hits), h), f), l))| {
+                        |(
+                            t,
+                            (((((((((pairs, geom), ended), cands), until), hits), h), f), l), buf),
+                        )| {
                             let first = row0 + t * per_task;
                             ended.clear();
                             if fuse {
                                 // Block by block in large samples, so that
                                 // the law finds the geometry and the bodies'
                                 // states the narrow phase just read in cache.
-                                let block = if b.prefetching() {
-                                    fuse_block
+                                let (block, in_block) = if b.prefetching() {
+                                    (fuse_block, geom_in_block)
                                 } else {
-                                    pairs.len().max(1)
+                                    (pairs.len().max(1), false)
                                 };
+                                if in_block {
+                                    buf.resize(block, ContactGeometry(ContactPoint::NONE));
+                                }
                                 for (k, ((((pairs, geom), h), f), l)) in pairs
                                     .chunks(block)
                                     .zip(geom.chunks_mut(block))
@@ -359,8 +378,13 @@ pub fn detect_contacts(
                                     .enumerate()
                                 {
                                     let first = first + k * block;
+                                    let geom = if in_block {
+                                        &mut buf[..pairs.len()]
+                                    } else {
+                                        geom
+                                    };
                                     refresh_rows(pairs, geom, first, b, w, ended);
-                                    compute_rows(&env, pairs, geom, h, f, l);
+                                    compute_rows(&env, pairs, geom, h, f, l, records_due);
                                 }
                             } else {
                                 refresh_rows(pairs, geom, first, b, w, ended);
@@ -600,6 +624,9 @@ pub struct DetectScratch {
     hits_per_task: Vec<Vec<(u32, ContactPoint)>>,
     /// Candidates without a contact that touch now, with their geometry.
     hits: Vec<(u32, ContactPoint)>,
+    /// Per task of the fused pass, the geometry of its current block when
+    /// the step does not write the geometry records.
+    geom_per_task: Vec<Vec<ContactGeometry>>,
 }
 
 /// The contact of body `a` with `other`, written into `out` if they touch

@@ -307,6 +307,11 @@ pub fn build_world_with(
             Ok(SimSet::Detect | SimSet::ContactLaw)
         )
     };
+    world.insert_resource(crate::contact_records::ContactRecords {
+        policy: scene.schedule.contact_records,
+        user_systems: !scene.systems.is_empty(),
+        ..Default::default()
+    });
     world.insert_resource(crate::forces::FusedLaw {
         enabled: scene.schedule.fuse_contact_passes && !scene.systems.iter().any(between),
         ..Default::default()

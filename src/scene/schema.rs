@@ -417,6 +417,12 @@ pub struct ScheduleSpec {
     /// numbers). No effect on disk-only samples.
     #[serde(default = "default_on")]
     pub separation_certificates: bool,
+    /// When `ContactForce` (and in disk samples `ContactGeometry`) are
+    /// written: `Auto` (the default: `SampleSteps` in samples of 16 384
+    /// bodies and more without `systems`, else `EveryStep`), `EveryStep`,
+    /// `SampleSteps` ([`crate::contact_records`]; the same numbers).
+    #[serde(default)]
+    pub contact_records: crate::contact_records::RecordPolicy,
 }
 
 impl Default for ScheduleSpec {
@@ -427,6 +433,7 @@ impl Default for ScheduleSpec {
             skin: default_skin(),
             fuse_contact_passes: default_on(),
             separation_certificates: default_on(),
+            contact_records: Default::default(),
         }
     }
 }
