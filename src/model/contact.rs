@@ -24,7 +24,9 @@ pub struct ContactPair {
     pub law: u16,
 }
 
-/// Geometry from the narrow phase, refreshed every step.
+/// Geometry from the narrow phase: refreshed every step, or, in large disk
+/// samples without user systems, on the steps whose records are read
+/// ([`crate::contact_records`]).
 #[derive(Component, Clone, Copy, Debug)]
 pub struct ContactGeometry(pub ContactPoint);
 
@@ -42,7 +44,9 @@ pub struct ContactHistory {
 /// Result of the contact law this step: normal force (≥ 0, acting on `b`
 /// along +normal), tangential force (on `b` along the tangent
 /// `perp(normal)`), rolling moment (on `b`), the normal tangent stiffness
-/// (N/m) and the world force on `b`.
+/// (N/m) and the world force on `b`. Written every step, or, in large
+/// samples without user systems, on the steps whose records are read (wall
+/// rows every step: [`crate::contact_records`]).
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
 pub struct ContactForce {
     pub normal: f64,
