@@ -49,7 +49,8 @@ pub enum RecordPolicy {
 /// Whether this step writes the contact records: the scene's
 /// [`RecordPolicy`] (`EveryStep` by default, so worlds built by hand keep
 /// every record) and whether it adds systems of its own; `forced` is set by
-/// the run loop for a step it will read; `due` is decided in `Detect`, once
+/// the run loop for the next step, whose records it will read (and cleared
+/// when that step has decided); `due` is decided in `Detect`, once
 /// the bodies are packed, by [`decide_contact_records`].
 #[derive(Resource, Clone, Copy, Debug)]
 pub struct ContactRecords {
@@ -82,10 +83,10 @@ impl ContactRecords {
 }
 
 /// Reads [`Clock`] (the step not yet advanced), [`HistoryWriter`],
-/// [`RunControl`], [`Bodies`]; writes [`ContactRecords::due`]: every step, a forced
-/// step, a step after which `Measure` samples
-/// ([`crate::measure::sample_due`] once `Integrate` has advanced the
-/// clock), or a step after which the run stops.
+/// [`RunControl`], [`Bodies`]; writes [`ContactRecords::due`] (and clears
+/// `forced`): every step, a forced step, or a step after which `Measure`
+/// samples ([`crate::measure::samples_after`] of the step `Integrate` will
+/// advance the clock to).
 pub fn decide_contact_records(
     clock: Res<Clock>,
     writer: Option<Res<HistoryWriter>>,
@@ -93,7 +94,8 @@ pub fn decide_contact_records(
     bodies: Res<Bodies>,
     mut records: ResMut<ContactRecords>,
 ) {
-    let sampled = writer.is_none_or(|w| (clock.step + 1).is_multiple_of(w.every));
-    records.due =
-        records.every_step(bodies.len()) || records.forced || sampled || control.stop.is_some();
+    let sampled =
+        writer.is_none_or(|w| crate::measure::samples_after(clock.step + 1, &w, &control));
+    let forced = std::mem::take(&mut records.forced);
+    records.due = records.every_step(bodies.len()) || forced || sampled;
 }

@@ -336,17 +336,19 @@ impl Simulation {
         let (mut interrupted, mut last_ck) = (None, None);
         let (mut checkpoints, mut ck_seconds) = (0u32, 0.0);
         let mut warned = false;
+        // After step `s`: the run stops at its step limit / a checkpoint is due.
+        let at_limit = |s: u64| max_steps.is_some_and(|m| s >= m);
+        let checkpoint_due = |s: u64| ck_every.is_some_and(|n| s.is_multiple_of(n));
         loop {
             // The last step and a checkpoint's step write the contact
             // records (crate::contact_records).
             let next = self.clock().step + 1;
-            let read = max_steps.is_some_and(|m| next >= m)
-                || ck_every.is_some_and(|n| next.is_multiple_of(n));
-            if let Some(mut r) = self
-                .world
-                .get_resource_mut::<crate::contact_records::ContactRecords>()
+            if (at_limit(next) || checkpoint_due(next))
+                && let Some(mut r) = self
+                    .world
+                    .get_resource_mut::<crate::contact_records::ContactRecords>()
             {
-                r.forced = read;
+                r.forced = true;
             }
             self.step();
             let step = self.clock().step;
@@ -356,12 +358,12 @@ impl Simulation {
             if self.stop_reason().is_some() {
                 break;
             }
-            if max_steps.is_some_and(|m| step >= m) {
+            if at_limit(step) {
                 self.world.resource_mut::<RunControl>().stop = Some(format!("step limit {step}"));
                 break;
             }
             let signal = checkpoint::interrupt_requested();
-            let due = ck_every.is_some_and(|n| step.is_multiple_of(n));
+            let due = checkpoint_due(step);
             if (due || signal.is_some()) && self.out_dir.is_some() {
                 let t = Instant::now();
                 match self.write_checkpoint() {

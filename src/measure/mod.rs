@@ -17,7 +17,12 @@ use crate::schedule::SimSet;
 /// Observables are computed on output steps only (every
 /// `output.history_every` steps) and when the run is about to stop.
 pub fn sample_due(clock: Res<Clock>, w: Res<HistoryWriter>, control: Res<RunControl>) -> bool {
-    clock.step.is_multiple_of(w.every) || control.stop.is_some()
+    samples_after(clock.step, &w, &control)
+}
+
+/// Whether `Measure` samples once the clock reads `step` (see [`sample_due`]).
+pub fn samples_after(step: u64, w: &HistoryWriter, control: &RunControl) -> bool {
+    step.is_multiple_of(w.every) || control.stop.is_some()
 }
 
 pub struct MeasurePlugin;
