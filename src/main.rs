@@ -97,7 +97,38 @@ enum Command {
     List,
 }
 
+/// A build for x86-64-v3 (`.cargo/config.toml`) on a CPU without AVX2 or FMA would stop at
+/// its first vector instruction with SIGILL; say why instead, before any of that code runs.
+#[inline(never)]
+fn check_cpu() -> Result<(), ExitCode> {
+    // `is_x86_feature_detected!` answers `true` at compile time for the
+    // features the build enables, so ask the CPU itself (CPUID leaf 1: ECX
+    // bit 12 FMA; leaf 7, read only where leaf 0 reports it: EBX bit 5 AVX2).
+    #[cfg(all(
+        target_arch = "x86_64",
+        target_feature = "avx2",
+        target_feature = "fma"
+    ))]
+    if !{
+        use std::arch::x86_64::{__cpuid, __cpuid_count};
+        let max = __cpuid(0).eax;
+        let fma = __cpuid(1).ecx & (1 << 12) != 0;
+        let avx2 = max >= 7 && __cpuid_count(7, 0).ebx & (1 << 5) != 0;
+        fma && avx2
+    } {
+        eprintln!(
+            "error: this grainbox was built for x86-64-v3 (AVX2, FMA; .cargo/config.toml), which \
+             this CPU lacks; rebuild with RUSTFLAGS=\"-C target-cpu=x86-64\" cargo build --release"
+        );
+        return Err(ExitCode::from(2));
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
+    if let Err(code) = check_cpu() {
+        return code;
+    }
     let cli = Cli::parse();
     let registry = Registry::default();
     match cli.command {
