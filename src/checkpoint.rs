@@ -36,7 +36,7 @@ use crate::shape::{ContactPoint, ConvexPolygon, OverlapMeasure, Shape};
 /// Name of the checkpoint in a run directory.
 pub const FILE_NAME: &str = "checkpoint.bin";
 /// Version of the binary layout; a file of another version is refused.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 const MAGIC: &[u8; 12] = b"GRAINBOXCKPT";
 /// Exit code of `grainbox run` stopped by SIGINT/SIGTERM after writing a
 /// checkpoint (0 done, 2 bad input, 3 failed run).
@@ -725,10 +725,11 @@ impl State {
 
         e.len(self.contacts.len());
         for (p, g, h, f) in &self.contacts {
-            let ContactPair { a, b, law } = *p;
+            let ContactPair { a, b, law, hint } = *p;
             e.u32(a);
             e.other(b);
             e.u16(law);
+            e.u8(hint);
             e.point(&g.0);
             let ContactHistory {
                 shear,
@@ -1034,6 +1035,7 @@ impl State {
                 a: d.u32()?,
                 b: d.other()?,
                 law: d.u16()?,
+                hint: d.u8()?,
             };
             let geom = ContactGeometry(d.point()?);
             let hist = ContactHistory {

@@ -213,8 +213,8 @@ fn travel_between(last: &BodyState, pose: &Pose, bound: f64) -> f64 {
 pub const CHUNK: usize = 512;
 
 /// Reads [`Bodies`], [`WallBodies`], [`Interactions`], [`Clock`],
-/// [`Settings`], `ContactPair`; writes [`BroadPhase`], `ContactGeometry` of
-/// every contact, [`FusedLaw`], and spawns / despawns contact entities
+/// [`Settings`], `ContactPair`; writes [`BroadPhase`], `ContactPair::hint`
+/// and `ContactGeometry` of every contact, [`FusedLaw`], and spawns / despawns contact entities
 /// (`ContactPair`, `ContactGeometry`, `ContactHistory`, `ContactForce`,
 /// `RowLoad`). With [`FusedLaw::enabled`] it also writes `ContactHistory`,
 /// `ContactForce` and `RowLoad` of the contacts it refreshes (their laws,
@@ -246,7 +246,7 @@ pub fn detect_contacts(
     entity_locations: &Entities,
     mut contacts: Query<(
         Entity,
-        &ContactPair,
+        &mut ContactPair,
         &mut ContactGeometry,
         &mut ContactHistory,
         &mut ContactForce,
@@ -307,11 +307,14 @@ pub fn detect_contacts(
         thickness: settings.thickness,
     };
     let mut row0 = 0usize;
-    for (entities, pairs, mut geom, mut hist, mut force, mut loads) in contacts
+    for (entities, mut pairs, mut geom, mut hist, mut force, mut loads) in contacts
         .contiguous_iter_mut()
         .expect("contact components are table-stored")
     {
         let n = entities.len();
+        // The pairs' narrow-phase notes (`ContactPair::hint`) change; nothing
+        // reads the pairs' change ticks.
+        let pairs: &mut [ContactPair] = pairs.bypass_change_detection();
         let geom: &mut [ContactGeometry] = geom.bypass_change_detection();
         let per_task = workers.rows_per_task(n);
         let tasks = n.div_ceil(per_task);
@@ -339,7 +342,7 @@ pub fn detect_contacts(
             let loads: &mut [RowLoad] = loads.bypass_change_detection();
             workers.install(|| {
                 pairs
-                    .par_chunks(per_task)
+                    .par_chunks_mut(per_task)
                     .zip(geom.par_chunks_mut(per_task))
                     .zip(ended_per_task.par_iter_mut())
                     .zip(candidates.par_chunks(cand_per))
@@ -370,7 +373,7 @@ pub fn detect_contacts(
                                     buf.resize(block, ContactGeometry(ContactPoint::NONE));
                                 }
                                 for (k, ((((pairs, geom), h), f), l)) in pairs
-                                    .chunks(block)
+                                    .chunks_mut(block)
                                     .zip(geom.chunks_mut(block))
                                     .zip(h.chunks_mut(block))
                                     .zip(f.chunks_mut(block))
@@ -397,7 +400,7 @@ pub fn detect_contacts(
         } else {
             workers.install(|| {
                 pairs
-                    .par_chunks(per_task)
+                    .par_chunks_mut(per_task)
                     .zip(geom.par_chunks_mut(per_task))
                     .zip(ended_per_task.par_iter_mut())
                     .enumerate()
@@ -471,6 +474,7 @@ pub fn detect_contacts(
                 a: c.a,
                 b: c.b,
                 law,
+                hint: 0,
             },
             ContactGeometry(cp),
             ContactHistory::default(),
@@ -491,7 +495,7 @@ pub fn detect_contacts(
 /// geometry refreshed in place, the rows that no longer touch appended to
 /// `ended`.
 fn refresh_rows(
-    pairs: &[ContactPair],
+    pairs: &mut [ContactPair],
     geom: &mut [ContactGeometry],
     first: usize,
     b: &Bodies,
@@ -509,7 +513,7 @@ fn refresh_rows(
 /// when `HINT` ([`Bodies::prefetching`]).
 #[inline(always)]
 fn refresh<const HINT: bool>(
-    pairs: &[ContactPair],
+    pairs: &mut [ContactPair],
     geom: &mut [ContactGeometry],
     first: usize,
     b: &Bodies,
@@ -517,12 +521,13 @@ fn refresh<const HINT: bool>(
     ended: &mut Vec<u32>,
 ) {
     let mut gap = 0.0;
-    for (k, (p, g)) in pairs.iter().zip(geom).enumerate() {
+    for k in 0..pairs.len().min(geom.len()) {
         if HINT && let Some(ahead) = pairs.get(k + AHEAD) {
             b.prefetch_other(ahead.b);
         }
+        let (p, g) = (&mut pairs[k], &mut geom[k]);
         let prev = Some(g.0.normal);
-        if !narrow_phase(p.a, p.b, b, w, prev, &mut g.0, &mut gap) {
+        if !narrow_phase(p.a, p.b, b, w, prev, &mut g.0, &mut gap, &mut p.hint) {
             ended.push((first + k) as u32);
         }
     }
@@ -561,7 +566,7 @@ fn new_touches(
             continue;
         }
         let Other::Particle(j) = c.b else {
-            if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap) {
+            if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap, &mut 0) {
                 hits.push(((first + k) as u32, cp));
             }
             continue;
@@ -572,7 +577,7 @@ fn new_touches(
             continue;
         }
         gap = 0.0;
-        if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap) {
+        if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap, &mut 0) {
             hits.push(((first + k) as u32, cp));
         } else if gap >= MIN_CERTIFIED_GAP * (b.bound[i] + b.bound[j]) {
             *until = moved + CERTIFIED_SHARE * gap;
@@ -597,7 +602,7 @@ fn touches<const HINT: bool>(
         if HINT && let Some(ahead) = cands.get(k + AHEAD) {
             b.prefetch_other(ahead.b);
         }
-        if c.contact.is_none() && narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap) {
+        if c.contact.is_none() && narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap, &mut 0) {
             hits.push(((first + k) as u32, cp));
         }
     }
@@ -634,7 +639,10 @@ pub struct DetectScratch {
 /// continuing contact. Disk pairs store in place ([`disk::disk_disk_into`]).
 /// `gap`: a polygon pair found apart sets it to a gap along a separating
 /// axis (or 0), see [`narrow::particle_particle`]; other pairs leave it.
+/// `note`: the contact's narrow-phase note (`ContactPair::hint`; a
+/// throw-away 0 for a candidate without a contact).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn narrow_phase(
     a: u32,
     other: Other,
@@ -643,6 +651,7 @@ fn narrow_phase(
     prev: Option<DVec2>,
     out: &mut ContactPoint,
     gap: &mut f64,
+    note: &mut u8,
 ) -> bool {
     let a = a as usize;
     let sa = &bodies.state[a];
@@ -665,6 +674,7 @@ fn narrow_phase(
                 prev,
                 out,
                 gap,
+                note,
             )
         }
         Other::Wall(w) => {

@@ -10,7 +10,9 @@ use crate::shape::{ContactPoint, Shape, disk, polygon};
 ///
 /// `gap`: a distance the bodies are apart by when they do not touch and a
 /// polygon pair's test found a separating axis
-/// ([`polygon::polygon_polygon_gap`]); set to 0 otherwise.
+/// ([`polygon::polygon_polygon_gap`]); set to 0 otherwise. `note`: the
+/// contact's narrow-phase note ([`crate::model::ContactPair::hint`]), read
+/// and updated by polygon pairs ([`polygon::polygon_polygon_noted`]).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn particle_particle(
@@ -23,6 +25,7 @@ pub fn particle_particle(
     prev: Option<DVec2>,
     out: &mut ContactPoint,
     gap: &mut f64,
+    note: &mut u8,
 ) -> bool {
     let found = match (a, b) {
         (Shape::Disk { radius: ra }, Shape::Disk { radius: rb }) => {
@@ -30,7 +33,9 @@ pub fn particle_particle(
             return disk::disk_disk_into(pa, *ra, pb, *rb, out);
         }
         (Shape::Polygon(pa_), Shape::Polygon(pb_)) => {
-            return polygon::polygon_polygon_gap(pa, rot_a, pa_, pb, rot_b, pb_, prev, out, gap);
+            return polygon::polygon_polygon_noted(
+                pa, rot_a, pa_, pb, rot_b, pb_, prev, out, gap, note,
+            );
         }
         (Shape::Polygon(poly), Shape::Disk { radius }) => {
             polygon::polygon_disk_rot(pa, rot_a, poly, pb, *radius)

@@ -16,12 +16,21 @@ pub enum Other {
 /// The two bodies of a contact (`a` is always a particle) and the index of
 /// the interaction law that governs it. Requires the row's
 /// [`crate::accumulate::RowLoad`] (what the law adds to the two bodies).
+///
+/// `hint` is the narrow phase's note to itself for the next step (polygon
+/// pairs: which corner-in-face configuration decided the contact, tried
+/// first next step; 0 = none, as for a new contact). It sits in the
+/// struct's padding, is saved in checkpoints (a resumed run takes the same
+/// path), and changes a contact at most by round-off: a configuration the
+/// search would have missed is taken by its closed form instead of the
+/// clip.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
 #[require(crate::accumulate::RowLoad)]
 pub struct ContactPair {
     pub a: u32,
     pub b: Other,
     pub law: u16,
+    pub hint: u8,
 }
 
 /// Geometry from the narrow phase: refreshed every step, or, in large disk

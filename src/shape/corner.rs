@@ -170,6 +170,29 @@ fn support(pts: &[DVec2], dir: DVec2) -> (usize, f64) {
     (best, top)
 }
 
+/// A configuration [`winkler_corner`] found, kept by the contact for the
+/// next step ([`crate::model::ContactPair::hint`]): 0 none; `B | i` b's
+/// corner i (alone, or with a neighbour: a face of b) in a face of a;
+/// `A | u` a's corner u in a face of b; `Q | u << 3 | i` b's corner i and
+/// a's corner u inside each other (a face across a face). Corner indices
+/// are below [`MAX_VERTICES`] = 8, so they fit three bits.
+pub(super) mod hint {
+    pub const KIND: u8 = 0b1100_0000;
+    pub const B: u8 = 0b0100_0000;
+    pub const A: u8 = 0b1000_0000;
+    pub const Q: u8 = 0b1100_0000;
+    /// The corner index in the low bits (b's for `B` and `Q`, a's for `A`).
+    #[inline(always)]
+    pub fn low(h: u8) -> usize {
+        (h & 7) as usize
+    }
+    /// a's corner of a `Q` hint.
+    #[inline(always)]
+    pub fn mid(h: u8) -> usize {
+        ((h >> 3) & 7) as usize
+    }
+}
+
 /// The Winkler contact of the pair when a corner of b pokes alone into a
 /// face of a, or a corner of a into a face of b, or both corners poke
 /// through the faces next to the other (a face across a face); the corners
@@ -177,18 +200,30 @@ fn support(pts: &[DVec2], dir: DVec2) -> (usize, f64) {
 /// when those corners show the polygons apart along the line of centres
 /// or along a face of either. Both
 /// polygons must have at most [`MAX_VERTICES`] vertices.
+///
+/// `note` ([`hint`]): the configuration that decided the contact last step,
+/// tried first; on return, the one that decided it now (0 for none). A
+/// configuration is the overlap itself (K is a triangle at one corner, a
+/// quadrilateral of two corners, or a trapezoid of a face), so trying the
+/// noted one first gives what the search would give, except where the
+/// search would miss it and clip (the same contact to round-off).
 #[inline(always)]
-pub(super) fn winkler_corner(p: &Pair) -> Corner {
+pub(super) fn winkler_corner(p: &Pair, note: &mut u8) -> Corner {
+    let h = std::mem::take(note);
+    if h != 0
+        && let Some(pt) = noted(p, h)
+    {
+        *note = h;
+        return Corner::Contact(pt);
+    }
     let (n, m) = (p.av.len(), p.wb.len());
     debug_assert!(n <= MAX_VERTICES && m <= MAX_VERTICES);
     let (i, low_b) = support(p.wb, -p.off);
-    let ib = before(i, m);
-    let (prev_b, next_b) = (p.wb[ib], p.wb[after(i, m)]);
     let in_a = inside(p.a_lines, p.wb[i]);
     if let Ok((d, f)) = &in_a
         && let Some(found) = b_in_face(p, i, d, *f)
     {
-        return found;
+        return noting(found, note, hint::B | i as u8);
     }
     // b's corner alone does not decide (a's corner and b's face lines are
     // read only from here on).
@@ -198,29 +233,16 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
         // Gap along the unit line of centres.
         return Corner::Apart((-low_b - high_a) / p.off.length());
     }
-    let ub = before(u, n);
     let in_b = inside(p.b_lines, p.to_b(p.av[u]));
     if let Ok((d, g)) = &in_b
         && let Some(found) = a_in_face(p, u, d, *g)
     {
-        return found;
+        return noting(found, note, hint::A | u as u8);
     }
     if let (Ok((d, _)), Ok(_)) = (&in_a, &in_b)
-        && leaves_through(p.a_lines, ub, d, next_b)
-        && leaves_through(p.a_lines, u, d, prev_b)
+        && let Some(found) = across(p, i, u, d)
     {
-        // Each corner inside the other body, b's edges leaving a through
-        // the faces at a's corner: the quadrilateral q1 (b's edge i on a's
-        // face u − 1), a's corner u, q2 (b's edge i − 1 on a's face u),
-        // b's corner i. Its edges all lie on the boundaries, so it is the
-        // whole overlap.
-        let (x1, x2) = (
-            winkler::crossing_of(p.wb, i, p.a_lines[ub]),
-            winkler::crossing_of(p.wb, ib, p.a_lines[u]),
-        );
-        return contact(x1.zip(x2).and_then(|(x1, x2)| {
-            winkler::quad_potential(&x1, &x2, p.av[u], p.wb[i], p.off, p.ell)
-        }));
+        return noting(found, note, hint::Q | (u as u8) << 3 | i as u8);
     }
     if let (Err(fa), Err(fb)) = (&in_a, &in_b) {
         // Both corners outside: the faces they are farthest beyond are
@@ -246,7 +268,7 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
         {
             #[cfg(test)]
             counts::add(2);
-            return found;
+            return noting(found, note, hint::B | j as u8);
         }
     }
     if in_b.is_err() {
@@ -256,10 +278,83 @@ pub(super) fn winkler_corner(p: &Pair) -> Corner {
         {
             #[cfg(test)]
             counts::add(3);
-            return found;
+            return noting(found, note, hint::A | v as u8);
         }
     }
     Corner::Unknown
+}
+
+/// The contact by the configuration `h` ([`hint`]) alone, if it still
+/// holds: the same tests and closed forms as [`winkler_corner`]'s search.
+#[inline(always)]
+fn noted(p: &Pair, h: u8) -> Option<Potential> {
+    let (n, m) = (p.av.len(), p.wb.len());
+    let low = hint::low(h);
+    // Conditional branches, not a jump table: the kind changes from row to
+    // row, and an indirect jump mispredicts at least as often.
+    let kind = h & hint::KIND;
+    let found = if kind == hint::B {
+        if low >= m {
+            return None;
+        }
+        match inside(p.a_lines, p.wb[low]) {
+            Ok((d, f)) => b_in_face(p, low, &d, f),
+            Err(_) => None,
+        }
+    } else if kind == hint::A {
+        if low >= n {
+            return None;
+        }
+        match inside(p.b_lines, p.to_b(p.av[low])) {
+            Ok((d, g)) => a_in_face(p, low, &d, g),
+            Err(_) => None,
+        }
+    } else {
+        let u = hint::mid(h);
+        if low >= m || u >= n {
+            return None;
+        }
+        match inside(p.a_lines, p.wb[low]) {
+            Ok((d, _)) if inside(p.b_lines, p.to_b(p.av[u])).is_ok() => across(p, low, u, &d),
+            _ => None,
+        }
+    };
+    match found {
+        Some(Corner::Contact(pt)) => Some(pt),
+        _ => None,
+    }
+}
+
+/// `found`, noting `h` when it is a contact.
+#[inline(always)]
+fn noting(found: Corner, note: &mut u8, h: u8) -> Corner {
+    if matches!(found, Corner::Contact(_)) {
+        *note = h;
+    }
+    found
+}
+
+/// The contact of a face across a face: b's corner `i` inside a (`d` its
+/// distances beyond a's face lines) and a's corner `u` inside b, b's edges
+/// at i leaving a through the faces at u: the quadrilateral q1 (b's edge i
+/// on a's face u − 1), a's corner u, q2 (b's edge i − 1 on a's face u),
+/// b's corner i. Its edges all lie on the boundaries, so it is the whole
+/// overlap. `None` for any other configuration.
+#[inline(always)]
+fn across(p: &Pair, i: usize, u: usize, d: &[f64; MAX_VERTICES]) -> Option<Corner> {
+    let (n, m) = (p.av.len(), p.wb.len());
+    let (ib, ub) = (before(i, m), before(u, n));
+    let (prev_b, next_b) = (p.wb[ib], p.wb[after(i, m)]);
+    if !(leaves_through(p.a_lines, ub, d, next_b) && leaves_through(p.a_lines, u, d, prev_b)) {
+        return None;
+    }
+    let (x1, x2) = (
+        winkler::crossing_of(p.wb, i, p.a_lines[ub]),
+        winkler::crossing_of(p.wb, ib, p.a_lines[u]),
+    );
+    Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
+        winkler::quad_potential(&x1, &x2, p.av[u], p.wb[i], p.off, p.ell)
+    })))
 }
 
 /// Of the two neighbours of corner `i` of `pts`, the one with the larger

@@ -864,6 +864,7 @@ fn corner_contact<const K: usize>(
     off: DVec2,
     rel: DVec2,
     ell: f64,
+    note: &mut u8,
 ) -> Corner {
     let (Ok(av), Ok(a_lines), Ok(bv), Ok(b_lines)) = (
         <&[DVec2; K]>::try_from(a.fast_vertices()),
@@ -877,15 +878,18 @@ fn corner_contact<const K: usize>(
     for (w, v) in wb.iter_mut().zip(bv) {
         *w = off + rel.rotate(*v);
     }
-    corner::winkler_corner(&corner::Pair {
-        av,
-        a_lines,
-        wb: &wb,
-        b_lines,
-        off,
-        rel,
-        ell,
-    })
+    corner::winkler_corner(
+        &corner::Pair {
+            av,
+            a_lines,
+            wb: &wb,
+            b_lines,
+            off,
+            rel,
+            ell,
+        },
+        note,
+    )
 }
 
 /// Polygon–polygon contact, one point per pair.
@@ -970,15 +974,37 @@ pub fn polygon_polygon_gap(
     out: &mut ContactPoint,
     gap: &mut f64,
 ) -> bool {
+    polygon_polygon_noted(pa, rot_a, a, pb, rot_b, b, prev, out, gap, &mut 0)
+}
+
+/// [`polygon_polygon_gap`] for a contact that keeps a note from step to
+/// step ([`crate::model::ContactPair::hint`]): the configuration that
+/// decided it last step is tried first, and `note` is set to the one that
+/// decided it now (0 when none did).
+#[allow(clippy::too_many_arguments)]
+pub fn polygon_polygon_noted(
+    pa: DVec2,
+    rot_a: DVec2,
+    a: &ConvexPolygon,
+    pb: DVec2,
+    rot_b: DVec2,
+    b: &ConvexPolygon,
+    prev: Option<DVec2>,
+    out: &mut ContactPoint,
+    gap: &mut f64,
+    note: &mut u8,
+) -> bool {
     a.check_size();
     b.check_size();
     // Buffer sizes by polygon size, so that hexagons do not pay for
     // initialising 64-gon buffers.
     match a.vertices.len().max(b.vertices.len()) {
-        0..=8 => polygon_polygon_n::<8, 18, true>(pa, rot_a, a, pb, rot_b, b, prev, out, gap),
-        9..=16 => polygon_polygon_n::<16, 34, true>(pa, rot_a, a, pb, rot_b, b, prev, out, gap),
+        0..=8 => polygon_polygon_n::<8, 18, true>(pa, rot_a, a, pb, rot_b, b, prev, out, gap, note),
+        9..=16 => {
+            polygon_polygon_n::<16, 34, true>(pa, rot_a, a, pb, rot_b, b, prev, out, gap, note)
+        }
         _ => polygon_polygon_n::<MAX_VERTICES, { 2 * MAX_VERTICES + 2 }, true>(
-            pa, rot_a, a, pb, rot_b, b, prev, out, gap,
+            pa, rot_a, a, pb, rot_b, b, prev, out, gap, note,
         ),
     }
 }
@@ -999,6 +1025,7 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
     prev: Option<DVec2>,
     out: &mut ContactPoint,
     gap: &mut f64,
+    note: &mut u8,
 ) -> bool {
     let (ra, rb) = (a.bounding_radius(), b.bounding_radius());
     let d = pb - pa;
@@ -1034,12 +1061,12 @@ fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
         // A corner in a face (most contacts) without clipping, with the
         // vertex count fixed at compile time.
         let found = match n {
-            3 => corner_contact::<3>(a, b, off, rel, ell),
-            4 => corner_contact::<4>(a, b, off, rel, ell),
-            5 => corner_contact::<5>(a, b, off, rel, ell),
-            6 => corner_contact::<6>(a, b, off, rel, ell),
-            7 => corner_contact::<7>(a, b, off, rel, ell),
-            8 => corner_contact::<8>(a, b, off, rel, ell),
+            3 => corner_contact::<3>(a, b, off, rel, ell, note),
+            4 => corner_contact::<4>(a, b, off, rel, ell, note),
+            5 => corner_contact::<5>(a, b, off, rel, ell, note),
+            6 => corner_contact::<6>(a, b, off, rel, ell, note),
+            7 => corner_contact::<7>(a, b, off, rel, ell, note),
+            8 => corner_contact::<8>(a, b, off, rel, ell, note),
             _ => Corner::Unknown,
         };
         match found {
@@ -2435,12 +2462,14 @@ mod tests {
             let prev = (k % 5 == 1).then_some(dir);
             let (mut new, mut old) = (ContactPoint::NONE, ContactPoint::NONE);
             let mut gap = 0.0;
-            let new =
-                polygon_polygon_n::<8, 18, true>(pa, ra, &a, pb, rb, &b, prev, &mut new, &mut gap)
-                    .then_some(new);
-            let old =
-                polygon_polygon_n::<8, 18, false>(pa, ra, &a, pb, rb, &b, prev, &mut old, &mut 0.0)
-                    .then_some(old);
+            let new = polygon_polygon_n::<8, 18, true>(
+                pa, ra, &a, pb, rb, &b, prev, &mut new, &mut gap, &mut 0,
+            )
+            .then_some(new);
+            let old = polygon_polygon_n::<8, 18, false>(
+                pa, ra, &a, pb, rb, &b, prev, &mut old, &mut 0.0, &mut 0,
+            )
+            .then_some(old);
             let (Some(new), Some(old)) = (new, old) else {
                 assert_eq!(new, old, "case {k}");
                 continue;
@@ -2464,7 +2493,10 @@ mod tests {
                 rel,
                 ell: a.mean_side().min(b.mean_side()),
             };
-            corners += usize::from(matches!(corner::winkler_corner(&pair), Corner::Contact(_)));
+            corners += usize::from(matches!(
+                corner::winkler_corner(&pair, &mut 0),
+                Corner::Contact(_)
+            ));
         }
         let taken = corner::counts::get().map(|x| x as i64);
         let taken: Vec<i64> = taken
@@ -2480,6 +2512,96 @@ mod tests {
         // Each configuration added in session 10 decided some contacts
         // (checked against the clip above).
         assert!(taken.iter().all(|t| *t > 20), "{taken:?}");
+    }
+
+    /// The contact's note (`ContactPair::hint`): the configuration that
+    /// decided a contact, tried first on the next call, gives the contact
+    /// the search gives. On random hexagon and convex pairs: the same pose
+    /// again gives the same bits and keeps the note; a pose moved a little
+    /// gives, where the search decides by the same configuration, the same
+    /// bits, and otherwise the same contact to 1e-9 (the search clipped
+    /// what the note found); and any other note, however wrong, is checked
+    /// before it is used, so it changes the contact by round-off at most.
+    #[test]
+    fn noted_configurations_give_the_contact_the_search_gives() {
+        let bits = |c: &ContactPoint| {
+            [
+                c.normal.x,
+                c.normal.y,
+                c.overlap,
+                c.point.x,
+                c.point.y,
+                c.force_scale,
+            ]
+            .map(f64::to_bits)
+        };
+        let call =
+            |pose: (DVec2, DVec2, DVec2, DVec2), a: &ConvexPolygon, b: &ConvexPolygon, note: u8| {
+                let (pa, ra, pb, rb) = pose;
+                let (mut cp, mut note) = (ContactPoint::NONE, note);
+                let hit = polygon_polygon_n::<8, 18, true>(
+                    pa, ra, a, pb, rb, b, None, &mut cp, &mut 0.0, &mut note,
+                );
+                (hit.then_some(cp), note)
+            };
+        let mut rng = Rng(0x4e07_ed00);
+        let (mut noted, mut same_path, mut other_path, mut wrong) = (0, 0, 0, 0);
+        for k in 0..30_000 {
+            let (a, b) = winkler_pair(&mut rng, k);
+            let depth = [1e-3, 0.05, 0.2][k % 3];
+            let dir = DVec2::from_angle(rng.range(-PI, PI));
+            let pa = DVec2::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0));
+            let near = (a.inscribed_radius() + b.inscribed_radius()) * (1.0 - depth);
+            let reach = a.bounding_radius() + b.bounding_radius();
+            let pb = pa + dir * rng.range(near, reach);
+            let (ta, tb) = (rng.range(-PI, PI), rng.range(-PI, PI));
+            let pose = (pa, DVec2::from_angle(ta), pb, DVec2::from_angle(tb));
+            let r = a.bounding_radius().max(b.bounding_radius());
+            let (first, h) = call(pose, &a, &b, 0);
+            let Some(first) = first else { continue };
+            if h == 0 {
+                continue;
+            }
+            noted += 1;
+            // The same pose with the note: the same bits, the same note.
+            let (again, h2) = call(pose, &a, &b, h);
+            assert_eq!(again.map(|c| bits(&c)), Some(bits(&first)), "case {k}");
+            assert_eq!(h2, h, "case {k}");
+            // The next step's pose: a small move of b.
+            let step = 1e-3 * r;
+            let moved = (
+                pa,
+                pose.1,
+                pb + DVec2::from_angle(rng.range(-PI, PI)) * step,
+                DVec2::from_angle(tb + rng.range(-1e-3, 1e-3)),
+            );
+            let (searched, hs) = call(moved, &a, &b, 0);
+            let (hinted, hh) = call(moved, &a, &b, h);
+            match (searched, hinted) {
+                (Some(s), Some(t)) if hs == hh && hs != 0 => {
+                    assert_eq!(bits(&s), bits(&t), "case {k}");
+                    same_path += 1;
+                }
+                (Some(s), Some(t)) => {
+                    same_contact(k, &t, &s, r);
+                    other_path += 1;
+                }
+                (s, t) => assert_eq!(s.is_some(), t.is_some(), "case {k}"),
+            }
+            // A wrong note (any kind, any corners) is checked first.
+            let bad = (rng.next() * 255.0) as u8 + 1;
+            let (with_bad, _) = call(pose, &a, &b, bad);
+            let with_bad =
+                with_bad.unwrap_or_else(|| panic!("case {k}: note {bad:#x} lost the contact"));
+            if bits(&with_bad) != bits(&first) {
+                same_contact(k, &with_bad, &first, r);
+                wrong += 1;
+            }
+        }
+        println!(
+            "notes: {noted} noted contacts; moved: {same_path} by the same configuration (same bits), {other_path} otherwise (to 1e-9); wrong notes that changed bits: {wrong}"
+        );
+        assert!(noted > 10_000 && same_path > 8_000, "{noted} {same_path}");
     }
 
     /// The `Winkler` polygon–wall contact with the corner path
@@ -2616,6 +2738,7 @@ mod tests {
                 None,
                 &mut cp,
                 &mut 0.0,
+                &mut 0,
             ));
             // The same with b moved straight at a by the whole gap budget.
             let towards = (pa - pb).normalize() * (0.999 * gap);
@@ -2629,6 +2752,7 @@ mod tests {
                 None,
                 &mut cp,
                 &mut 0.0,
+                &mut 0,
             ));
         }
         assert_eq!(moved_close, 0, "pairs that touched within their gap");
