@@ -561,26 +561,49 @@ fn new_touches(
         }
         return;
     };
-    for (k, (c, until)) in cands.iter().zip(until).enumerate() {
-        if c.contact.is_some() {
-            continue;
-        }
+    for_free(cands, |k| {
+        // (The lists have one certificate per candidate: `detect_contacts`.)
+        let (c, Some(until)) = (&cands[k], until.get_mut(k)) else {
+            return;
+        };
         let Other::Particle(j) = c.b else {
             if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap, &mut 0) {
                 hits.push(((first + k) as u32, cp));
             }
-            continue;
+            return;
         };
         let (i, j) = (c.a as usize, j as usize);
         let moved = travel[i] + travel[j];
         if moved < *until {
-            continue;
+            return;
         }
         gap = 0.0;
         if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap, &mut 0) {
             hits.push(((first + k) as u32, cp));
         } else if gap >= MIN_CERTIFIED_GAP * (b.bound[i] + b.bound[j]) {
             *until = moved + CERTIFIED_SHARE * gap;
+        }
+    });
+}
+
+/// Call `f` with the index of every candidate of `cands` without a
+/// contact, in order. The candidates are read 64 at a time into a mask of
+/// the free ones, whose set bits are then visited: whether a candidate
+/// has a contact is data (about half of a dense sample's candidates do),
+/// and a branch on it per candidate was a third of a disk step's
+/// mispredicted branches (callgrind); now one loop exit per 64 candidates
+/// is.
+#[inline(always)]
+fn for_free(cands: &[Candidate], mut f: impl FnMut(usize)) {
+    for (g, group) in cands.chunks(64).enumerate() {
+        let mut free = 0u64;
+        for (k, c) in group.iter().enumerate() {
+            free |= u64::from(c.contact.is_none()) << k;
+        }
+        while free != 0 {
+            let k = free.trailing_zeros() as usize;
+            free &= free - 1;
+            f(g * 64 + k);
         }
     }
 }
@@ -598,14 +621,27 @@ fn touches<const HINT: bool>(
 ) {
     let mut cp = ContactPoint::NONE;
     let mut gap = 0.0;
-    for (k, c) in cands.iter().enumerate() {
-        if HINT && let Some(ahead) = cands.get(k + AHEAD) {
-            b.prefetch_other(ahead.b);
+    if HINT {
+        // Large samples: every candidate asks for the body of the one
+        // `AHEAD` on, so each free candidate's body is on its way when it
+        // comes (the mask below would skip the asks of the busy ones).
+        for (k, c) in cands.iter().enumerate() {
+            if let Some(ahead) = cands.get(k + AHEAD) {
+                b.prefetch_other(ahead.b);
+            }
+            if c.contact.is_none() && narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap, &mut 0)
+            {
+                hits.push(((first + k) as u32, cp));
+            }
         }
-        if c.contact.is_none() && narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap, &mut 0) {
+        return;
+    }
+    for_free(cands, |k| {
+        let c = &cands[k];
+        if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap, &mut 0) {
             hits.push(((first + k) as u32, cp));
         }
-    }
+    });
 }
 
 /// The smallest gap, relative to the sum of the two bounding radii, for
