@@ -450,3 +450,37 @@ fn resume_without_a_usable_checkpoint_is_a_clear_cli_error() {
         "{err}"
     );
 }
+
+/// Polygon contacts keep a note of the configuration that decided them
+/// (`ContactPair::hint`), which steers the next step's narrow phase: a
+/// restored hexagon sample carries the notes (`restored` re-encodes the
+/// state and compares the bytes, so a dropped note fails there) and
+/// continues bit for bit. (Notes zeroed by hand after the restore happen
+/// not to change this run: the search finds the same configurations here;
+/// a contact the search would clip and its note decides is rare.)
+#[test]
+fn restored_hexagons_continue_bit_for_bit_with_their_contact_notes() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/quick_hexagons_hertz.ron");
+    let loaded = scene::load(&path, &["output.report=false".to_string()]).expect("scene loads");
+    let reg = Registry::default();
+    let mut a = Simulation::new(&loaded, &reg).unwrap();
+    steps(&mut a, 2500);
+    let noted = a
+        .world
+        .query::<&grainbox::model::ContactPair>()
+        .iter(&a.world)
+        .filter(|p| p.hint != 0)
+        .count();
+    assert!(noted > 50, "only {noted} contacts carry a note");
+    let mut b = restored(&loaded, &mut a);
+    for k in 0..8 {
+        steps(&mut a, 500);
+        steps(&mut b, 500);
+        assert_eq!(
+            a.state_hash().unwrap(),
+            b.state_hash().unwrap(),
+            "states differ {} steps after the restore",
+            500 * (k + 1)
+        );
+    }
+}
