@@ -249,6 +249,21 @@ fn steps(sim: &mut Simulation, n: u64) {
     }
 }
 
+/// Step an uninterrupted run `a` and its restored copy `b` `rounds` times
+/// by `every` steps, requiring the same state hash after each round.
+fn steps_alike(a: &mut Simulation, b: &mut Simulation, rounds: u64, every: u64) {
+    for k in 0..rounds {
+        steps(a, every);
+        steps(b, every);
+        assert_eq!(
+            a.state_hash().unwrap(),
+            b.state_hash().unwrap(),
+            "states differ {} steps after the restore",
+            every * (k + 1)
+        );
+    }
+}
+
 fn restored(loaded: &LoadedScene, sim: &mut Simulation) -> Simulation {
     let bytes = sim.checkpoint_bytes().unwrap();
     let mut b = Simulation::from_checkpoint(loaded, &Registry::default(), &bytes).unwrap();
@@ -269,16 +284,7 @@ fn restored_state_continues_bit_for_bit_through_generation_and_shear() {
     steps(&mut a, 1005);
     assert_eq!(a.phase(), Phase::Generate);
     let mut b = restored(&loaded, &mut a);
-    for k in 0..12 {
-        steps(&mut a, 100);
-        steps(&mut b, 100);
-        assert_eq!(
-            a.state_hash().unwrap(),
-            b.state_hash().unwrap(),
-            "states differ {} steps after the restore",
-            100 * (k + 1)
-        );
-    }
+    steps_alike(&mut a, &mut b, 12, 100);
     assert_ne!(
         a.phase(),
         Phase::Generate,
@@ -473,14 +479,5 @@ fn restored_hexagons_continue_bit_for_bit_with_their_contact_notes() {
         .count();
     assert!(noted > 50, "only {noted} contacts carry a note");
     let mut b = restored(&loaded, &mut a);
-    for k in 0..8 {
-        steps(&mut a, 500);
-        steps(&mut b, 500);
-        assert_eq!(
-            a.state_hash().unwrap(),
-            b.state_hash().unwrap(),
-            "states differ {} steps after the restore",
-            500 * (k + 1)
-        );
-    }
+    steps_alike(&mut a, &mut b, 8, 500);
 }
