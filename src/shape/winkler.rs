@@ -199,11 +199,15 @@ impl ChordFrame {
     #[inline(always)]
     fn new(x1: &Crossing, x2: &Crossing) -> Option<Self> {
         let chord = x2.q - x1.q;
-        let len = (chord.x * chord.x + chord.y * chord.y).sqrt();
-        if !(len > 0.0) {
+        let ll = chord.x * chord.x + chord.y * chord.y;
+        // (1/L² finite; chords shorter than 1.5e-154 count as none.)
+        if !(ll >= f64::MIN_POSITIVE) {
             return None;
         }
-        let inv = 1.0 / len;
+        // 1/L = L·(1/L²): the root and the division run side by side
+        // instead of one after the other.
+        let len = ll.sqrt();
+        let inv = len * (1.0 / ll);
         Some(Self {
             len,
             inv,
@@ -291,17 +295,28 @@ fn finish(
         return None;
     }
     let (q1, q2) = (x1.q, x2.q);
-    // δ = √(W/ℓ), dδ = dW/ℓ · ½/δ (the dual numbers' order of operations).
-    let overlap = (w * (1.0 / ell)).sqrt();
-    let kd = 0.5 / overlap;
-    let gw = gw.map(|x| (x * (1.0 / ell)) * kd);
-    let grad = DVec2::new(gw[0], gw[1]);
-    let grad_turn = gw[2];
-    let g = grad.length();
-    if !(g > 0.0) || !grad.is_finite() || !grad_turn.is_finite() {
+    // δ = √(W/ℓ), k = ½/(ℓδ) = ½/√y with y = Wℓ (so dδ = dW·k), g =
+    // |∂δ/∂x| = √gg·k with gg = |∂W/∂x|², 1/g = 2√y/√gg; by 1/√y = √y·(1/y):
+    // two roots and two divisions, all ready as soon as W and ∂W are, run
+    // side by side instead of in a chain of four.
+    let y = w * ell;
+    let gg = gw[0] * gw[0] + gw[1] * gw[1];
+    let (root_y, root_gg) = (y.sqrt(), gg.sqrt());
+    let (inv_y, inv_gg) = (1.0 / y, 1.0 / gg);
+    let k = 0.5 * root_y * inv_y;
+    let overlap = w * root_y * inv_y;
+    let grad = DVec2::new(gw[0] * k, gw[1] * k);
+    let grad_turn = gw[2] * k;
+    let g = root_gg * k;
+    let inv_g = 2.0 * root_y * root_gg * inv_gg;
+    if !(g > 0.0)
+        || !grad.is_finite()
+        || !grad_turn.is_finite()
+        || !overlap.is_finite()
+        || !inv_g.is_finite()
+    {
         return None;
     }
-    let inv_g = 1.0 / g;
     let mid = 0.5 * (q1 + q2);
     // (point − centre) × grad = grad_turn, nearest to the chord midpoint:
     // mid + perp(grad/g)·μ with μ = ((mid − centre) × grad − grad_turn)/g.
@@ -460,7 +475,7 @@ fn trapezoid(
     moving: bool,
 ) -> Option<(f64, [f64; 3])> {
     let (q1, q2) = (x1.q, x2.q);
-    let (t, len) = (ch.t, ch.len);
+    let t = ch.t;
     let chord = q2 - q1;
     let ll = chord.dot(chord);
     let (mut u1, mut u2) = (p1 - q1, p2 - q1);
@@ -476,7 +491,8 @@ fn trapezoid(
     #[cfg(test)]
     TRAPEZOIDS.with(|t| t.set(t.get() + 1));
     let n = d2 * a1 * a1 + (d2 - d1) * a1 * a2 + (ll - d1) * a2 * a2;
-    let k = 1.0 / (3.0 * ll * len);
+    // 1/(3L³) by the chord frame's 1/L (no division).
+    let k = ch.inv * ch.inv * ch.inv * (1.0 / 3.0);
     let w = n * k;
     let (s1, s2) = (slide(x1, centre), slide(x2, centre));
     let (r1, r2) = (c1 - centre, c2 - centre);
@@ -557,23 +573,27 @@ fn quad(
     };
     let nq = 2.0 * hi * len - lo * lo - hi * hi;
     let dd = len - lo;
-    let i = len * nq / (6.0 * hi * dd);
+    // Three reciprocals (side by side) instead of seventeen divisions:
+    // 0 < lo ≤ hi < L, so L − a > 0 and N ≥ 2b(L − b) > 0.
+    let inv = ch.inv;
+    let (inv_nq, inv_dd, inv_hi) = (1.0 / nq, 1.0 / dd, 1.0 / hi);
+    let i = len * nq * (1.0 / 6.0) * inv_hi * inv_dd;
     // ∂I/∂L, ∂I/∂a, ∂I/∂b from ln I = ln L + ln N − ln 6b − ln(L − a).
-    let i_l = i * (1.0 / len + 2.0 * hi / nq - 1.0 / dd);
-    let i_lo = i * (-2.0 * lo / nq + 1.0 / dd);
-    let i_hi = i * ((2.0 * len - 2.0 * hi) / nq - 1.0 / hi);
+    let i_l = i * (inv + 2.0 * hi * inv_nq - inv_dd);
+    let i_lo = i * (-2.0 * lo * inv_nq + inv_dd);
+    let i_hi = i * ((2.0 * len - 2.0 * hi) * inv_nq - inv_hi);
     let (i_c, i_s) = if c_lo { (i_lo, i_hi) } else { (i_hi, i_lo) };
-    let l2 = len * len;
-    let w = (p * p + q * q) / (3.0 * len) - 2.0 * p * q * i / l2;
-    let w_p = 2.0 * p / (3.0 * len) - 2.0 * q * i / l2;
-    let w_q = 2.0 * q / (3.0 * len) - 2.0 * p * i / l2;
-    let kpq = -2.0 * p * q / l2;
-    let w_l = -(p * p + q * q) / (3.0 * l2) + 4.0 * p * q * i / (l2 * len) + kpq * i_l;
+    let (inv3, inv_l2) = (inv * (1.0 / 3.0), inv * inv);
+    let (pp_qq, pq) = (p * p + q * q, p * q);
+    let w = pp_qq * inv3 - 2.0 * pq * i * inv_l2;
+    let w_p = 2.0 * p * inv3 - 2.0 * q * i * inv_l2;
+    let w_q = 2.0 * q * inv3 - 2.0 * p * i * inv_l2;
+    let kpq = -2.0 * pq * inv_l2;
+    let w_l = -pp_qq * inv3 * inv + 4.0 * pq * i * inv_l2 * inv + kpq * i_l;
     let (w_c, w_s) = (kpq * i_c, kpq * i_s);
     let (s1, s2) = (slide(x1, centre), slide(x2, centre));
     let rs = sv - centre;
     let vs = [DVec2::X, DVec2::Y, DVec2::new(-rs.y, rs.x)];
-    let inv = 1.0 / len;
     let mut gw = [0.0; 3];
     for k in 0..3 {
         let dc = s2[k] - s1[k];
