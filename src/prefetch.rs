@@ -13,9 +13,9 @@
 /// takes ≈ 10–20 ns at 270k, a miss to memory ≈ 100 ns or more, and the
 /// CPU keeps many requests in flight: at 270k disks (perf, the law's share
 /// of the step as yardstick, 400 steps per run) 8 rows gave 16.9 % (four
-/// runs), 16 18.0 %, 32 18.1 %, 64 **18.9 %** (three runs), 128 17.5 %:
-/// 64 shortens the step by ≈ 10 % against 8 (alternated runs: median
-/// +9.8 %, 4 of 6), at 27k by ≈ 1.5 % (session 14).
+/// runs), 16 18.0 %, 32 18.1 %, 64 **18.3 %** (five runs), 128 17.5 %:
+/// 64 shortens the step by ≈ 8 % against 8 (timed pairs are within the
+/// host's noise, median +0.5 … +10 %), at 27k by ≈ 1.5 % (session 14).
 pub const AHEAD: usize = 64;
 
 /// Fewest bodies for which the passes hint: 16 384 packed states are
