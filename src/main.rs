@@ -103,7 +103,8 @@ enum Command {
 fn check_cpu() -> Result<(), ExitCode> {
     // `is_x86_feature_detected!` answers `true` at compile time for the
     // features the build enables, so ask the CPU itself (CPUID leaf 1: ECX
-    // bit 12 FMA; leaf 7, read only where leaf 0 reports it: EBX bit 5 AVX2).
+    // bit 12 FMA; leaf 7, read only where leaf 0 reports it: EBX bit 5 AVX2,
+    // bit 8 BMI2 — the three `.ci/run` checks for).
     #[cfg(all(
         target_arch = "x86_64",
         target_feature = "avx2",
@@ -113,11 +114,12 @@ fn check_cpu() -> Result<(), ExitCode> {
         use std::arch::x86_64::{__cpuid, __cpuid_count};
         let max = __cpuid(0).eax;
         let fma = __cpuid(1).ecx & (1 << 12) != 0;
-        let avx2 = max >= 7 && __cpuid_count(7, 0).ebx & (1 << 5) != 0;
-        fma && avx2
+        let leaf7 = if max >= 7 { __cpuid_count(7, 0).ebx } else { 0 };
+        let (avx2, bmi2) = (leaf7 & (1 << 5) != 0, leaf7 & (1 << 8) != 0);
+        fma && avx2 && bmi2
     } {
         eprintln!(
-            "error: this grainbox was built for x86-64-v3 (AVX2, FMA; .cargo/config.toml), which \
+            "error: this grainbox was built for x86-64-v3 (AVX2, FMA, BMI2; .cargo/config.toml), which \
              this CPU lacks; rebuild with RUSTFLAGS=\"-C target-cpu=x86-64\" cargo build --release"
         );
         return Err(ExitCode::from(2));
