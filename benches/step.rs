@@ -25,6 +25,10 @@ use grainbox::registry::Registry;
 use grainbox::scene;
 use grainbox::sim::Simulation;
 
+/// The binary's allocator (huge pages for large blocks), so the benches time what `grainbox` runs.
+#[global_allocator]
+static ALLOC: grainbox::huge_pages::HugePageAlloc = grainbox::huge_pages::HugePageAlloc;
+
 const WARMUP_STEPS: u64 = 300;
 const PACKING: &str = "../shared/peers/packing_2676.csv";
 

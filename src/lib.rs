@@ -18,6 +18,7 @@ pub mod damping;
 pub mod detect;
 pub mod diagnose;
 pub mod forces;
+pub mod huge_pages;
 pub mod integrate;
 pub mod law;
 pub mod measure;

@@ -8,6 +8,11 @@ use grainbox::registry::Registry;
 use grainbox::sim::{Simulation, write_summary};
 use indicatif::{ProgressBar, ProgressStyle};
 
+/// Transparent huge pages for the large blocks (contact table, lists):
+/// fewer TLB misses in samples of 10⁵ particles ([`grainbox::huge_pages`]).
+#[global_allocator]
+static ALLOC: grainbox::huge_pages::HugePageAlloc = grainbox::huge_pages::HugePageAlloc;
+
 #[derive(Parser)]
 #[command(
     name = "grainbox",
