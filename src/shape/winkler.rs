@@ -432,17 +432,17 @@ fn triangle(
     let cr = chord.perp_dot(rp);
     let (f, g) = (cr * (ch.inv * (1.0 / 3.0)), cr * ch.inv);
     let w = cr * f;
-    let (s1, s2) = (slide(x1, centre), slide(x2, centre));
-    let rc = p - centre;
-    let vp = [DVec2::X, DVec2::Y, DVec2::new(-rc.y, rc.x)];
-    let mut gw = [0.0; 3];
-    for i in 0..3 {
-        let dchord = s2[i] - s1[i];
-        let dp = if moving { vp[i] } else { DVec2::ZERO };
-        let dcr = dchord.perp_dot(rp) + chord.perp_dot(dp - s1[i]);
-        let dl = t.dot(dchord);
-        gw[i] = f * (2.0 * dcr - g * dl);
-    }
+    // dW = f (2 d(2A) − g dL), d(2A) = dchord × rp + chord × (dP − dq1),
+    // dL = t·dchord, dchord = dq2 − dq1: with R = (rp.y, −rp.x) (d × rp =
+    // d·R) and Pc = perp(chord) (chord × d = d·Pc), dW = dq2·G2 + dq1·G1 +
+    // dP·Gp, G2 = f (2R − g t), G1 = −G2 − 2f Pc, Gp = 2f Pc.
+    let r = DVec2::new(rp.y, -rp.x);
+    let pc = chord.perp();
+    let g2 = (2.0 * r - g * t) * f;
+    let gp = pc * (2.0 * f);
+    let g1 = -g2 - gp;
+    let corner = [(p, gp)];
+    let gw = pose_gradient(x1, x2, centre, g1, g2, if moving { &corner } else { &[] });
     Some((w, gw))
 }
 
@@ -494,48 +494,58 @@ fn trapezoid(
     // 1/(3L³) by the chord frame's 1/L (no division).
     let k = ch.inv * ch.inv * ch.inv * (1.0 / 3.0);
     let w = n * k;
-    let (s1, s2) = (slide(x1, centre), slide(x2, centre));
-    let (r1, r2) = (c1 - centre, c2 - centre);
-    let v1 = [DVec2::X, DVec2::Y, DVec2::new(-r1.y, r1.x)];
-    let v2 = [DVec2::X, DVec2::Y, DVec2::new(-r2.y, r2.x)];
-    let mut gw = [0.0; 3];
-    for i in 0..3 {
-        let dchord = s2[i] - s1[i];
-        let (dp1, dp2) = if moving {
-            (v1[i], v2[i])
-        } else {
-            (DVec2::ZERO, DVec2::ZERO)
-        };
-        let (du1, du2) = (dp1 - s1[i], dp2 - s1[i]);
-        let dd1 = dchord.dot(u1) + chord.dot(du1);
-        let dd2 = dchord.dot(u2) + chord.dot(du2);
-        let da1 = dchord.perp_dot(u1) + chord.perp_dot(du1);
-        let da2 = dchord.perp_dot(u2) + chord.perp_dot(du2);
-        let dll = 2.0 * chord.dot(dchord);
-        let dn = dd2 * a1 * a1
-            + 2.0 * d2 * a1 * da1
-            + (dd2 - dd1) * a1 * a2
-            + (d2 - d1) * (da1 * a2 + a1 * da2)
-            + (dll - dd1) * a2 * a2
-            + 2.0 * (ll - d1) * a2 * da2;
-        let dl = t.dot(dchord);
-        gw[i] = dn * k - 3.0 * w * dl * ch.inv;
-    }
+    // dN = dd2 (a1² + a1 a2) − dd1 (a1 a2 + a2²) + da1 (2 d2 a1 + (d2 − d1) a2)
+    //      + da2 ((d2 − d1) a1 + 2 (L² − d1) a2) + dL² a2²,
+    // dd_j = dchord·u_j + chord·du_j, da_j = dchord·U_j + du_j·Pc
+    // (U_j = (u_j.y, −u_j.x), Pc = perp(chord)), dL² = 2 chord·dchord,
+    // du_j = dP_j − dq1, dchord = dq2 − dq1; dW = k dN − 3W dL/L.
+    let (cd2, cd1) = (a1 * a1 + a1 * a2, -(a1 * a2 + a2 * a2));
+    let ca1 = 2.0 * d2 * a1 + (d2 - d1) * a2;
+    let ca2 = (d2 - d1) * a1 + 2.0 * (ll - d1) * a2;
+    let cl = a2 * a2;
+    let (uu1, uu2) = (DVec2::new(u1.y, -u1.x), DVec2::new(u2.y, -u2.x));
+    let pc = chord.perp();
+    let gc = (u2 * cd2 + u1 * cd1 + uu1 * ca1 + uu2 * ca2 + chord * (2.0 * cl)) * k
+        - t * (3.0 * w * ch.inv);
+    let gu1 = (chord * cd1 + pc * ca1) * k;
+    let gu2 = (chord * cd2 + pc * ca2) * k;
+    let g1 = -gc - gu1 - gu2;
+    let corners = [(c1, gu1), (c2, gu2)];
+    let gw = pose_gradient(x1, x2, centre, g1, gc, if moving { &corners } else { &[] });
     Some((w, gw))
 }
 
-/// The motion of a crossing under the subject's x, y and θ: it slides
-/// along the clipper line, dq = perp(n)·β with β = perp(e)·v(q)/(e·n) and
-/// v = e_x, e_y, perp(q − centre).
+/// ∂W/∂pose (x, y, θ about `centre`) of a W whose first variation is
+/// `g1·dq1 + g2·dq2 + Σ gp·dP` over the crossings q1, q2 and the subject's
+/// points P of `points` ((P, gp) pairs; empty when the subject has none in
+/// W). A crossing q of the subject edge e with the clipper line n·x = c
+/// slides along that line: dq = τ β, τ = perp(n), β = perp(e)·v(q)/(e·n)
+/// for v = e_x, e_y, perp(q − centre), i.e. β = (−e.y, e.x, e·(q −
+/// centre))/(e·n); a subject point moves by e_x, e_y, perp(P − centre).
+/// (W's response to the three motions is linear, so each variation is
+/// folded into one coefficient vector first and projected once.)
 #[inline(always)]
-fn slide(x: &Crossing, centre: DVec2) -> [DVec2; 3] {
-    let tau = DVec2::new(-x.n.y, x.n.x);
-    let r = x.inv_den;
-    [
-        tau * (-x.e.y * r),
-        tau * (x.e.x * r),
-        tau * (x.e.dot(x.q - centre) * r),
-    ]
+fn pose_gradient(
+    x1: &Crossing,
+    x2: &Crossing,
+    centre: DVec2,
+    g1: DVec2,
+    g2: DVec2,
+    points: &[(DVec2, DVec2)],
+) -> [f64; 3] {
+    let along = |x: &Crossing, g: DVec2| {
+        // τ·g = n.x g.y − n.y g.x, over e·n.
+        let a = (x.n.x * g.y - x.n.y * g.x) * x.inv_den;
+        [-x.e.y * a, x.e.x * a, x.e.dot(x.q - centre) * a]
+    };
+    let (b1, b2) = (along(x1, g1), along(x2, g2));
+    let mut gw = [b1[0] + b2[0], b1[1] + b2[1], b1[2] + b2[2]];
+    for &(p, gp) in points {
+        gw[0] += gp.x;
+        gw[1] += gp.y;
+        gw[2] += (p - centre).perp_dot(gp);
+    }
+    gw
 }
 
 /// W and ∂W/∂pose of a quadrilateral region q1, C, q2, S (C a clipper
@@ -591,20 +601,18 @@ fn quad(
     let kpq = -2.0 * pq * inv_l2;
     let w_l = -pp_qq * inv3 * inv + 4.0 * pq * i * inv_l2 * inv + kpq * i_l;
     let (w_c, w_s) = (kpq * i_c, kpq * i_s);
-    let (s1, s2) = (slide(x1, centre), slide(x2, centre));
-    let rs = sv - centre;
-    let vs = [DVec2::X, DVec2::Y, DVec2::new(-rs.y, rs.x)];
-    let mut gw = [0.0; 3];
-    for k in 0..3 {
-        let dc = s2[k] - s1[k];
-        let (duc, dus) = (-s1[k], vs[k] - s1[k]);
-        let dl = t.dot(dc);
-        let dp = dc.perp_dot(uc) + chord.perp_dot(duc);
-        let dq = dc.perp_dot(us) + chord.perp_dot(dus);
-        let dxc = (duc.dot(chord) + uc.dot(dc)) * inv - xc * dl * inv;
-        let dxs = (dus.dot(chord) + us.dot(dc)) * inv - xs * dl * inv;
-        gw[k] = w_p * dp + w_q * dq + w_l * dl + w_c * dxc + w_s * dxs;
-    }
+    // dp = dchord·UC + duc·Pc, dq = dchord·US + dus·Pc (UC = (uc.y, −uc.x),
+    // US likewise, Pc = perp(chord)), dL = t·dchord, dX_c = duc·chord/L +
+    // dchord·(uc − X_c t)/L (S likewise), with dchord = dq2 − dq1,
+    // duc = −dq1 (C is the clipper's), dus = dS − dq1.
+    let pc = chord.perp();
+    let (ucc, usc) = (DVec2::new(uc.y, -uc.x), DVec2::new(us.y, -us.x));
+    let gc =
+        ucc * w_p + usc * w_q + t * w_l + (uc - t * xc) * (w_c * inv) + (us - t * xs) * (w_s * inv);
+    let guc = pc * w_p + chord * (w_c * inv);
+    let gus = pc * w_q + chord * (w_s * inv);
+    let g1 = -gc - guc - gus;
+    let gw = pose_gradient(x1, x2, centre, g1, gc, &[(sv, gus)]);
     Some((w, gw))
 }
 
