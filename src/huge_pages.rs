@@ -9,10 +9,12 @@
 //! it was made.
 //!
 //! Why: the contact table, the candidate list and the packed bodies of a
-//! 270 000-disk sample span ≈ 600 MB, streamed every step. With 4 KiB pages
-//! that is ≈ 150 000 pages, far beyond the data TLB (≈ 3 000 entries, 12 MB
+//! 270 000-disk sample span ≈ 500 MB, streamed every step. With 4 KiB pages
+//! that is ≈ 125 000 pages, far beyond the data TLB (≈ 3 000 entries, 12 MB
 //! reach on this machine), so the streams pay page walks; 2 MiB pages
-//! reach the whole working set with ≈ 300 entries. Most kernels ship THP in
+//! reach the whole working set with ≈ 250 entries (measured: the 270k
+//! sample's rate rose from 0.63–0.71 to 0.82–1.06 of the 2.7k sample's,
+//! systems_docs/performance.md, session 15). Most kernels ship THP in
 //! `madvise` mode (`/sys/kernel/mm/transparent_hugepage/enabled`), where a
 //! process gets huge pages only for the ranges it advises.
 //!
