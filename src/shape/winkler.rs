@@ -436,7 +436,7 @@ fn triangle(
     // dL = t·dchord, dchord = dq2 − dq1: with R = (rp.y, −rp.x) (d × rp =
     // d·R) and Pc = perp(chord) (chord × d = d·Pc), dW = dq2·G2 + dq1·G1 +
     // dP·Gp, G2 = f (2R − g t), G1 = −G2 − 2f Pc, Gp = 2f Pc.
-    let r = DVec2::new(rp.y, -rp.x);
+    let r = -rp.perp();
     let pc = chord.perp();
     let g2 = (2.0 * r - g * t) * f;
     let gp = pc * (2.0 * f);
@@ -503,7 +503,7 @@ fn trapezoid(
     let ca1 = 2.0 * d2 * a1 + (d2 - d1) * a2;
     let ca2 = (d2 - d1) * a1 + 2.0 * (ll - d1) * a2;
     let cl = a2 * a2;
-    let (uu1, uu2) = (DVec2::new(u1.y, -u1.x), DVec2::new(u2.y, -u2.x));
+    let (uu1, uu2) = (-u1.perp(), -u2.perp());
     let pc = chord.perp();
     let gc = (u2 * cd2 + u1 * cd1 + uu1 * ca1 + uu2 * ca2 + chord * (2.0 * cl)) * k
         - t * (3.0 * w * ch.inv);
@@ -606,7 +606,7 @@ fn quad(
     // dchord·(uc − X_c t)/L (S likewise), with dchord = dq2 − dq1,
     // duc = −dq1 (C is the clipper's), dus = dS − dq1.
     let pc = chord.perp();
-    let (ucc, usc) = (DVec2::new(uc.y, -uc.x), DVec2::new(us.y, -us.x));
+    let (ucc, usc) = (-uc.perp(), -us.perp());
     let gc =
         ucc * w_p + usc * w_q + t * w_l + (uc - t * xc) * (w_c * inv) + (us - t * xs) * (w_s * inv);
     let guc = pc * w_p + chord * (w_c * inv);
