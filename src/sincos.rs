@@ -41,15 +41,46 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if !(x.abs() <= FAST_LIMIT) {
         return x.sin_cos();
     }
-    let k = (x * FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
+    fast(x)
+}
+
+/// [`sin_cos`] of four angles: the same values, bit for bit, computed in
+/// lanes (no branch on the data unless an angle needs libm), so that the
+/// compiler packs the four kernels into vector instructions.
+#[inline]
+pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
+    if !x.iter().all(|x| x.abs() <= FAST_LIMIT) {
+        let v = x.map(sin_cos);
+        return (v.map(|v| v.0), v.map(|v| v.1));
+    }
+    let (mut s, mut c) = ([0.0; 4], [0.0; 4]);
+    for l in 0..4 {
+        (s[l], c[l]) = fast(x[l]);
+    }
+    (s, c)
+}
+
+/// sin and cos for |x| ≤ [`FAST_LIMIT`], without a branch.
+#[inline(always)]
+fn fast(x: f64) -> (f64, f64) {
+    let t = x * FRAC_2_PI + ROUND_MAGIC;
+    let k = t - ROUND_MAGIC;
     let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
     let (s, c) = (kernel_sin(r), kernel_cos(r));
-    match (k as i64) & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    // The quadrant q = k mod 4 picks (s, c), (c, −s), (−s, −c) or (−c, s):
+    // a swap for odd q, sin negated for q = 2, 3 and cos for q = 1, 2. Done
+    // on the bits without branches (q is as good as random from body to
+    // body, and a mispredicted branch per body cost more than the kernels;
+    // negation is a sign-bit flip, so the bits are those of `-s`, `-c`).
+    // t's mantissa holds 2⁵¹ + k (its ulp is 1), so its low two bits are
+    // k mod 4, negative k included.
+    let q = t.to_bits();
+    let swap = 0u64.wrapping_sub(q & 1);
+    let (sb, cb) = (s.to_bits(), c.to_bits());
+    let (a, b) = ((sb & !swap) | (cb & swap), (cb & !swap) | (sb & swap));
+    let sin_sign = (q & 2) << 62;
+    let cos_sign = ((q ^ (q >> 1)) & 1) << 63;
+    (f64::from_bits(a ^ sin_sign), f64::from_bits(b ^ cos_sign))
 }
 
 /// sin r for |r| ≤ π/4.
@@ -108,6 +139,29 @@ mod tests {
         }
         assert!(n > 40_000);
         assert!(worst <= 1.0, "worst error {worst} ulp");
+    }
+
+    #[test]
+    fn four_lanes_give_the_scalar_bits() {
+        let mut x = [-7.0e3, -2.5, -1.0e-3, 0.0];
+        for step in 0..20_000 {
+            let (s, c) = sin_cos4(x);
+            for l in 0..4 {
+                let (ss, cc) = sin_cos(x[l]);
+                assert_eq!(
+                    (s[l].to_bits(), c[l].to_bits()),
+                    (ss.to_bits(), cc.to_bits()),
+                    "{}",
+                    x[l]
+                );
+            }
+            x = x.map(|v| v + 0.37 + step as f64 * 1e-4);
+        }
+        // A lane beyond the fast range takes libm, the others keep their bits.
+        let (s, c) = sin_cos4([0.5, 3.0e7, f64::NAN, -0.5]);
+        assert_eq!((s[1], c[1]), 3.0e7f64.sin_cos());
+        assert!(s[2].is_nan() && c[2].is_nan());
+        assert_eq!((s[0], c[3]), (sin_cos(0.5).0, sin_cos(-0.5).1));
     }
 
     #[test]

@@ -176,7 +176,24 @@ pub fn pack_bodies(
             rot.par_chunks_mut(per)
                 .zip(state.par_chunks(per))
                 .for_each(|(rot, state)| {
-                    for (r, st) in rot.iter_mut().zip(state) {
+                    // Four bodies at a time, in vector lanes (disks are
+                    // computed and not written).
+                    let mut rot4 = rot.chunks_exact_mut(4);
+                    let mut state4 = state.chunks_exact(4);
+                    for (r, st) in (&mut rot4).zip(&mut state4) {
+                        let (s, c) = crate::sincos::sin_cos4([
+                            st[0].angle,
+                            st[1].angle,
+                            st[2].angle,
+                            st[3].angle,
+                        ]);
+                        for l in 0..4 {
+                            if st[l].disk_radius == 0.0 {
+                                r[l] = DVec2::new(c[l], s[l]);
+                            }
+                        }
+                    }
+                    for (r, st) in rot4.into_remainder().iter_mut().zip(state4.remainder()) {
                         if st.disk_radius == 0.0 {
                             let (s, c) = crate::sincos::sin_cos(st.angle);
                             *r = DVec2::new(c, s);

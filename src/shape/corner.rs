@@ -46,8 +46,9 @@ pub(super) struct Pair<'a> {
     /// inside).
     pub av: &'a [DVec2],
     pub a_lines: &'a [(DVec2, f64)],
-    /// b's vertices in a's frame and b's face lines in b's own frame.
-    pub wb: &'a [DVec2],
+    /// b's vertices and face lines in b's own frame ([`Pair::wb`] moves a
+    /// vertex into a's frame).
+    pub bv: &'a [DVec2],
     pub b_lines: &'a [(DVec2, f64)],
     /// b's centroid in a's frame and b's rotation relative to a
     /// (cos, sin): a point x of b's frame is at `off + rel.rotate(x)`.
@@ -58,6 +59,23 @@ pub(super) struct Pair<'a> {
 }
 
 impl Pair<'_> {
+    /// b's vertex `k` in a's frame. Moved one at a time where it is needed:
+    /// a noted configuration reads three or four of b's vertices, not all.
+    #[inline(always)]
+    pub fn wb(&self, k: usize) -> DVec2 {
+        self.off + self.rel.rotate(self.bv[k])
+    }
+
+    /// All of b's vertices in a's frame (the search).
+    #[inline(always)]
+    fn all_wb(&self) -> ([DVec2; MAX_VERTICES], usize) {
+        let mut wb = [DVec2::ZERO; MAX_VERTICES];
+        for (k, w) in wb.iter_mut().enumerate().take(self.bv.len()) {
+            *w = self.wb(k);
+        }
+        (wb, self.bv.len())
+    }
+
     /// A point of a's frame in b's frame.
     #[inline(always)]
     fn to_b(&self, x: DVec2) -> DVec2 {
@@ -216,10 +234,12 @@ pub(super) fn winkler_corner(p: &Pair, note: &mut u8) -> Corner {
         *note = h;
         return Corner::Contact(pt);
     }
-    let (n, m) = (p.av.len(), p.wb.len());
+    let (n, m) = (p.av.len(), p.bv.len());
     debug_assert!(n <= MAX_VERTICES && m <= MAX_VERTICES);
-    let (i, low_b) = support(p.wb, -p.off);
-    let in_a = inside(p.a_lines, p.wb[i]);
+    let (wb, _) = p.all_wb();
+    let wb = &wb[..m];
+    let (i, low_b) = support(wb, -p.off);
+    let in_a = inside(p.a_lines, wb[i]);
     if let Ok((d, f)) = &in_a
         && let Some(found) = b_in_face(p, i, d, *f)
     {
@@ -249,7 +269,7 @@ pub(super) fn winkler_corner(p: &Pair, note: &mut u8) -> Corner {
         // the likely separating axes (b's face moved into a's frame).
         let (nb, cb) = p.b_lines[*fb];
         let nrm = p.rel.rotate(nb);
-        let gap = least_beyond(p.a_lines[*fa], p.wb);
+        let gap = least_beyond(p.a_lines[*fa], wb);
         if gap > 0.0 {
             return Corner::Apart(gap);
         }
@@ -262,8 +282,8 @@ pub(super) fn winkler_corner(p: &Pair, note: &mut u8) -> Corner {
     // meeting a face nearly parallel often has the other corner of the
     // face inside instead, so try the next deepest corner of each body.
     if in_a.is_err() {
-        let j = deeper_neighbour(p.wb, i, -p.off);
-        if let Ok((d, f)) = inside(p.a_lines, p.wb[j])
+        let j = deeper_neighbour(wb, i, -p.off);
+        if let Ok((d, f)) = inside(p.a_lines, wb[j])
             && let Some(found) = b_in_face(p, j, &d, f)
         {
             #[cfg(test)]
@@ -288,7 +308,7 @@ pub(super) fn winkler_corner(p: &Pair, note: &mut u8) -> Corner {
 /// holds: the same tests and closed forms as [`winkler_corner`]'s search.
 #[inline(always)]
 fn noted(p: &Pair, h: u8) -> Option<Potential> {
-    let (n, m) = (p.av.len(), p.wb.len());
+    let (n, m) = (p.av.len(), p.bv.len());
     let low = hint::low(h);
     // Conditional branches, not a jump table: the kind changes from row to
     // row, and an indirect jump mispredicts at least as often.
@@ -297,7 +317,7 @@ fn noted(p: &Pair, h: u8) -> Option<Potential> {
         if low >= m {
             return None;
         }
-        match inside(p.a_lines, p.wb[low]) {
+        match inside(p.a_lines, p.wb(low)) {
             Ok((d, f)) => b_in_face(p, low, &d, f),
             Err(_) => None,
         }
@@ -314,7 +334,7 @@ fn noted(p: &Pair, h: u8) -> Option<Potential> {
         if low >= m || u >= n {
             return None;
         }
-        match inside(p.a_lines, p.wb[low]) {
+        match inside(p.a_lines, p.wb(low)) {
             Ok((d, _)) if inside(p.b_lines, p.to_b(p.av[u])).is_ok() => across(p, low, u, &d),
             _ => None,
         }
@@ -342,18 +362,18 @@ fn noting(found: Corner, note: &mut u8, h: u8) -> Corner {
 /// overlap. `None` for any other configuration.
 #[inline(always)]
 fn across(p: &Pair, i: usize, u: usize, d: &[f64; MAX_VERTICES]) -> Option<Corner> {
-    let (n, m) = (p.av.len(), p.wb.len());
+    let (n, m) = (p.av.len(), p.bv.len());
     let (ib, ub) = (before(i, m), before(u, n));
-    let (prev_b, next_b) = (p.wb[ib], p.wb[after(i, m)]);
+    let (prev_b, here, next_b) = (p.wb(ib), p.wb(i), p.wb(after(i, m)));
     if !(leaves_through(p.a_lines, ub, d, next_b) && leaves_through(p.a_lines, u, d, prev_b)) {
         return None;
     }
     let (x1, x2) = (
-        winkler::crossing_of(p.wb, i, p.a_lines[ub]),
-        winkler::crossing_of(p.wb, ib, p.a_lines[u]),
+        winkler::edge_crossing(here, next_b, p.a_lines[ub]),
+        winkler::edge_crossing(prev_b, here, p.a_lines[u]),
     );
     Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
-        winkler::quad_potential(&x1, &x2, p.av[u], p.wb[i], p.off, p.ell)
+        winkler::quad_potential(&x1, &x2, p.av[u], here, p.off, p.ell)
     })))
 }
 
@@ -376,46 +396,52 @@ fn deeper_neighbour(pts: &[DVec2], i: usize, dir: DVec2) -> usize {
 /// f holds b's face: a trapezoid); `None` for any other configuration.
 #[inline(always)]
 fn b_in_face(p: &Pair, i: usize, d: &[f64; MAX_VERTICES], f: usize) -> Option<Corner> {
-    let m = p.wb.len();
+    let m = p.bv.len();
     let (ib, ia) = (before(i, m), after(i, m));
+    let (w_ib, w_i, w_ia) = (p.wb(ib), p.wb(i), p.wb(ia));
     let line = p.a_lines[f];
-    let leaves_next = leaves_through(p.a_lines, f, d, p.wb[ia]);
-    if leaves_next && leaves_through(p.a_lines, f, d, p.wb[ib]) {
+    let leaves_next = leaves_through(p.a_lines, f, d, w_ia);
+    if leaves_next && leaves_through(p.a_lines, f, d, w_ib) {
         // b's corner i in a's face f: b leaves a along its edge i and
         // enters it along its edge i − 1.
         let (x1, x2) = (
-            winkler::crossing_of(p.wb, i, line),
-            winkler::crossing_of(p.wb, ib, line),
+            winkler::edge_crossing(w_i, w_ia, line),
+            winkler::edge_crossing(w_ib, w_i, line),
         );
         return Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
-            winkler::triangle_potential(&x1, &x2, p.wb[i], true, p.off, p.ell)
+            winkler::triangle_potential(&x1, &x2, w_i, true, p.off, p.ell)
         })));
     }
     // b's face (lo, lo + 1) in a's face f: the neighbour on the side b
     // does not leave through f is inside a too, and the edges beyond the
     // two corners leave through f. b leaves a along its edge lo + 1 and
     // enters it along its edge lo − 1.
-    let (lo, hi, other, far) = if leaves_next {
-        (ib, i, ib, p.wb[before(ib, m)])
+    // (lo, hi): b's face; `other` the corner beside i, `far` the corner
+    // beyond it; the crossings are on b's edges hi (hi → after hi) and
+    // before lo (before lo → lo).
+    let (w_lo, w_hi, other, far, w_after_hi, w_before_lo) = if leaves_next {
+        let far = p.wb(before(ib, m));
+        (w_ib, w_i, w_ib, far, w_ia, far)
     } else {
-        (i, ia, ia, p.wb[after(ia, m)])
+        let far = p.wb(after(ia, m));
+        (w_i, w_ia, w_ia, far, far, w_ib)
     };
-    let Ok((d2, _)) = inside(p.a_lines, p.wb[other]) else {
+    let Ok((d2, _)) = inside(p.a_lines, other) else {
         return None;
     };
     if !(leaves_through(p.a_lines, f, &d2, far)
-        && (leaves_next || leaves_through(p.a_lines, f, d, p.wb[ib])))
+        && (leaves_next || leaves_through(p.a_lines, f, d, w_ib)))
     {
         return None;
     }
     #[cfg(test)]
     counts::add(0);
     let (x1, x2) = (
-        winkler::crossing_of(p.wb, hi, line),
-        winkler::crossing_of(p.wb, before(lo, m), line),
+        winkler::edge_crossing(w_hi, w_after_hi, line),
+        winkler::edge_crossing(w_before_lo, w_lo, line),
     );
     Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
-        winkler::trapezoid_potential(&x1, &x2, p.wb[lo], p.wb[hi], true, p.off, p.ell)
+        winkler::trapezoid_potential(&x1, &x2, w_lo, w_hi, true, p.off, p.ell)
     })))
 }
 
@@ -429,12 +455,15 @@ fn a_in_face(p: &Pair, u: usize, d: &[f64; MAX_VERTICES], g: usize) -> Option<Co
     let (ub, ua) = (before(u, n), after(u, n));
     let (prev_a, next_a) = (p.to_b(p.av[ub]), p.to_b(p.av[ua]));
     let leaves_next = leaves_through(p.b_lines, g, d, next_a);
+    // b's edge g in a's frame.
+    let edge = || (p.wb(g), p.wb(after(g, p.bv.len())));
     if leaves_next && leaves_through(p.b_lines, g, d, prev_a) {
         // a's corner u in b's face g: b leaves a on a's face u − 1 and
         // enters it on a's face u, both along its edge g.
+        let (g0, g1) = edge();
         let (x1, x2) = (
-            winkler::crossing_of(p.wb, g, p.a_lines[ub]),
-            winkler::crossing_of(p.wb, g, p.a_lines[u]),
+            winkler::edge_crossing(g0, g1, p.a_lines[ub]),
+            winkler::edge_crossing(g0, g1, p.a_lines[u]),
         );
         return Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
             winkler::triangle_potential(&x1, &x2, p.av[u], false, p.off, p.ell)
@@ -458,9 +487,10 @@ fn a_in_face(p: &Pair, u: usize, d: &[f64; MAX_VERTICES], g: usize) -> Option<Co
     }
     #[cfg(test)]
     counts::add(1);
+    let (g0, g1) = edge();
     let (x1, x2) = (
-        winkler::crossing_of(p.wb, g, p.a_lines[before(lo, n)]),
-        winkler::crossing_of(p.wb, g, p.a_lines[hi]),
+        winkler::edge_crossing(g0, g1, p.a_lines[before(lo, n)]),
+        winkler::edge_crossing(g0, g1, p.a_lines[hi]),
     );
     Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
         winkler::trapezoid_potential(&x1, &x2, p.av[lo], p.av[hi], false, p.off, p.ell)

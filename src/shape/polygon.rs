@@ -874,15 +874,11 @@ fn corner_contact<const K: usize>(
     ) else {
         return Corner::Unknown;
     };
-    let mut wb = [DVec2::ZERO; K];
-    for (w, v) in wb.iter_mut().zip(bv) {
-        *w = off + rel.rotate(*v);
-    }
     corner::winkler_corner(
         &corner::Pair {
             av,
             a_lines,
-            wb: &wb,
+            bv,
             b_lines,
             off,
             rel,
@@ -2483,11 +2479,10 @@ mod tests {
             contacts += 1;
             let inv = DVec2::new(ra.x, -ra.y);
             let (off, rel) = (inv.rotate(pb - pa), inv.rotate(rb));
-            let wb: Vec<DVec2> = b.vertices.iter().map(|v| off + rel.rotate(*v)).collect();
             let pair = corner::Pair {
                 av: &a.vertices,
                 a_lines: a.face_lines(),
-                wb: &wb,
+                bv: &b.vertices,
                 b_lines: b.face_lines(),
                 off,
                 rel,

@@ -658,9 +658,19 @@ fn crossing_at(
 /// modulo the subject's size) with the clipper line n·x = c; `None` when
 /// they are parallel.
 #[inline(always)]
-pub fn crossing_of(subject: &[DVec2], e: usize, (n, c): (DVec2, f64)) -> Option<Crossing> {
+pub fn crossing_of(subject: &[DVec2], e: usize, line: (DVec2, f64)) -> Option<Crossing> {
     let m = subject.len();
-    let (p0, p1) = (subject[wrap_index(e, m)], subject[wrap_index(e + 1, m)]);
+    edge_crossing(
+        subject[wrap_index(e, m)],
+        subject[wrap_index(e + 1, m)],
+        line,
+    )
+}
+
+/// The crossing of the subject's edge from `p0` to `p1` with the clipper
+/// line n·x = c; `None` when they are parallel.
+#[inline(always)]
+pub fn edge_crossing(p0: DVec2, p1: DVec2, (n, c): (DVec2, f64)) -> Option<Crossing> {
     let e = p1 - p0;
     let den = e.x * n.x + e.y * n.y;
     if den.abs() < 1e-300 {
