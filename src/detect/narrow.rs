@@ -13,7 +13,7 @@ use crate::shape::{ContactPoint, Shape, disk, polygon};
 /// ([`polygon::polygon_polygon_gap`]); set to 0 otherwise. `note`: the
 /// contact's narrow-phase note ([`crate::model::ContactPair::hint`]), read
 /// and updated by polygon pairs ([`polygon::polygon_polygon_noted`]).
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn particle_particle(
     pa: DVec2,

@@ -978,6 +978,7 @@ pub fn polygon_polygon_gap(
 /// decided it last step is tried first, and `note` is set to the one that
 /// decided it now (0 when none did).
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub fn polygon_polygon_noted(
     pa: DVec2,
     rot_a: DVec2,
