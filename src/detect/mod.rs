@@ -100,19 +100,20 @@ pub fn pack_bodies(
                         let base = c * per;
                         let mut in_order = true;
                         let mut moved = 0.0f64;
-                        let built = built.get(base..base + ps.len()).unwrap_or(&[]);
-                        if certify {
-                            for k in 0..ps.len() {
+                        let built = built.get(base..base + ps.len());
+                        // One pass over the range (a 270k sample's state is
+                        // streamed from memory once, not three times); the
+                        // branches are the same for every body.
+                        for k in 0..ps.len() {
+                            if certify {
                                 travel[k] += travel_between(&state[k], &poses[k], bound[k]);
                             }
-                        }
-                        for k in 0..ps.len() {
                             in_order &= ps[k].index as usize == base + k;
                             state[k].set_motion(&poses[k], &vels[k], &masses[k]);
                             mat[k] = mats[k].0;
-                        }
-                        for (st, q) in state.iter().zip(built) {
-                            moved = moved.max(st.pos.distance_squared(*q));
+                            if let Some(built) = built {
+                                moved = moved.max(poses[k].pos.distance_squared(built[k]));
+                            }
                         }
                         in_order.then_some(moved)
                     },
