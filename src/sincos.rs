@@ -9,6 +9,9 @@
 //! rounded values (tested against `f64::sin_cos`). Larger or non-finite
 //! arguments fall back to `f64::sin_cos`. Plain arithmetic only (no FMA, no
 //! libm rounding call), so the bits do not depend on the thread.
+//! The quadrant is applied without a branch, and [`sin_cos4`] evaluates
+//! four angles in vector lanes with the same bits (session 16: the
+//! rotations fell from ≈ 7 % to ≈ 3 % of a hexagon step).
 use std::f64::consts::FRAC_2_PI;
 
 /// Beyond this |x| (≈ 3 000 turns) the reduction's two roundings can add a

@@ -66,14 +66,15 @@ impl Pair<'_> {
         self.off + self.rel.rotate(self.bv[k])
     }
 
-    /// All of b's vertices in a's frame (the search).
+    /// All of b's vertices in a's frame (the search), in the first
+    /// `bv.len()` entries.
     #[inline(always)]
-    fn all_wb(&self) -> ([DVec2; MAX_VERTICES], usize) {
+    fn all_wb(&self) -> [DVec2; MAX_VERTICES] {
         let mut wb = [DVec2::ZERO; MAX_VERTICES];
         for (k, w) in wb.iter_mut().enumerate().take(self.bv.len()) {
             *w = self.wb(k);
         }
-        (wb, self.bv.len())
+        wb
     }
 
     /// A point of a's frame in b's frame.
@@ -236,7 +237,7 @@ pub(super) fn winkler_corner(p: &Pair, note: &mut u8) -> Corner {
     }
     let (n, m) = (p.av.len(), p.bv.len());
     debug_assert!(n <= MAX_VERTICES && m <= MAX_VERTICES);
-    let (wb, _) = p.all_wb();
+    let wb = p.all_wb();
     let wb = &wb[..m];
     let (i, low_b) = support(wb, -p.off);
     let in_a = inside(p.a_lines, wb[i]);
