@@ -178,7 +178,10 @@ pub fn pack_bodies(
                 .zip(state.par_chunks(per))
                 .for_each(|(rot, state)| {
                     // Four bodies at a time, in vector lanes (disks are
-                    // computed and not written).
+                    // computed and not written). Exact chunks and a scalar
+                    // remainder: one loop over padded short chunks packed
+                    // less well (pack_bodies 3.2–3.4 % → 5.2–5.6 % of the
+                    // hexagon step, session 16).
                     let mut rot4 = rot.chunks_exact_mut(4);
                     let mut state4 = state.chunks_exact(4);
                     for (r, st) in (&mut rot4).zip(&mut state4) {
