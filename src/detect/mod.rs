@@ -16,7 +16,7 @@ use crate::forces::{Env, EvaluatedRows, FusedLaw, compute_rows};
 use crate::model::*;
 use crate::prefetch::AHEAD;
 use crate::schedule::{SimSet, Workers};
-use crate::shape::{ContactPoint, disk};
+use crate::shape::{ContactPoint, disk, noted4};
 use bevy_ecs::entity::Entities;
 use bevy_ecs::storage::TableId;
 use glam::DVec2;
@@ -523,17 +523,21 @@ fn refresh_rows(
     w: &WallBodies,
     ended: &mut Vec<u32>,
 ) {
-    if b.prefetching() {
-        refresh::<true>(pairs, geom, first, b, w, ended);
-    } else {
-        refresh::<false>(pairs, geom, first, b, w, ended);
+    // Disk samples keep the plain loop (no lane test per row).
+    match (b.prefetching(), b.any_polygon) {
+        (true, true) => refresh::<true, true>(pairs, geom, first, b, w, ended),
+        (true, false) => refresh::<true, false>(pairs, geom, first, b, w, ended),
+        (false, true) => refresh::<false, true>(pairs, geom, first, b, w, ended),
+        (false, false) => refresh::<false, false>(pairs, geom, first, b, w, ended),
     }
 }
 
 /// [`refresh_rows`], asking for the second body of the row [`AHEAD`] on
-/// when `HINT` ([`Bodies::prefetching`]).
+/// when `HINT` ([`Bodies::prefetching`]), and with `LANES` (a sample with
+/// polygons) the rows of hexagon pairs whose note is a corner in a face
+/// four at a time ([`noted4::triangles`]).
 #[inline(always)]
-fn refresh<const HINT: bool>(
+fn refresh<const HINT: bool, const LANES: bool>(
     pairs: &mut [ContactPair],
     geom: &mut [ContactGeometry],
     first: usize,
@@ -542,16 +546,89 @@ fn refresh<const HINT: bool>(
     ended: &mut Vec<u32>,
 ) {
     let mut gap = 0.0;
-    for k in 0..pairs.len().min(geom.len()) {
-        if HINT && let Some(ahead) = pairs.get(k + AHEAD) {
-            b.prefetch_other(ahead.b);
-        }
+    let start = ended.len();
+    let mut scalar = |k: usize, pairs: &mut [ContactPair], geom: &mut [ContactGeometry]| {
         let (p, g) = (&mut pairs[k], &mut geom[k]);
         let prev = Some(g.0.normal);
         if !narrow_phase(p.a, p.b, b, w, prev, &mut g.0, &mut gap, &mut p.hint) {
             ended.push((first + k) as u32);
         }
+    };
+    // The lane rows wait in a queue per kind (B, A) until four are there.
+    let mut queues: [Option<LaneQueue>; 2] = [None, None];
+    let mut batched = false;
+    for k in 0..pairs.len().min(geom.len()) {
+        if HINT && let Some(ahead) = pairs.get(k + AHEAD) {
+            b.prefetch_other(ahead.b);
+        }
+        if LANES && let Some((kind, lane)) = lane_row(&pairs[k], b) {
+            let q = &mut queues[kind as usize];
+            let q = q.get_or_insert(LaneQueue {
+                lanes: [lane; 4],
+                rows: [k; 4],
+                len: 0,
+            });
+            q.lanes[q.len] = lane;
+            q.rows[q.len] = k;
+            q.len += 1;
+            if q.len == 4 {
+                q.len = 0;
+                batched = true;
+                let mut out = [ContactPoint::NONE; 4];
+                let held = noted4::triangles::<{ noted4::LANE_VERTICES }>(kind, &q.lanes, &mut out);
+                for (l, &k) in q.rows.iter().enumerate() {
+                    if held & 1 << l != 0 {
+                        geom[k].0 = out[l];
+                    } else {
+                        scalar(k, pairs, geom);
+                    }
+                }
+            }
+            continue;
+        }
+        scalar(k, pairs, geom);
     }
+    if !LANES {
+        return;
+    }
+    for q in queues.iter().flatten() {
+        for &k in &q.rows[..q.len] {
+            scalar(k, pairs, geom);
+        }
+    }
+    if batched {
+        ended[start..].sort_unstable();
+    }
+}
+
+/// Up to four rows waiting for the lanes ([`noted4::triangles`]).
+struct LaneQueue<'a> {
+    lanes: [noted4::Lane<'a>; 4],
+    rows: [usize; 4],
+    len: usize,
+}
+
+/// The lane kind and inputs of row `p` if it can go to the lanes
+/// ([`noted4::lane_kind`]).
+#[inline(always)]
+fn lane_row<'a>(p: &ContactPair, b: &'a Bodies) -> Option<(noted4::Kind, noted4::Lane<'a>)> {
+    let Other::Particle(j) = p.b else {
+        return None;
+    };
+    let (i, j) = (p.a as usize, j as usize);
+    let (kind, pa, pb, corner) = noted4::lane_kind(&b.shape[i], &b.shape[j], p.hint)?;
+    Some((
+        kind,
+        noted4::Lane {
+            a: pa,
+            b: pb,
+            pa: b.state[i].pos,
+            rot_a: b.rot[i],
+            pb: b.state[j].pos,
+            rot_b: b.rot[j],
+            corner,
+        },
+    ))
 }
 
 /// The candidates `cands` (list positions `first..`) without a contact

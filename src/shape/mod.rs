@@ -8,6 +8,8 @@ mod corner;
 pub mod disk;
 pub mod dual;
 mod fixed;
+mod lanes;
+pub mod noted4;
 pub mod polygon;
 pub mod winkler;
 

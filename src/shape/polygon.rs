@@ -68,7 +68,7 @@ pub const MAX_VERTICES: usize = 64;
 
 /// Polygons with at most this many vertices keep an inline copy of their
 /// vertices and face lines (see [`ConvexPolygon::fast_vertices`]).
-const INLINE_VERTICES: usize = 8;
+pub(super) const INLINE_VERTICES: usize = 8;
 
 /// Relative depth margin by which another SAT axis must be shallower than
 /// the previous contact's axis before the normal switches.
@@ -476,7 +476,7 @@ impl ConvexPolygon {
 
     /// The vertices, from the inline copy when there is one.
     #[inline(always)]
-    fn fast_vertices(&self) -> &[DVec2] {
+    pub(super) fn fast_vertices(&self) -> &[DVec2] {
         let n = self.vertices.len();
         if n <= INLINE_VERTICES {
             &self.inline_vertices[..n]
@@ -485,10 +485,19 @@ impl ConvexPolygon {
         }
     }
 
+    /// The inline copies of the vertices and face lines (the first n
+    /// entries; only for n ≤ [`INLINE_VERTICES`]).
+    #[inline(always)]
+    pub(super) fn inline_parts(
+        &self,
+    ) -> (&[DVec2; INLINE_VERTICES], &[(DVec2, f64); INLINE_VERTICES]) {
+        (&self.inline_vertices, &self.inline_lines)
+    }
+
     /// The face lines (outward normal, offset), from the inline copy when
     /// there is one.
     #[inline(always)]
-    fn face_lines(&self) -> &[(DVec2, f64)] {
+    pub(super) fn face_lines(&self) -> &[(DVec2, f64)] {
         let n = self.lines.len();
         if n <= INLINE_VERTICES {
             &self.inline_lines[..n]
@@ -2518,6 +2527,108 @@ mod tests {
     /// bits, and otherwise the same contact to 1e-9 (the search clipped
     /// what the note found); and any other note, however wrong, is checked
     /// before it is used, so it changes the contact by round-off at most.
+    #[test]
+    fn lanes_give_the_scalar_bits_of_noted_triangles() {
+        use super::super::noted4::{self, Kind, Lane};
+        let bits = |c: &ContactPoint| {
+            [
+                c.normal.x,
+                c.normal.y,
+                c.overlap,
+                c.point.x,
+                c.point.y,
+                c.curvature_a,
+                c.curvature_b,
+                c.force_scale,
+            ]
+            .map(f64::to_bits)
+        };
+        let mut rng = Rng(0x1a2e_5eed);
+        let pool: Vec<ConvexPolygon> = (0..12)
+            .map(|_| {
+                ConvexPolygon::regular(6, rng.range(0.5, 1.5))
+                    .unwrap()
+                    .with_overlap(OverlapMeasure::Winkler)
+            })
+            .collect();
+        // Per kind: the rows waiting, with the scalar path's contact when
+        // its note decided it by the triangle (None otherwise).
+        let mut queues: [Vec<(Lane, Option<ContactPoint>)>; 2] = [vec![], vec![]];
+        let (mut held, mut fell_back) = ([0; 2], [0; 2]);
+        for k in 0..40_000 {
+            let (a, b) = (&pool[k % 12], &pool[(k / 12 + 5 * k) % 12]);
+            let depth = [1e-3, 0.05, 0.2][k % 3];
+            let dir = DVec2::from_angle(rng.range(-PI, PI));
+            let pa = DVec2::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0));
+            let near = (a.inscribed_radius() + b.inscribed_radius()) * (1.0 - depth);
+            let reach = a.bounding_radius() + b.bounding_radius();
+            let pb = pa + dir * rng.range(near, reach);
+            let (ta, tb) = (rng.range(-PI, PI), rng.range(-PI, PI));
+            let (ra, rb) = (DVec2::from_angle(ta), DVec2::from_angle(tb));
+            let mut note = 0;
+            let mut cp = ContactPoint::NONE;
+            if !polygon_polygon_n::<8, 18, true>(
+                pa, ra, a, pb, rb, b, None, &mut cp, &mut 0.0, &mut note,
+            ) {
+                continue;
+            }
+            let Some((kind, ..)) = noted4::lane_kind(
+                &super::super::Shape::Polygon(Box::new(a.clone())),
+                &super::super::Shape::Polygon(Box::new(b.clone())),
+                note,
+            ) else {
+                continue;
+            };
+            // The next step: b moved (up to 2 % of a size: some notes no
+            // longer hold, and some pairs part).
+            let step = 0.02 * reach * rng.next();
+            let pb = pb + DVec2::from_angle(rng.range(-PI, PI)) * step;
+            let rb = DVec2::from_angle(tb + rng.range(-0.02, 0.02));
+            let trapezoids = super::corner::counts::get();
+            let mut h = note;
+            let hit = polygon_polygon_n::<8, 18, true>(
+                pa, ra, a, pb, rb, b, None, &mut cp, &mut 0.0, &mut h,
+            );
+            let by_triangle =
+                hit && h == note && super::corner::counts::get()[..2] == trapezoids[..2];
+            let lane = Lane {
+                a,
+                b,
+                pa,
+                rot_a: ra,
+                pb,
+                rot_b: rb,
+                corner: (note & 7) as usize,
+            };
+            let q = &mut queues[kind as usize];
+            q.push((lane, by_triangle.then_some(cp)));
+            if q.len() == 4 {
+                let rows = std::array::from_fn(|l| q[l].0);
+                let mut out = [ContactPoint::NONE; 4];
+                let got = noted4::triangles::<6>(kind, &rows, &mut out);
+                for (l, (_, want)) in q.iter().enumerate() {
+                    assert_eq!(
+                        got & 1 << l != 0,
+                        want.is_some(),
+                        "case {k}, lane {l}, {kind:?}"
+                    );
+                    if let Some(want) = want {
+                        assert_eq!(bits(&out[l]), bits(want), "case {k}, lane {l}, {kind:?}");
+                        held[kind as usize] += 1;
+                    } else {
+                        fell_back[kind as usize] += 1;
+                    }
+                }
+                q.clear();
+            }
+        }
+        println!("lanes held (B, A) {held:?}, fell back {fell_back:?}");
+        for kind in [Kind::B, Kind::A] {
+            assert!(held[kind as usize] > 2_000, "{kind:?}: {held:?}");
+            assert!(fell_back[kind as usize] > 100, "{kind:?}: {fell_back:?}");
+        }
+    }
+
     #[test]
     fn noted_configurations_give_the_contact_the_search_gives() {
         let bits = |c: &ContactPoint| {

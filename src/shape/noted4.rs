@@ -1,0 +1,358 @@
+//! Four polygon contacts' noted corner-in-face configurations at once, in
+//! vector lanes ([`F4`]): [`super::corner`]'s `noted` for a `B` note (b's
+//! corner in a face of a) or an `A` note (a's corner in a face of b) whose
+//! overlap is still that triangle. Two of every three contacts of the
+//! hexagon sample are such triangles (systems_docs/shapes.md).
+//!
+//! Every lane repeats the scalar path's arithmetic operation for operation
+//! (the bounding circles, the moves between the frames, the inside test,
+//! the two exits through the face, the two crossings, the chord frame, the
+//! triangle's closed form, `winkler::finish` and the world-frame contact),
+//! so a lane gives the scalar path's bits; four pairs' chains of roots and
+//! divisions share each instruction. The scalar path's branches are lane
+//! conditions here: a lane whose configuration no longer holds (or that
+//! would take any other branch) is reported, and the caller runs the
+//! scalar narrow phase for it.
+use glam::DVec2;
+
+use super::lanes::{F4, M4, V4};
+use super::polygon::{ConvexPolygon, INLINE_VERTICES};
+use super::{ContactPoint, OverlapMeasure, Shape};
+
+/// The vertex count of the lane path: hexagons.
+pub const LANE_VERTICES: usize = 6;
+
+/// Which body's corner a lane row's note names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// b's corner in a face of a.
+    B,
+    /// a's corner in a face of b.
+    A,
+}
+
+/// One row of a batch: the polygons, the bodies' positions and rotations
+/// ((cos, sin)) and the noted corner.
+#[derive(Clone, Copy)]
+pub struct Lane<'a> {
+    pub a: &'a ConvexPolygon,
+    pub b: &'a ConvexPolygon,
+    pub pa: DVec2,
+    pub rot_a: DVec2,
+    pub pb: DVec2,
+    pub rot_b: DVec2,
+    pub corner: usize,
+}
+
+/// The lane kind, polygons and corner of a pair of shapes `a`, `b` with
+/// narrow-phase note `note`, when it can go to the lanes: two polygons of
+/// [`LANE_VERTICES`] vertices, the Winkler measure, an `A` or `B` note.
+#[inline(always)]
+pub fn lane_kind<'a>(
+    a: &'a Shape,
+    b: &'a Shape,
+    note: u8,
+) -> Option<(Kind, &'a ConvexPolygon, &'a ConvexPolygon, usize)> {
+    use super::corner::hint;
+    let kind = match note & hint::KIND {
+        hint::B => Kind::B,
+        hint::A => Kind::A,
+        _ => return None,
+    };
+    let (Shape::Polygon(a), Shape::Polygon(b)) = (a, b) else {
+        return None;
+    };
+    let i = hint::low(note);
+    (a.vertices.len() == LANE_VERTICES
+        && b.vertices.len() == LANE_VERTICES
+        && a.overlap.max(b.overlap) == OverlapMeasure::Winkler
+        && i < LANE_VERTICES)
+        .then_some((kind, &**a, &**b, i))
+}
+
+#[inline(always)]
+fn before(j: usize, k: usize) -> usize {
+    if j == 0 { k - 1 } else { j - 1 }
+}
+
+#[inline(always)]
+fn after(j: usize, k: usize) -> usize {
+    if j + 1 == k { 0 } else { j + 1 }
+}
+
+/// The four vertices `idx[l]` of lane l's polygon (its own frame).
+#[inline(always)]
+fn vertex_at(v: &[&[DVec2; INLINE_VERTICES]; 4], idx: [usize; 4]) -> V4 {
+    V4::new(std::array::from_fn(|l| v[l][idx[l] % INLINE_VERTICES]))
+}
+
+/// Line `idx[l]` (outward normal, offset) of lane l's polygon.
+#[inline(always)]
+fn line_at(lines: &[&[(DVec2, f64); INLINE_VERTICES]; 4], idx: [usize; 4]) -> (V4, F4) {
+    let at: [(DVec2, f64); 4] = std::array::from_fn(|l| lines[l][idx[l] % INLINE_VERTICES]);
+    (V4::new(at.map(|x| x.0)), F4::new(at.map(|x| x.1)))
+}
+
+/// Lane l of `v[idx[l]]`.
+#[inline(always)]
+fn pick<const K: usize>(v: &[[f64; 4]; K], idx: [usize; 4]) -> F4 {
+    F4::new(std::array::from_fn(|l| v[idx[l] % K][l]))
+}
+
+/// `corner::beyond`.
+#[inline(always)]
+fn beyond((n, c): (V4, F4), p: V4) -> F4 {
+    n.dot(p) - c
+}
+
+/// `corner::inside` and both `corner::leaves_through` tests of the
+/// corner-in-face triangle: `p` inside the polygon of `lines` (K faces),
+/// and the segments from it to `p_next` and to `p_prev` leave through its
+/// nearest face f (returned per lane).
+#[inline(always)]
+fn corner_in_face<const K: usize>(
+    lines: &[&[(DVec2, f64); INLINE_VERTICES]; 4],
+    p: V4,
+    p_next: V4,
+    p_prev: V4,
+) -> (M4, [usize; 4]) {
+    let zero = F4::splat(0.0);
+    let mut dist = [[0.0; 4]; K];
+    let first = beyond(line_at(lines, [0; 4]), p);
+    dist[0] = first.to_array();
+    let (mut face, mut best) = (zero, first);
+    for (k, d) in dist.iter_mut().enumerate().skip(1) {
+        let x = beyond(line_at(lines, [k; 4]), p);
+        *d = x.to_array();
+        let gt = x.gt(best);
+        best = gt.select(x, best);
+        face = gt.select(F4::splat(k as f64), face);
+    }
+    let f = face.to_array().map(|f| f as usize);
+    let (g0, g1) = (f.map(|f| before(f, K)), f.map(|f| after(f, K)));
+    let (line_f, line_g0, line_g1) = (line_at(lines, f), line_at(lines, g0), line_at(lines, g1));
+    let (d_f, d_g0, d_g1) = (pick(&dist, f), pick(&dist, g0), pick(&dist, g1));
+    let leaves = |p_out: V4| {
+        let out_f = beyond(line_f, p_out);
+        out_f.gt(zero)
+            & (d_f * beyond(line_g0, p_out) - d_g0 * out_f).ge(zero)
+            & (d_f * beyond(line_g1, p_out) - d_g1 * out_f).ge(zero)
+    };
+    (best.le(zero) & leaves(p_next) & leaves(p_prev), f)
+}
+
+/// A crossing (`winkler::edge_crossing`): point, edge vector, line normal,
+/// 1/(e·n), and whether the edge is not parallel to the line.
+struct Crossing4 {
+    q: V4,
+    e: V4,
+    n: V4,
+    inv_den: F4,
+    ok: M4,
+}
+
+/// `winkler::edge_crossing` of four edges p0 → p1 with four lines.
+#[inline(always)]
+fn edge_crossing(p0: V4, p1: V4, (n, c): (V4, F4)) -> Crossing4 {
+    let e = p1 - p0;
+    let den = e.x * n.x + e.y * n.y;
+    let ok = !den.abs().lt(F4::splat(1e-300));
+    let num = c - (p0.x * n.x + p0.y * n.y);
+    let inv_den = F4::splat(1.0) / den;
+    let s = num * inv_den;
+    Crossing4 {
+        q: V4 {
+            x: p0.x + e.x * s,
+            y: p0.y + e.y * s,
+        },
+        e,
+        n,
+        inv_den,
+        ok,
+    }
+}
+
+/// The polygon path's frame of four pairs: a's pose, b's centroid and
+/// rotation in a's frame, ℓ, the bounding radii, and whether the bounding
+/// circles overlap.
+struct Frame4 {
+    pa: V4,
+    rot_a: V4,
+    off: V4,
+    rel: V4,
+    ell: F4,
+    ra: F4,
+    rb: F4,
+    near: M4,
+}
+
+#[inline(always)]
+fn frame(rows: &[Lane; 4]) -> Frame4 {
+    let ra = F4::new(rows.map(|r| r.a.bounding_radius()));
+    let rb = F4::new(rows.map(|r| r.b.bounding_radius()));
+    let pa = V4::new(rows.map(|r| r.pa));
+    let d = V4::new(rows.map(|r| r.pb)) - pa;
+    let rr = ra + rb;
+    let rot_a = V4::new(rows.map(|r| r.rot_a));
+    let inv_a = V4 {
+        x: rot_a.x,
+        y: -rot_a.y,
+    };
+    Frame4 {
+        pa,
+        rot_a,
+        off: inv_a.rotate(d),
+        rel: inv_a.rotate(V4::new(rows.map(|r| r.rot_b))),
+        ell: F4::new(rows.map(|r| r.a.mean_side().min(r.b.mean_side()))),
+        ra,
+        rb,
+        near: !d.dot(d).ge(rr * rr),
+    }
+}
+
+/// The triangle's contact (`winkler::triangle_potential`, then the polygon
+/// path's world-frame contact) of the corner `p` (the subject b's when
+/// `MOVING`) between the crossings `x1` and `x2`, in `out`; the lanes where
+/// every step is defined.
+#[inline(always)]
+fn triangle_contact<const MOVING: bool>(
+    fr: &Frame4,
+    x1: &Crossing4,
+    x2: &Crossing4,
+    p: V4,
+    out: &mut [ContactPoint; 4],
+) -> M4 {
+    let zero = F4::splat(0.0);
+    let off = fr.off;
+    // winkler::ChordFrame::new.
+    let chord = x2.q - x1.q;
+    let ll = chord.x * chord.x + chord.y * chord.y;
+    let chord_ok = ll.ge(F4::splat(f64::MIN_POSITIVE));
+    let len = ll.sqrt();
+    let inv = len * (F4::splat(1.0) / ll);
+    let t = chord.scale(inv);
+    // winkler::triangle.
+    let (q1, q2) = (x1.q, x2.q);
+    let rp = p - q1;
+    let xp = rp.x * t.x + rp.y * t.y;
+    let within = xp.gt(zero) & xp.lt(len);
+    let cr = chord.perp_dot(rp);
+    let (f, g) = (cr * (inv * F4::splat(1.0 / 3.0)), cr * inv);
+    let w = cr * f;
+    let r = -rp.perp();
+    let pc = chord.perp();
+    let g2 = (r.scale(F4::splat(2.0)) - t.scale(g)).scale(f);
+    let gp = pc.scale(F4::splat(2.0) * f);
+    let g1 = -g2 - gp;
+    // winkler::pose_gradient about b's centroid.
+    let along = |x: &Crossing4, g: V4| {
+        let a = (x.n.x * g.y - x.n.y * g.x) * x.inv_den;
+        [-x.e.y * a, x.e.x * a, x.e.dot(x.q - off) * a]
+    };
+    let (b1, b2) = (along(x1, g1), along(x2, g2));
+    let mut gw = [b1[0] + b2[0], b1[1] + b2[1], b1[2] + b2[2]];
+    if MOVING {
+        gw[0] = gw[0] + gp.x;
+        gw[1] = gw[1] + gp.y;
+        gw[2] = gw[2] + (p - off).perp_dot(gp);
+    }
+    // winkler::finish.
+    let w_ok = w.gt(zero);
+    let y = w * fr.ell;
+    let gg = gw[0] * gw[0] + gw[1] * gw[1];
+    let (root_y, root_gg) = (y.sqrt(), gg.sqrt());
+    let (inv_y, inv_gg) = (F4::splat(1.0) / y, F4::splat(1.0) / gg);
+    let k = F4::splat(0.5) * root_y * inv_y;
+    let overlap = w * root_y * inv_y;
+    let grad = V4 {
+        x: gw[0] * k,
+        y: gw[1] * k,
+    };
+    let grad_turn = gw[2] * k;
+    let gl = root_gg * k;
+    let inv_g = F4::splat(2.0) * root_y * root_gg * inv_gg;
+    let finite = gl.gt(zero)
+        & grad.is_finite()
+        & grad_turn.is_finite()
+        & overlap.is_finite()
+        & inv_g.is_finite();
+    let mid = (q1 + q2).scale(F4::splat(0.5));
+    let mu = ((mid - off).perp_dot(grad) - grad_turn) * inv_g;
+    let point = mid + grad.perp().scale(mu * inv_g);
+    // The polygon path's `contact`: back to the world frame.
+    let normal = fr.rot_a.rotate(grad.scale(-inv_g)).to_array();
+    let at = (fr.pa + fr.rot_a.rotate(point)).to_array();
+    let (overlap, ra, rb, gl) = (
+        overlap.to_array(),
+        fr.ra.to_array(),
+        fr.rb.to_array(),
+        gl.to_array(),
+    );
+    for (l, o) in out.iter_mut().enumerate() {
+        *o = ContactPoint {
+            normal: normal[l],
+            overlap: overlap[l],
+            point: at[l],
+            curvature_a: ra[l],
+            curvature_b: rb[l],
+            force_scale: gl[l],
+        };
+    }
+    x1.ok & x2.ok & chord_ok & within & w_ok & finite
+}
+
+/// The contact of each row (all with `K` ≤ [`INLINE_VERTICES`] vertices and
+/// the Winkler measure, notes of `kind`) whose note still decides it,
+/// written into `out`; bit l of the result is set when lane l's does (the
+/// others' `out` is not meaningful).
+#[inline(always)]
+pub fn triangles<const K: usize>(kind: Kind, rows: &[Lane; 4], out: &mut [ContactPoint; 4]) -> u32 {
+    const { assert!(K <= INLINE_VERTICES) };
+    let fr = frame(rows);
+    let (av, al) = (
+        rows.map(|r| r.a.inline_parts().0),
+        rows.map(|r| r.a.inline_parts().1),
+    );
+    let (bv, bl) = (
+        rows.map(|r| r.b.inline_parts().0),
+        rows.map(|r| r.b.inline_parts().1),
+    );
+    // b's vertices into a's frame.
+    let moved = |idx: [usize; 4]| fr.off + fr.rel.rotate(vertex_at(&bv, idx));
+    let c = rows.map(|r| r.corner);
+    let (cb, ca) = (c.map(|i| before(i, K)), c.map(|i| after(i, K)));
+    let held = match kind {
+        Kind::B => {
+            // `corner::b_in_face`: b's corner i in a's face f; b leaves a
+            // along its edge i and enters it along its edge i − 1.
+            let (w_i, w_ib, w_ia) = (moved(c), moved(cb), moved(ca));
+            let (held, f) = corner_in_face::<K>(&al, w_i, w_ia, w_ib);
+            let line = line_at(&al, f);
+            let x1 = edge_crossing(w_i, w_ia, line);
+            let x2 = edge_crossing(w_ib, w_i, line);
+            held & triangle_contact::<true>(&fr, &x1, &x2, w_i, out)
+        }
+        Kind::A => {
+            // `corner::a_in_face`: a's corner u in b's face g (tested in
+            // b's frame); b leaves a on a's face u − 1 and enters it on
+            // a's face u, both along its edge g.
+            let back = V4 {
+                x: fr.rel.x,
+                y: -fr.rel.y,
+            };
+            let to_b = |x: V4| back.rotate(x - fr.off);
+            let a_u = vertex_at(&av, c);
+            let (held, g) = corner_in_face::<K>(
+                &bl,
+                to_b(a_u),
+                to_b(vertex_at(&av, ca)),
+                to_b(vertex_at(&av, cb)),
+            );
+            let (g0, g1) = (moved(g), moved(g.map(|g| after(g, K))));
+            let x1 = edge_crossing(g0, g1, line_at(&al, cb));
+            let x2 = edge_crossing(g0, g1, line_at(&al, c));
+            held & triangle_contact::<false>(&fr, &x1, &x2, a_u, out)
+        }
+    };
+    (held & fr.near).bits()
+}
