@@ -535,7 +535,7 @@ fn refresh_rows(
 /// [`refresh_rows`], asking for the second body of the row [`AHEAD`] on
 /// when `HINT` ([`Bodies::prefetching`]), and with `LANES` (a sample with
 /// polygons) the rows of hexagon pairs whose note is a corner in a face
-/// four at a time ([`noted4::triangles`]).
+/// four at a time ([`noted4::noted_contacts`]).
 #[inline(always)]
 fn refresh<const HINT: bool, const LANES: bool>(
     pairs: &mut [ContactPair],
@@ -554,8 +554,8 @@ fn refresh<const HINT: bool, const LANES: bool>(
             ended.push((first + k) as u32);
         }
     };
-    // The lane rows wait in a queue per kind (B, A) until four are there.
-    let mut queues: [Option<LaneQueue>; 2] = [None, None];
+    // The lane rows wait in a queue per kind (B, A, Q) until four are there.
+    let mut queues: [Option<LaneQueue>; 3] = [None, None, None];
     let mut batched = false;
     for k in 0..pairs.len().min(geom.len()) {
         if HINT && let Some(ahead) = pairs.get(k + AHEAD) {
@@ -575,7 +575,8 @@ fn refresh<const HINT: bool, const LANES: bool>(
                 q.len = 0;
                 batched = true;
                 let mut out = [ContactPoint::NONE; 4];
-                let held = noted4::triangles::<{ noted4::LANE_VERTICES }>(kind, &q.lanes, &mut out);
+                let held =
+                    noted4::noted_contacts::<{ noted4::LANE_VERTICES }>(kind, &q.lanes, &mut out);
                 for (l, &k) in q.rows.iter().enumerate() {
                     if held & 1 << l != 0 {
                         geom[k].0 = out[l];
@@ -601,7 +602,7 @@ fn refresh<const HINT: bool, const LANES: bool>(
     }
 }
 
-/// Up to four rows waiting for the lanes ([`noted4::triangles`]).
+/// Up to four rows waiting for the lanes ([`noted4::noted_contacts`]).
 struct LaneQueue<'a> {
     lanes: [noted4::Lane<'a>; 4],
     rows: [usize; 4],
@@ -616,7 +617,7 @@ fn lane_row<'a>(p: &ContactPair, b: &'a Bodies) -> Option<(noted4::Kind, noted4:
         return None;
     };
     let (i, j) = (p.a as usize, j as usize);
-    let (kind, pa, pb, corner) = noted4::lane_kind(&b.shape[i], &b.shape[j], p.hint)?;
+    let (kind, pa, pb, corner, a_corner) = noted4::lane_kind(&b.shape[i], &b.shape[j], p.hint)?;
     Some((
         kind,
         noted4::Lane {
@@ -627,6 +628,7 @@ fn lane_row<'a>(p: &ContactPair, b: &'a Bodies) -> Option<(noted4::Kind, noted4:
             pb: b.state[j].pos,
             rot_b: b.rot[j],
             corner,
+            a_corner,
         },
     ))
 }

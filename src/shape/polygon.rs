@@ -2528,7 +2528,7 @@ mod tests {
     /// what the note found); and any other note, however wrong, is checked
     /// before it is used, so it changes the contact by round-off at most.
     #[test]
-    fn lanes_give_the_scalar_bits_of_noted_triangles() {
+    fn lanes_give_the_scalar_bits_of_noted_configurations() {
         use super::super::noted4::{self, Kind, Lane};
         let bits = |c: &ContactPoint| {
             [
@@ -2552,9 +2552,10 @@ mod tests {
             })
             .collect();
         // Per kind: the rows waiting, with the scalar path's contact when
-        // its note decided it by the triangle (None otherwise).
-        let mut queues: [Vec<(Lane, Option<ContactPoint>)>; 2] = [vec![], vec![]];
-        let (mut held, mut fell_back) = ([0; 2], [0; 2]);
+        // its note decided it by the triangle or the quadrilateral (None
+        // otherwise).
+        let mut queues: [Vec<(Lane, Option<ContactPoint>)>; 3] = [vec![], vec![], vec![]];
+        let (mut held, mut fell_back) = ([0; 3], [0; 3]);
         for k in 0..40_000 {
             let (a, b) = (&pool[k % 12], &pool[(k / 12 + 5 * k) % 12]);
             let depth = [1e-3, 0.05, 0.2][k % 3];
@@ -2572,7 +2573,7 @@ mod tests {
             ) {
                 continue;
             }
-            let Some((kind, ..)) = noted4::lane_kind(
+            let Some((kind, .., a_corner)) = noted4::lane_kind(
                 &super::super::Shape::Polygon(Box::new(a.clone())),
                 &super::super::Shape::Polygon(Box::new(b.clone())),
                 note,
@@ -2599,13 +2600,14 @@ mod tests {
                 pb,
                 rot_b: rb,
                 corner: (note & 7) as usize,
+                a_corner,
             };
             let q = &mut queues[kind as usize];
             q.push((lane, by_triangle.then_some(cp)));
             if q.len() == 4 {
                 let rows = std::array::from_fn(|l| q[l].0);
                 let mut out = [ContactPoint::NONE; 4];
-                let got = noted4::triangles::<6>(kind, &rows, &mut out);
+                let got = noted4::noted_contacts::<6>(kind, &rows, &mut out);
                 for (l, (_, want)) in q.iter().enumerate() {
                     assert_eq!(
                         got & 1 << l != 0,
@@ -2622,8 +2624,8 @@ mod tests {
                 q.clear();
             }
         }
-        println!("lanes held (B, A) {held:?}, fell back {fell_back:?}");
-        for kind in [Kind::B, Kind::A] {
+        println!("lanes held (B, A, Q) {held:?}, fell back {fell_back:?}");
+        for kind in [Kind::B, Kind::A, Kind::Q] {
             assert!(held[kind as usize] > 2_000, "{kind:?}: {held:?}");
             assert!(fell_back[kind as usize] > 100, "{kind:?}: {fell_back:?}");
         }
