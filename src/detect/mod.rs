@@ -533,9 +533,12 @@ fn refresh_rows(
 }
 
 /// [`refresh_rows`], asking for the second body of the row [`AHEAD`] on
-/// when `HINT` ([`Bodies::prefetching`]), and with `LANES` (a sample with
-/// polygons) the rows of hexagon pairs whose note is a corner in a face
-/// four at a time ([`noted4::noted_contacts`]).
+/// when `HINT` ([`Bodies::prefetching`]). With `LANES` (a sample with
+/// polygons) the rows of hexagon pairs whose note is a corner in a face or
+/// a face across a face go four at a time to [`noted4::noted_contacts`]
+/// (the scalar path's bits); the rows whose note no longer decides them,
+/// and those left in a queue at the end, take the scalar narrow phase.
+/// Rows finish out of order then, so `ended` is sorted at the end.
 #[inline(always)]
 fn refresh<const HINT: bool, const LANES: bool>(
     pairs: &mut [ContactPair],
