@@ -307,6 +307,9 @@ pub(super) fn winkler_corner(p: &Pair, note: &mut u8) -> Corner {
 
 /// The contact by the configuration `h` ([`hint`]) alone, if it still
 /// holds: the same tests and closed forms as [`winkler_corner`]'s search.
+/// `super::noted4` repeats the triangle and quadrilateral cases in vector
+/// lanes, operation for operation: change both (the lane test compares
+/// their bits).
 #[inline(always)]
 fn noted(p: &Pair, h: u8) -> Option<Potential> {
     let (n, m) = (p.av.len(), p.bv.len());

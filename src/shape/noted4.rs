@@ -14,6 +14,12 @@
 //! conditions here: a lane whose configuration no longer holds (or that
 //! would take any other branch) is reported, and the caller runs the
 //! scalar narrow phase for it.
+//!
+//! This is a second copy of the arithmetic of `corner::noted`,
+//! `winkler::edge_crossing`, `ChordFrame::new`, `triangle`, `quad`,
+//! `pose_gradient` and `finish`: a change there must be made here too, and
+//! the test `lanes_give_the_scalar_bits_of_noted_configurations`
+//! (polygon.rs) fails until it is.
 use glam::DVec2;
 
 use super::lanes::{F4, M4, V4};
@@ -90,11 +96,13 @@ fn each<'a, T>(rows: &[Lane<'a>; 4], f: impl Fn(&Lane<'a>) -> T) -> [T; 4] {
     std::array::from_fn(|l| f(&rows[l]))
 }
 
+/// The corner before `j` among `k` (`corner::before`).
 #[inline(always)]
 fn before(j: usize, k: usize) -> usize {
     if j == 0 { k - 1 } else { j - 1 }
 }
 
+/// The corner after `j` among `k` (`corner::after`).
 #[inline(always)]
 fn after(j: usize, k: usize) -> usize {
     if j + 1 == k { 0 } else { j + 1 }

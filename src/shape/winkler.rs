@@ -28,7 +28,10 @@
 //! clipping ([`triangle_potential`], [`quad_potential`],
 //! [`trapezoid_potential`], see `super::corner`). The forward-mode dual-number
 //! version of session 3 (`potential_dual`, test builds only) is the
-//! reference the unit tests compare these with.
+//! reference the unit tests compare these with. `super::noted4` repeats
+//! `edge_crossing`, the chord frame, `triangle`, `quad`, `pose_gradient`
+//! and `finish` in vector lanes with the same operations in the same order
+//! (the lane test compares their bits): change both.
 use glam::DVec2;
 
 #[cfg(test)]
