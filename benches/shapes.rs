@@ -18,7 +18,10 @@
 //! comma-separated, so a value cannot contain a comma).
 //!
 //! Criterion also times `shear_start_hexagons_hertz/no_certificates`: the hexagon sample with
-//! every candidate pair's narrow phase run each step (`schedule.separation_certificates=false`).
+//! every candidate pair's narrow phase run each step (`schedule.separation_certificates=false`),
+//! and `shear_start_hexagons_hertz/scalar_narrow_phase`: every pair by the scalar narrow phase,
+//! none in vector lanes (`schedule.contact_lanes=false`; `SHAPES_SET=schedule.contact_lanes=false`
+//! does the same in the `SHAPES_STEPS` mode).
 
 //! `SHAPES_SAMPLE=full` (the reference for goal 2) takes both samples from the full biaxial
 //! runs instead (`scenes/biaxial_{disks,hexagons}_hertz.ron`, 1000 steps into the shear phase,
@@ -212,15 +215,19 @@ fn bench_shapes(c: &mut Criterion) {
     if let [d, h] = per_step[..] {
         eprintln!("  hexagon/disk step cost ratio: {:.2}", h / d);
     }
-    let off = ["schedule.separation_certificates=false".to_string()];
-    if let Some(mut sim) = prepared(hexagons, &off) {
-        group.bench_function(format!("{hexagons}/no_certificates"), |b| {
-            b.iter_custom(|iters| {
-                let t = Instant::now();
-                black_box(&mut sim).steps(iters);
-                t.elapsed()
-            })
-        });
+    for (set, variant) in [
+        ("schedule.separation_certificates=false", "no_certificates"),
+        ("schedule.contact_lanes=false", "scalar_narrow_phase"),
+    ] {
+        if let Some(mut sim) = prepared(hexagons, &[set.to_string()]) {
+            group.bench_function(format!("{hexagons}/{variant}"), |b| {
+                b.iter_custom(|iters| {
+                    let t = Instant::now();
+                    black_box(&mut sim).steps(iters);
+                    t.elapsed()
+                })
+            });
+        }
     }
     group.finish();
 }

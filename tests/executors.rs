@@ -426,6 +426,31 @@ fn separation_certificates_give_the_same_bits() {
     assert!(!broad.certifying(), "certificates kept for disks");
 }
 
+/// The hexagon pairs' noted contacts in vector lanes (`schedule.contact_lanes`,
+/// the default) give the bits of the scalar narrow phase, on 1 and 2
+/// threads: the quick hexagon scene through its generation and the hexagon
+/// sample at the start of shear. The lanes must be in use.
+#[test]
+fn contact_lanes_give_the_same_bits() {
+    for (scene_file, steps) in [
+        ("scenes/quick_hexagons_hertz.ron", 6_000),
+        ("benches/data/shear_start_hexagons_hertz.ron", 150),
+    ] {
+        let (scalar, _) = certified_bits(scene_file, steps, &["schedule.contact_lanes=false"]);
+        for threads in [1, 2] {
+            let t = format!("schedule.threads={threads}");
+            let before = grainbox::shape::noted4::lane_rows();
+            let (bits, _) = certified_bits(scene_file, steps, &[&t]);
+            let used = grainbox::shape::noted4::lane_rows() - before;
+            assert!(used > 1_000, "{scene_file}: only {used} rows in lanes");
+            assert!(
+                bits == scalar,
+                "{scene_file}, {threads} threads: the lanes change the bits"
+            );
+        }
+    }
+}
+
 /// A shape changed without changing its bounding radius keeps the Verlet
 /// list but drops the certificates, which were found for the old shape:
 /// the hexagon sample's polygons replaced by their bounding disks after 150

@@ -524,7 +524,7 @@ fn refresh_rows(
     ended: &mut Vec<u32>,
 ) {
     // Disk samples keep the plain loop (no lane test per row).
-    match (b.prefetching(), b.any_polygon) {
+    match (b.prefetching(), b.any_polygon && !b.scalar_narrow_phase) {
         (true, true) => refresh::<true, true>(pairs, geom, first, b, w, ended),
         (true, false) => refresh::<true, false>(pairs, geom, first, b, w, ended),
         (false, true) => refresh::<false, true>(pairs, geom, first, b, w, ended),
@@ -559,7 +559,7 @@ fn refresh<const HINT: bool, const LANES: bool>(
     };
     // The lane rows wait in a queue per kind (B, A, Q) until four are there.
     let mut queues: [Option<LaneQueue>; 3] = [None, None, None];
-    let mut batched = false;
+    let (mut batched, mut decided) = (false, 0);
     for k in 0..pairs.len().min(geom.len()) {
         if HINT && let Some(ahead) = pairs.get(k + AHEAD) {
             b.prefetch_other(ahead.b);
@@ -580,6 +580,7 @@ fn refresh<const HINT: bool, const LANES: bool>(
                 let mut out = [ContactPoint::NONE; 4];
                 let held =
                     noted4::noted_contacts::<{ noted4::LANE_VERTICES }>(kind, &q.lanes, &mut out);
+                decided += held.count_ones() as usize;
                 for (l, &k) in q.rows.iter().enumerate() {
                     if held & 1 << l != 0 {
                         geom[k].0 = out[l];
@@ -602,6 +603,7 @@ fn refresh<const HINT: bool, const LANES: bool>(
     }
     if batched {
         ended[start..].sort_unstable();
+        noted4::add_lane_rows(decided);
     }
 }
 

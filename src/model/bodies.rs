@@ -71,6 +71,9 @@ pub struct Bodies {
     /// default) decides by the sample's size; tests force it to check that
     /// both ways give the same bits.
     pub cache_hints: Option<bool>,
+    /// Every polygon pair by the scalar narrow phase, none in vector lanes
+    /// (`schedule.contact_lanes = false`; the same numbers).
+    pub scalar_narrow_phase: bool,
 }
 
 impl Bodies {

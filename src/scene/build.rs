@@ -297,7 +297,9 @@ pub fn build_world_with(
     world.insert_resource(Energy::default());
     world.insert_resource(RunControl::default());
     world.insert_resource(Gravity::default());
-    world.insert_resource(Bodies::default());
+    let mut bodies = Bodies::default();
+    bodies.scalar_narrow_phase = !scene.schedule.contact_lanes;
+    world.insert_resource(bodies);
     world.insert_resource(WallBodies::default());
     world.insert_resource(Workers::new(scene.schedule.threads));
     let between = |s: &crate::scene::schema::SystemSpec| {

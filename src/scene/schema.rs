@@ -417,6 +417,11 @@ pub struct ScheduleSpec {
     /// numbers). No effect on disk-only samples.
     #[serde(default = "default_on")]
     pub separation_certificates: bool,
+    /// Evaluate the noted contacts of hexagon pairs four at a time in vector
+    /// lanes ([`crate::shape::noted4`]; the same numbers). Off: every pair by
+    /// the scalar narrow phase (for comparing the two).
+    #[serde(default = "default_on")]
+    pub contact_lanes: bool,
     /// When `ContactForce` (and in disk samples `ContactGeometry`) are
     /// written: `Auto` (the default: `SampleSteps` in samples of 16 384
     /// bodies and more without `systems`, else `EveryStep`), `EveryStep`,
@@ -433,6 +438,7 @@ impl Default for ScheduleSpec {
             skin: default_skin(),
             fuse_contact_passes: default_on(),
             separation_certificates: default_on(),
+            contact_lanes: default_on(),
             contact_records: Default::default(),
         }
     }

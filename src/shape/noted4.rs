@@ -26,6 +26,23 @@ use super::lanes::{F4, M4, V4};
 use super::polygon::{ConvexPolygon, INLINE_VERTICES};
 use super::{ContactPoint, OverlapMeasure, Shape};
 
+/// Rows whose note the lanes decided, summed over the process (each
+/// range's count added once at its end: a handful of additions per step).
+static LANE_ROWS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// How many rows the lanes have decided since the process started (a
+/// diagnostic: whether a sample takes the lanes).
+pub fn lane_rows() -> usize {
+    LANE_ROWS.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Count `n` more rows decided by the lanes ([`lane_rows`]).
+pub fn add_lane_rows(n: usize) {
+    if n > 0 {
+        LANE_ROWS.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
 /// The vertex count of the lane path: hexagons.
 pub const LANE_VERTICES: usize = 6;
 
