@@ -426,6 +426,15 @@ fn separation_certificates_give_the_same_bits() {
     assert!(!broad.certifying(), "certificates kept for disks");
 }
 
+/// The particles' bits after `steps` of `scene_file` with `set`, and how
+/// many contact rows the vector lanes decided.
+fn lane_bits(scene_file: &str, steps: u64, set: &str) -> (Vec<u64>, usize) {
+    let mut sim = scene_sim(scene_file, &[set.to_string()]);
+    sim.steps(steps);
+    let used = sim.world.resource::<grainbox::model::Bodies>().lane_rows();
+    (particle_bits(&mut sim.world), used)
+}
+
 /// The hexagon pairs' noted contacts in vector lanes (`schedule.contact_lanes`,
 /// the default) give the bits of the scalar narrow phase, on 1 and 2
 /// threads: the quick hexagon scene through its generation and the hexagon
@@ -436,12 +445,11 @@ fn contact_lanes_give_the_same_bits() {
         ("scenes/quick_hexagons_hertz.ron", 6_000),
         ("benches/data/shear_start_hexagons_hertz.ron", 150),
     ] {
-        let (scalar, _) = certified_bits(scene_file, steps, &["schedule.contact_lanes=false"]);
+        let (scalar, none) = lane_bits(scene_file, steps, "schedule.contact_lanes=false");
+        assert_eq!(none, 0, "{scene_file}: lanes used with contact_lanes=false");
         for threads in [1, 2] {
             let t = format!("schedule.threads={threads}");
-            let before = grainbox::shape::noted4::lane_rows();
-            let (bits, _) = certified_bits(scene_file, steps, &[&t]);
-            let used = grainbox::shape::noted4::lane_rows() - before;
+            let (bits, used) = lane_bits(scene_file, steps, &t);
             assert!(used > 1_000, "{scene_file}: only {used} rows in lanes");
             assert!(
                 bits == scalar,

@@ -603,7 +603,7 @@ fn refresh<const HINT: bool, const LANES: bool>(
     }
     if batched {
         ended[start..].sort_unstable();
-        noted4::add_lane_rows(decided);
+        b.add_lane_rows(decided);
     }
 }
 

@@ -74,6 +74,10 @@ pub struct Bodies {
     /// Every polygon pair by the scalar narrow phase, none in vector lanes
     /// (`schedule.contact_lanes = false`; the same numbers).
     pub scalar_narrow_phase: bool,
+    /// Rows the lanes decided since the simulation started
+    /// ([`Bodies::lane_rows`]); each range of the narrow phase adds its
+    /// count once at its end (a handful of additions per step).
+    lane_rows: std::sync::atomic::AtomicUsize,
 }
 
 impl Bodies {
@@ -90,6 +94,19 @@ impl Bodies {
     pub fn prefetching(&self) -> bool {
         self.cache_hints
             .unwrap_or(self.state.len() >= crate::prefetch::MIN_BODIES)
+    }
+    /// How many contact rows the vector lanes have decided
+    /// (`crate::shape::noted4`) since the simulation started: whether a
+    /// sample takes them.
+    pub fn lane_rows(&self) -> usize {
+        self.lane_rows.load(std::sync::atomic::Ordering::Relaxed)
+    }
+    /// Count `n` more rows decided by the lanes ([`Bodies::lane_rows`]).
+    pub fn add_lane_rows(&self, n: usize) {
+        if n > 0 {
+            self.lane_rows
+                .fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+        }
     }
     /// Hint the cache to fetch the state of a pair's second body, if it is
     /// a particle ([`crate::prefetch`]).

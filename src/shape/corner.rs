@@ -165,13 +165,13 @@ fn leaves_through(
 
 /// The index before `j` among `k` (cyclically).
 #[inline(always)]
-fn before(j: usize, k: usize) -> usize {
+pub(super) fn before(j: usize, k: usize) -> usize {
     if j == 0 { k - 1 } else { j - 1 }
 }
 
 /// The index after `j` among `k` (cyclically).
 #[inline(always)]
-fn after(j: usize, k: usize) -> usize {
+pub(super) fn after(j: usize, k: usize) -> usize {
     if j + 1 == k { 0 } else { j + 1 }
 }
 

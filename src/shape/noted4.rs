@@ -22,26 +22,10 @@
 //! (polygon.rs) fails until it is.
 use glam::DVec2;
 
+use super::corner::{after, before};
 use super::lanes::{F4, M4, V4};
 use super::polygon::{ConvexPolygon, INLINE_VERTICES};
 use super::{ContactPoint, OverlapMeasure, Shape};
-
-/// Rows whose note the lanes decided, summed over the process (each
-/// range's count added once at its end: a handful of additions per step).
-static LANE_ROWS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-
-/// How many rows the lanes have decided since the process started (a
-/// diagnostic: whether a sample takes the lanes).
-pub fn lane_rows() -> usize {
-    LANE_ROWS.load(std::sync::atomic::Ordering::Relaxed)
-}
-
-/// Count `n` more rows decided by the lanes ([`lane_rows`]).
-pub fn add_lane_rows(n: usize) {
-    if n > 0 {
-        LANE_ROWS.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
-    }
-}
 
 /// The vertex count of the lane path: hexagons.
 pub const LANE_VERTICES: usize = 6;
@@ -111,18 +95,6 @@ pub fn lane_kind<'a>(a: &'a Shape, b: &'a Shape, note: u8) -> Option<LaneShapes<
 #[inline(always)]
 fn each<'a, T>(rows: &[Lane<'a>; 4], f: impl Fn(&Lane<'a>) -> T) -> [T; 4] {
     std::array::from_fn(|l| f(&rows[l]))
-}
-
-/// The corner before `j` among `k` (`corner::before`).
-#[inline(always)]
-fn before(j: usize, k: usize) -> usize {
-    if j == 0 { k - 1 } else { j - 1 }
-}
-
-/// The corner after `j` among `k` (`corner::after`).
-#[inline(always)]
-fn after(j: usize, k: usize) -> usize {
-    if j + 1 == k { 0 } else { j + 1 }
 }
 
 /// The four vertices `idx[l]` of lane l's polygon (its own frame).

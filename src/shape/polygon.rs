@@ -2519,30 +2519,31 @@ mod tests {
         assert!(taken.iter().all(|t| *t > 20), "{taken:?}");
     }
 
-    /// The contact's note (`ContactPair::hint`): the configuration that
-    /// decided a contact, tried first on the next call, gives the contact
-    /// the search gives. On random hexagon and convex pairs: the same pose
-    /// again gives the same bits and keeps the note; a pose moved a little
-    /// gives, where the search decides by the same configuration, the same
-    /// bits, and otherwise the same contact to 1e-9 (the search clipped
-    /// what the note found); and any other note, however wrong, is checked
-    /// before it is used, so it changes the contact by round-off at most.
+    /// The bits of a contact (all its fields).
+    fn contact_bits(c: &ContactPoint) -> [u64; 8] {
+        [
+            c.normal.x,
+            c.normal.y,
+            c.overlap,
+            c.point.x,
+            c.point.y,
+            c.curvature_a,
+            c.curvature_b,
+            c.force_scale,
+        ]
+        .map(f64::to_bits)
+    }
+
+    /// The noted configurations four at a time in vector lanes
+    /// (`noted4::noted_contacts`) against the scalar path: on random
+    /// hexagon pairs and the next step's pose, a lane holds exactly when the
+    /// scalar path's note decided the contact by its triangle or
+    /// quadrilateral, and then with the scalar bits; both kinds of lane
+    /// (held, fell back) occur for every note kind.
     #[test]
     fn lanes_give_the_scalar_bits_of_noted_configurations() {
         use super::super::noted4::{self, Kind, Lane};
-        let bits = |c: &ContactPoint| {
-            [
-                c.normal.x,
-                c.normal.y,
-                c.overlap,
-                c.point.x,
-                c.point.y,
-                c.curvature_a,
-                c.curvature_b,
-                c.force_scale,
-            ]
-            .map(f64::to_bits)
-        };
+        let bits = contact_bits;
         let mut rng = Rng(0x1a2e_5eed);
         let pool: Vec<ConvexPolygon> = (0..12)
             .map(|_| {
@@ -2631,19 +2632,17 @@ mod tests {
         }
     }
 
+    /// The contact's note (`ContactPair::hint`): the configuration that
+    /// decided a contact, tried first on the next call, gives the contact
+    /// the search gives. On random hexagon and convex pairs: the same pose
+    /// again gives the same bits and keeps the note; a pose moved a little
+    /// gives, where the search decides by the same configuration, the same
+    /// bits, and otherwise the same contact to 1e-9 (the search clipped
+    /// what the note found); and any other note, however wrong, is checked
+    /// before it is used, so it changes the contact by round-off at most.
     #[test]
     fn noted_configurations_give_the_contact_the_search_gives() {
-        let bits = |c: &ContactPoint| {
-            [
-                c.normal.x,
-                c.normal.y,
-                c.overlap,
-                c.point.x,
-                c.point.y,
-                c.force_scale,
-            ]
-            .map(f64::to_bits)
-        };
+        let bits = contact_bits;
         let call =
             |pose: (DVec2, DVec2, DVec2, DVec2), a: &ConvexPolygon, b: &ConvexPolygon, note: u8| {
                 let (pa, ra, pb, rb) = pose;
