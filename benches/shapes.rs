@@ -44,7 +44,7 @@ use grainbox::sim::Simulation;
 
 /// The binary's allocator (huge pages for large blocks), so the benches time what `grainbox` runs.
 #[global_allocator]
-static ALLOC: grainbox::huge_pages::HugePageAlloc = grainbox::huge_pages::HugePageAlloc;
+static ALLOC: grainbox::core::huge_pages::HugePageAlloc = grainbox::core::huge_pages::HugePageAlloc;
 
 const WARMUP_STEPS: u64 = 200;
 
@@ -85,7 +85,7 @@ fn full_shear(shape: &str, sets: &[String]) -> Simulation {
     let path = root.join(format!("scenes/biaxial_{shape}.ron"));
     let loaded = scene::load(&path, sets).unwrap_or_else(|e| panic!("{shape}: {e}"));
     let registry = Registry::default();
-    let hash = grainbox::checkpoint::scene_hash(&loaded.scene);
+    let hash = grainbox::sim::checkpoint::scene_hash(&loaded.scene);
     let dir = root.join("target/bench-data");
     let file = dir.join(format!("full_shear_{shape}_{hash:016x}.ckpt"));
     if let Ok(bytes) = std::fs::read(&file)
@@ -141,9 +141,9 @@ fn cpu_time_steps(n: u64) {
     let mut per_step = vec![Vec::new(); sims.len()];
     for _ in 0..rounds {
         for ((_, sim), times) in sims.iter_mut().zip(&mut per_step) {
-            let t0 = grainbox::cputime::process_cpu_seconds().unwrap_or(0.0);
+            let t0 = grainbox::sim::cputime::process_cpu_seconds().unwrap_or(0.0);
             sim.steps(n);
-            let t1 = grainbox::cputime::process_cpu_seconds().unwrap_or(0.0);
+            let t1 = grainbox::sim::cputime::process_cpu_seconds().unwrap_or(0.0);
             times.push((t1 - t0) / n as f64);
         }
     }

@@ -27,7 +27,7 @@ use grainbox::sim::Simulation;
 
 /// The binary's allocator (huge pages for large blocks), so the benches time what `grainbox` runs.
 #[global_allocator]
-static ALLOC: grainbox::huge_pages::HugePageAlloc = grainbox::huge_pages::HugePageAlloc;
+static ALLOC: grainbox::core::huge_pages::HugePageAlloc = grainbox::core::huge_pages::HugePageAlloc;
 
 const WARMUP_STEPS: u64 = 300;
 const PACKING: &str = "../shared/peers/packing_2676.csv";
@@ -100,7 +100,7 @@ fn bench_step(c: &mut Criterion) {
             group.throughput(Throughput::Elements(n));
             let rebuilds0 = sim
                 .world
-                .resource::<grainbox::detect::BroadPhase>()
+                .resource::<grainbox::stages::detect::BroadPhase>()
                 .rebuilds;
             let step0 = sim.clock().step;
             // All the timed steps in one hand-off to the worker pool, as a run does.
@@ -111,7 +111,7 @@ fn bench_step(c: &mut Criterion) {
                     t.elapsed()
                 })
             });
-            let bp = sim.world.resource::<grainbox::detect::BroadPhase>();
+            let bp = sim.world.resource::<grainbox::stages::detect::BroadPhase>();
             let steps = sim.clock().step - step0;
             eprintln!(
                 "  {law}/{name}: {n} particles, {} candidates, {} Verlet rebuilds in {steps} timed steps",

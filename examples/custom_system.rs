@@ -18,10 +18,10 @@
 use std::path::Path;
 
 use bevy_ecs::prelude::*;
+use grainbox::core::SimSet;
 use grainbox::law::LawParams;
 use grainbox::model::{Load, MassProps, Velocity};
 use grainbox::registry::Registry;
-use grainbox::schedule::SimSet;
 use grainbox::sim::Simulation;
 
 /// The drag coefficient c (1/s), read from the scene's `params`.

@@ -5,43 +5,43 @@
 //! mechanics on `bevy_ecs`.
 //!
 //! Particles, walls and contacts are entities; one time step is the stage
-//! graph [`schedule::SimSet`]: `Control → Detect → ContactLaw → Walls →
-//! Damping → Integrate → Measure`. Scenes ([`scene`]) choose shapes, contact
-//! laws and extra systems by registered name ([`registry`]).
+//! graph [`core::SimSet`]: `Control → Detect → ContactLaw → Walls →
+//! Damping → Integrate → Measure`. Scenes ([`scene`]) choose shapes by name
+//! from a closed set ([`shape::Shape`]), contact laws per material pair and
+//! extra systems by registered name ([`registry`]).
+//!
+//! The modules, in dependency order (each uses only those above it; the
+//! test `tests/layout.rs` fails on a cycle):
+//!
+//! | module | what it holds |
+//! |---|---|
+//! | [`core`] | the stage set, parallel chunking, math, file output |
+//! | [`shape`] | disks, convex polygons, contact geometry, closed forms |
+//! | [`model`] | components and resources: particles, walls, contacts, packed bodies |
+//! | [`law`] | contact laws, their parameters and registry, the interaction table |
+//! | [`stages`] | one module per stage and the one list of their plugins |
+//! | [`protocol`] | what runs in `Control`: the Run and Biaxial state machine, tracks |
+//! | [`registry`] | names → contact laws and user systems |
+//! | [`scene`] | scene files as data: schema, load, overrides, validate |
+//! | [`setup`] | building a world from a scene |
+//! | [`post`] | analysis, plots, report and VTK of run directories |
+//! | [`sim`] | the simulation, its checkpoints and timers |
+//! | [`diagnose`] | model against measured data: misfit, causes, calibration |
+//! | [`cli`] | the command line |
 
-pub mod accumulate;
-pub mod analysis;
-pub mod checkpoint;
-pub mod contact_records;
-pub mod cputime;
-pub mod damping;
-pub mod detect;
+pub mod cli;
+pub mod core;
 pub mod diagnose;
-pub mod forces;
-pub mod huge_pages;
-pub mod integrate;
 pub mod law;
-pub mod measure;
 pub mod model;
-pub mod output;
-pub mod plot;
-pub mod prefetch;
+pub mod post;
 pub mod protocol;
 pub mod registry;
-pub mod report;
 pub mod scene;
-pub mod schedule;
+pub mod setup;
 pub mod shape;
 pub mod sim;
-pub mod sincos;
-pub mod stage_timer;
-pub mod vtk;
-pub mod walls;
-
-/// The `Control` stage's plugin lives with the protocols.
-pub mod control {
-    pub use crate::protocol::ControlPlugin;
-}
+pub mod stages;
 
 pub use registry::Registry;
 pub use sim::Simulation;

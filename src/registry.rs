@@ -5,9 +5,9 @@ use std::collections::BTreeMap;
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
+use crate::core::SimSet;
 use crate::law::{LawParams, LawRegistry};
 use crate::model::{Gravity, Load, MassProps};
-use crate::schedule::SimSet;
 
 /// Adds a named system into `stage` of `schedule`, reading its parameters;
 /// may insert resources into `world`.

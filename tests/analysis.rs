@@ -1,6 +1,6 @@
 //! Offline analysis layer: micro-strain, shear band, rotation statistics, fabric, VTK, report.
-use grainbox::analysis::BandOptions;
-use grainbox::analysis::{
+use grainbox::post::analysis::BandOptions;
+use grainbox::post::analysis::{
     Frame, MicrostrainOptions, StrainConvention, fabric_tensor, load_tracks, microstrain, rm_deg,
     rm_sets, rose, rotation_histogram, shear_band, shear_band_from_frames,
 };
@@ -358,7 +358,7 @@ fn vtp_is_well_formed() {
     let dir = temp_dir("vtk");
     let p = dir.join("snap.vtp");
     let band: HashMap<u64, bool> = f.id.iter().map(|&i| (i, i % 3 == 0)).collect();
-    grainbox::vtk::write_frame_vtp(&p, &f, Some(&band)).unwrap();
+    grainbox::post::vtk::write_frame_vtp(&p, &f, Some(&band)).unwrap();
     let s = std::fs::read_to_string(&p).unwrap();
     assert!(s.starts_with("<?xml"));
     assert!(balanced_xml(&s), "unbalanced XML");
@@ -368,7 +368,7 @@ fn vtp_is_well_formed() {
     }
     // With velocity and contacts.
     let vel = vec![[0.1, -0.2]; pos.len()];
-    let parts = grainbox::vtk::VtkParticles {
+    let parts = grainbox::post::vtk::VtkParticles {
         id: None,
         x: &f.x,
         y: &f.y,
@@ -380,21 +380,21 @@ fn vtp_is_well_formed() {
         velocity: Some(&vel),
         band: None,
     };
-    let c = [grainbox::vtk::VtkContact {
+    let c = [grainbox::post::vtk::VtkContact {
         i: 0,
         j: 1,
         force: 2.5,
     }];
-    let s = grainbox::vtk::vtp_string(&parts, &c).unwrap();
+    let s = grainbox::post::vtk::vtp_string(&parts, &c).unwrap();
     assert!(balanced_xml(&s));
     assert_eq!(attr(&s, "NumberOfLines"), Some(1));
     assert!(s.contains("Name=\"velocity\" NumberOfComponents=\"3\""));
-    let bad = [grainbox::vtk::VtkContact {
+    let bad = [grainbox::post::vtk::VtkContact {
         i: 0,
         j: 100_000,
         force: 1.0,
     }];
-    assert!(grainbox::vtk::vtp_string(&parts, &bad).is_err());
+    assert!(grainbox::post::vtk::vtp_string(&parts, &bad).is_err());
     let leftovers: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .filter_map(|e| e.ok())
@@ -488,11 +488,11 @@ fn report_references_every_plot() {
         let _ = writeln!(m, "{es},{}", 1.0 + 0.9 * (1.0 - (-es / 0.02).exp()));
     }
     std::fs::write(measured.join("history.csv"), m).unwrap();
-    let opts = grainbox::report::ReportOptions {
+    let opts = grainbox::post::report::ReportOptions {
         compare: vec![measured.clone()],
         ..Default::default()
     };
-    let html_path = grainbox::report::write_report_with(&dir, &opts).unwrap();
+    let html_path = grainbox::post::report::write_report_with(&dir, &opts).unwrap();
     let html = std::fs::read_to_string(&html_path).unwrap();
     let mut srcs = Vec::new();
     let mut rest = html.as_str();
@@ -528,7 +528,7 @@ fn report_references_every_plot() {
     );
     assert!(dir.join("snapshots/analysis_band.vtp").is_file());
 
-    let s = grainbox::report::analyse_run(&dir).unwrap();
+    let s = grainbox::post::report::analyse_run(&dir).unwrap();
     assert!((s.band_fraction.unwrap() - frac).abs() < 1e-12);
     let (ins, out) = (
         s.rm_inside_band_deg.unwrap(),
@@ -550,13 +550,14 @@ fn report_with_partial_data() {
         "deviatoric_strain,volumetric_strain\n0,0\n0.01,0.001\n0.02,0.0005\n",
     )
     .unwrap();
-    let html = std::fs::read_to_string(grainbox::report::write_report(&dir).unwrap()).unwrap();
+    let html =
+        std::fs::read_to_string(grainbox::post::report::write_report(&dir).unwrap()).unwrap();
     assert_eq!(html.matches("<img src=").count(), 1);
     assert!(dir.join("plots/volumetric_strain.png").is_file());
     assert!(
-        grainbox::report::analyse_run(&dir).is_err(),
+        grainbox::post::report::analyse_run(&dir).is_err(),
         "no tracks.csv: an error, not a panic"
     );
-    assert!(grainbox::report::write_report(&dir.join("nope")).is_err());
+    assert!(grainbox::post::report::write_report(&dir.join("nope")).is_err());
     cleanup(&dir);
 }

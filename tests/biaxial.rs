@@ -3,10 +3,10 @@ use std::path::PathBuf;
 
 use grainbox::Registry;
 use grainbox::Simulation;
-use grainbox::measure::HistoryWriter;
 use grainbox::model::{MassProps, SizeClass};
 use grainbox::protocol::Phase;
 use grainbox::scene::{self, LoadedScene};
+use grainbox::stages::measure::HistoryWriter;
 
 fn load(name: &str, sets: &[&str]) -> LoadedScene {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
@@ -67,7 +67,9 @@ fn generated_sample_has_requested_mass_fractions_and_porosity() {
         (frac_big - 0.4).abs() < 0.02 * 0.4,
         "big mass fraction {frac_big}"
     );
-    let obs = sim.world.resource::<grainbox::measure::Observables>();
+    let obs = sim
+        .world
+        .resource::<grainbox::stages::measure::Observables>();
     assert!(
         (obs.porosity - 0.16).abs() < 0.005,
         "porosity {}",

@@ -8,7 +8,7 @@ use grainbox::Simulation;
 use grainbox::model::{Particle, Pose};
 use grainbox::registry::Registry;
 use grainbox::scene;
-use grainbox::scene::build::CELL_ORDER_MIN;
+use grainbox::setup::build::CELL_ORDER_MIN;
 
 const SIDE: usize = 110; // 12 100 disks ≥ CELL_ORDER_MIN
 const R: f64 = 0.001;

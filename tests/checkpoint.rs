@@ -10,10 +10,10 @@ use std::time::{Duration, Instant};
 
 use grainbox::Registry;
 use grainbox::Simulation;
-use grainbox::measure::HistoryWriter;
 use grainbox::protocol::Phase;
 use grainbox::protocol::tracks::TracksWriter;
 use grainbox::scene::{self, LoadedScene};
+use grainbox::stages::measure::HistoryWriter;
 
 /// The quick biaxial scene, shortened: shear to εs = 0.02 (about 21 000
 /// steps, 2 s), a checkpoint every 1000 steps, no report.
@@ -197,7 +197,7 @@ fn sigterm_writes_a_checkpoint_exits_4_and_resumes() {
     assert!(err.contains(&hint), "no resume hint in: {err}");
     // The checkpoint is of the last step, in shear.
     let bytes = std::fs::read(dir.join("checkpoint.bin")).unwrap();
-    let (header, _) = grainbox::checkpoint::parse(&bytes).unwrap();
+    let (header, _) = grainbox::sim::checkpoint::parse(&bytes).unwrap();
     let (last, _) = last_row(&dir).unwrap();
     assert!(
         header.step > shear_start() && header.step >= last,
@@ -224,7 +224,7 @@ fn resume_after_a_step_limit_drops_rows_written_after_the_checkpoint() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     let (last, _) = last_row(&dir).unwrap();
     let bytes = std::fs::read(dir.join("checkpoint.bin")).unwrap();
-    let (header, _) = grainbox::checkpoint::parse(&bytes).unwrap();
+    let (header, _) = grainbox::sim::checkpoint::parse(&bytes).unwrap();
     assert!(
         last > header.step,
         "history ends at {last}, checkpoint at {}: nothing to cut back",

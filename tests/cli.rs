@@ -246,7 +246,7 @@ fn profile_stages_prints_and_records_every_stage() {
     let t = &summary["stage_timing"];
     assert_eq!(t["steps"].as_u64(), Some(1999));
     let per = t["us_per_step"].as_object().expect("us_per_step");
-    let names: Vec<&str> = grainbox::schedule::SimSet::ALL
+    let names: Vec<&str> = grainbox::core::SimSet::ALL
         .iter()
         .map(|s| s.name())
         .collect();

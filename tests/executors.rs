@@ -163,7 +163,9 @@ fn quick_bits_with(
         sim.world
             .resource_mut::<grainbox::model::Bodies>()
             .cache_hints = Some(true);
-        sim.world.resource_mut::<grainbox::forces::FusedLaw>().block = rows;
+        sim.world
+            .resource_mut::<grainbox::stages::contact_law::FusedLaw>()
+            .block = rows;
     }
     let mut most = 0;
     for _ in 0..4_000 {
@@ -244,7 +246,7 @@ fn fused_pass_in_blocks_gives_the_same_bits() {
     let (separate, sheared, most) = quick_bits_with(false, 1, false, None, &dense);
     assert!(sheared > 100, "only {sheared} contacts carry shear history");
     assert!(
-        most > 2 * grainbox::detect::CHUNK,
+        most > 2 * grainbox::stages::detect::CHUNK,
         "{most} contacts: 2 threads would run one task"
     );
     for threads in [1, 2] {
@@ -304,7 +306,9 @@ fn records_after(policy: &str, threads: usize, steps: u64) -> [Vec<u64>; 3] {
     sim.world
         .resource_mut::<grainbox::model::Bodies>()
         .cache_hints = Some(true);
-    sim.world.resource_mut::<grainbox::forces::FusedLaw>().block = 100;
+    sim.world
+        .resource_mut::<grainbox::stages::contact_law::FusedLaw>()
+        .block = 100;
     sim.steps(steps);
     let at = contact_record_bits(&mut sim.world);
     sim.step();
@@ -386,7 +390,7 @@ fn certified_bits(scene_file: &str, steps: u64, sets: &[&str]) -> (Vec<u64>, usi
     sim.steps(steps);
     let skipped = sim
         .world
-        .resource::<grainbox::detect::BroadPhase>()
+        .resource::<grainbox::stages::detect::BroadPhase>()
         .certified_apart();
     (particle_bits(&mut sim.world), skipped)
 }
@@ -422,7 +426,9 @@ fn separation_certificates_give_the_same_bits() {
     }
     let mut disks = scene_sim("scenes/quick_disks_hertz.ron", &[]);
     disks.step();
-    let broad = disks.world.resource::<grainbox::detect::BroadPhase>();
+    let broad = disks
+        .world
+        .resource::<grainbox::stages::detect::BroadPhase>();
     assert!(!broad.certifying(), "certificates kept for disks");
 }
 
@@ -465,9 +471,9 @@ fn contact_lanes_give_the_same_bits() {
 /// steps (no rebuild) give the bits of testing every pair.
 #[test]
 fn changed_shapes_drop_the_separation_certificates() {
-    use grainbox::detect::BroadPhase;
     use grainbox::model::ShapeComp;
     use grainbox::shape::Shape;
+    use grainbox::stages::detect::BroadPhase;
     let run = |certificates: bool| {
         let sets = [format!("schedule.separation_certificates={certificates}")];
         let mut sim = scene_sim("benches/data/shear_start_hexagons_hertz.ron", &sets);
@@ -498,7 +504,7 @@ fn changed_shapes_drop_the_separation_certificates() {
 /// the bits of the uninterrupted run.
 #[test]
 fn resumed_runs_keep_separation_certificates() {
-    use grainbox::detect::BroadPhase;
+    use grainbox::stages::detect::BroadPhase;
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/data/shear_start_hexagons_hertz.ron");
     let loaded = scene::load(&path, &[]).unwrap();
@@ -523,8 +529,8 @@ fn resumed_runs_keep_separation_certificates() {
 /// unfused, others fused unless `schedule.fuse_contact_passes=false`.
 #[test]
 fn scene_systems_between_detect_and_laws_turn_fusion_off() {
-    use grainbox::forces::FusedLaw;
     use grainbox::scene::schema::SystemSpec;
+    use grainbox::stages::contact_law::FusedLaw;
     let fused = |sets: &[&str], stage: Option<&str>| {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/quick_disks_hertz.ron");
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();

@@ -5,13 +5,13 @@ use std::f64::consts::PI;
 use std::path::PathBuf;
 
 use bevy_ecs::prelude::*;
+use grainbox::core::SimSet;
 use grainbox::law::LawParams;
 use grainbox::model::{
     Clock, ContactForce, ContactGeometry, ContactPair, Load, MassProps, Other, Particle, Pose,
     Velocity,
 };
 use grainbox::scene::{LoadedScene, parse};
-use grainbox::schedule::SimSet;
 use grainbox::{Registry, Simulation};
 
 // ---------------------------------------------------------------- helpers
@@ -823,13 +823,13 @@ fn run_history(threads: usize, executor: &str) -> (Vec<RowBits>, Vec<u64>, usize
         sim.step();
         max_contacts = max_contacts.max(
             sim.world
-                .resource::<grainbox::measure::Observables>()
+                .resource::<grainbox::stages::measure::Observables>()
                 .contacts,
         );
     }
     let rows = sim
         .world
-        .resource::<grainbox::measure::HistoryWriter>()
+        .resource::<grainbox::stages::measure::HistoryWriter>()
         .rows
         .iter()
         .map(|r| {

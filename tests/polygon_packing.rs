@@ -9,9 +9,9 @@ use std::path::PathBuf;
 
 use grainbox::Registry;
 use grainbox::Simulation;
-use grainbox::measure::HistoryWriter;
 use grainbox::protocol::Phase;
 use grainbox::scene;
+use grainbox::stages::measure::HistoryWriter;
 
 /// Smallest unbalanced-force ratio and last kinetic energy in the
 /// isotropic + friction phases of the quick hexagon scene in a 60 mm box.

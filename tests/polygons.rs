@@ -9,10 +9,10 @@ use std::path::PathBuf;
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::Schedule;
 use glam::DVec2;
+use grainbox::core::SimSet;
 use grainbox::law::LawParams;
 use grainbox::model::*;
 use grainbox::scene::{self, LoadedScene, Scene};
-use grainbox::schedule::SimSet;
 use grainbox::{Registry, Simulation};
 
 const RHO: f64 = 2710.0;
@@ -795,7 +795,7 @@ fn hexagon_scene_is_deterministic_with(overlap: &str) {
         let rep = sim.run(None, |_| {});
         let rows: Vec<(u64, u64, String, Vec<u64>)> = sim
             .world
-            .resource::<grainbox::measure::HistoryWriter>()
+            .resource::<grainbox::stages::measure::HistoryWriter>()
             .rows
             .iter()
             .map(|r| {

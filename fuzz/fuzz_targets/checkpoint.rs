@@ -5,6 +5,6 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = grainbox::checkpoint::parse(data);
-    let _ = grainbox::checkpoint::State::decode(data);
+    let _ = grainbox::sim::checkpoint::parse(data);
+    let _ = grainbox::sim::checkpoint::State::decode(data);
 });

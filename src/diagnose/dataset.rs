@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::analysis::{Frame, History, load_history, load_tracks};
+use crate::post::analysis::{Frame, History, load_history, load_tracks};
 
 /// A reported scalar with its uncertainty and where it comes from.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

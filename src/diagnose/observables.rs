@@ -21,7 +21,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::dataset::TestData;
-use crate::analysis::{BandOptions, Frame, nearest_frame, rm_sets, shear_band_from_frames};
+use crate::post::analysis::{BandOptions, Frame, nearest_frame, rm_sets, shear_band_from_frames};
 
 /// Every observable the diagnosis knows, with a short human label.
 pub const OBSERVABLES: &[(&str, &str)] = &[

@@ -6,8 +6,8 @@ use std::path::Path;
 use super::Diagnosis;
 use super::dataset::{Curves, load_curves};
 use super::observables::label;
-use crate::analysis::io::write_atomic;
-use crate::plot::{self, Curve};
+use crate::post::analysis::io::write_atomic;
+use crate::post::plot::{self, Curve};
 
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")

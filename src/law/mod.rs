@@ -5,12 +5,14 @@
 //! [`ContactInput`].
 
 pub mod hertz_mindlin;
+pub mod interactions;
 pub mod linear;
 pub mod params;
 pub mod registry;
 pub mod rolling;
 
 use crate::model::ContactHistory;
+pub use interactions::Interactions;
 pub use params::LawParams;
 pub use registry::{LawFactory, LawRegistry};
 

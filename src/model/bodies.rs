@@ -88,12 +88,12 @@ impl Bodies {
         self.state.is_empty()
     }
     /// Whether the passes over pairs hint the cache ahead
-    /// ([`crate::prefetch`]): when the packed states outgrow L2. Smaller
+    /// ([`crate::core::prefetch`]): when the packed states outgrow L2. Smaller
     /// samples stay in cache and would only pay for the hints.
     #[inline(always)]
     pub fn prefetching(&self) -> bool {
         self.cache_hints
-            .unwrap_or(self.state.len() >= crate::prefetch::MIN_BODIES)
+            .unwrap_or(self.state.len() >= crate::core::prefetch::MIN_BODIES)
     }
     /// How many contact rows the vector lanes have decided
     /// (`crate::shape::noted4`) since the simulation started: whether a
@@ -109,13 +109,13 @@ impl Bodies {
         }
     }
     /// Hint the cache to fetch the state of a pair's second body, if it is
-    /// a particle ([`crate::prefetch`]).
+    /// a particle ([`crate::core::prefetch`]).
     #[inline(always)]
     pub fn prefetch_other(&self, other: super::Other) {
         if let super::Other::Particle(j) = other
             && let Some(s) = self.state.get(j as usize)
         {
-            crate::prefetch::prefetch(s);
+            crate::core::prefetch::prefetch(s);
         }
     }
     /// Set body `i`'s shape to (the shared copy of) `s`, with its bounding

@@ -15,7 +15,7 @@ pub enum Other {
 
 /// The two bodies of a contact (`a` is always a particle) and the index of
 /// the interaction law that governs it. Requires the row's
-/// [`crate::accumulate::RowLoad`] (what the law adds to the two bodies).
+/// [`crate::model::accumulate::RowLoad`] (what the law adds to the two bodies).
 ///
 /// `hint` is the narrow phase's note to itself for the next step (polygon
 /// pairs: which corner-in-face configuration decided the contact, tried
@@ -25,7 +25,7 @@ pub enum Other {
 /// search would have missed is taken by its closed form instead of the
 /// clip.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
-#[require(crate::accumulate::RowLoad)]
+#[require(crate::model::accumulate::RowLoad)]
 pub struct ContactPair {
     pub a: u32,
     pub b: Other,
@@ -35,7 +35,7 @@ pub struct ContactPair {
 
 /// Geometry from the narrow phase: refreshed every step, or, in large disk
 /// samples without user systems, on the steps whose records are read
-/// ([`crate::contact_records`]).
+/// ([`crate::stages::contact_law::records`]).
 #[derive(Component, Clone, Copy, Debug)]
 pub struct ContactGeometry(pub ContactPoint);
 
@@ -55,7 +55,7 @@ pub struct ContactHistory {
 /// `perp(normal)`), rolling moment (on `b`), the normal tangent stiffness
 /// (N/m) and the world force on `b`. Written every step, or, in large
 /// samples without user systems, on the steps whose records are read (wall
-/// rows every step: [`crate::contact_records`]).
+/// rows every step: [`crate::stages::contact_law::records`]).
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
 pub struct ContactForce {
     pub normal: f64,

@@ -1,6 +1,7 @@
 //! The model: components of particles, walls and contacts, and the resources
 //! every stage shares.
 
+pub mod accumulate;
 pub mod bodies;
 pub mod contact;
 pub mod particle;

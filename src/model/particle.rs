@@ -8,8 +8,8 @@ use crate::shape::Shape;
 /// hot systems use; `id` is its name in inputs and outputs (tracks, VTK
 /// snapshots, messages): the row of its packing file or scene list, or its
 /// rank in generation. Packed and generated samples of at least
-/// [`crate::scene::build::CELL_ORDER_MIN`] particles are spawned in cell
-/// order (`index` follows space, [`crate::scene::cell_order`]) so that
+/// [`crate::setup::build::CELL_ORDER_MIN`] particles are spawned in cell
+/// order (`index` follows space, [`crate::setup::cell_order`]) so that
 /// neighbours sit close in memory; otherwise `index == id`.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct Particle {

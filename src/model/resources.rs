@@ -2,8 +2,6 @@
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
-use crate::law::ContactLaw;
-
 /// Simulation clock.
 #[derive(Resource, Clone, Copy, Debug)]
 pub struct Clock {
@@ -45,25 +43,6 @@ impl Materials {
     }
     pub fn names(&self) -> Vec<String> {
         self.list.iter().map(|m| m.name.clone()).collect()
-    }
-}
-
-/// Interaction laws (the "interaction" side): one law instance per
-/// material pair, looked up symmetrically.
-#[derive(Resource, Default)]
-pub struct Interactions {
-    pub laws: Vec<Box<dyn ContactLaw>>,
-    /// `pair[i * n + j]` = index into `laws` for materials i and j.
-    pub pair: Vec<u16>,
-    pub materials: usize,
-}
-
-impl Interactions {
-    pub fn law_index(&self, a: u16, b: u16) -> u16 {
-        self.pair[a as usize * self.materials + b as usize]
-    }
-    pub fn law(&self, index: u16) -> &dyn ContactLaw {
-        self.laws[index as usize].as_ref()
     }
 }
 

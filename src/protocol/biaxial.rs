@@ -11,10 +11,10 @@
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
+use super::spec::{BiaxialSpec, Protocol, StressSource};
 use super::{Phase, ProtocolState, set_friction};
-use crate::measure::Observables;
 use crate::model::*;
-use crate::scene::{BiaxialSpec, Protocol, StressSource};
+use crate::stages::measure::Observables;
 
 /// Walls by role and the reference state of shear.
 #[derive(Clone, Debug, Default)]
@@ -273,7 +273,7 @@ pub fn measure(world: &mut World) {
     }
     let time = world.resource::<Clock>().time;
     let every = world
-        .get_resource::<crate::measure::HistoryWriter>()
+        .get_resource::<crate::stages::measure::HistoryWriter>()
         .map(|h| h.every)
         .unwrap_or(100);
     let sampled = world.resource::<Clock>().step.is_multiple_of(every);

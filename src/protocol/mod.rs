@@ -3,15 +3,17 @@
 //! biaxial test goes generate → settle → isotropic → friction → shear.
 
 pub mod biaxial;
-pub mod generate;
 pub mod rng;
+pub mod spec;
 pub mod tracks;
 
 use bevy_ecs::prelude::*;
 
+use crate::law::Interactions;
 use crate::model::*;
-use crate::scene::{GenerateSpec, Protocol};
 use crate::shape::Shape;
+use crate::stages::control::{ActiveControl, ControlDriver};
+pub use spec::{BiaxialSpec, Protocol, StressSource};
 
 /// A protocol phase.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -49,10 +51,21 @@ impl Phase {
 /// settle phase ends at once: the sample is not jammed.
 pub const LOOSE_COORDINATION: f64 = 1.0;
 
+/// How radii grow during generation (from the scene's generation spec).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExpansionPlan {
+    /// Radii at placement, as a fraction of the final ones.
+    pub initial_scale: f64,
+    /// Steps over which radii grow to full size.
+    pub expand_steps: u64,
+    /// Equilibrium when the unbalanced-force ratio is below this.
+    pub equilibrium_ratio: f64,
+}
+
 /// Radius expansion progress.
 #[derive(Clone, Debug)]
 pub struct Expansion {
-    pub spec: GenerateSpec,
+    pub spec: ExpansionPlan,
     /// Full-size shape and density of each particle, by index.
     pub full: Vec<(Shape, f64)>,
     pub scale: f64,
@@ -148,7 +161,7 @@ pub fn protocol_control(world: &mut World) {
             };
             let step = world.resource::<Clock>().step;
             let steps = st.phase_steps(step);
-            let obs = world.resource::<crate::measure::Observables>();
+            let obs = world.resource::<crate::stages::measure::Observables>();
             let (unb, z) = (obs.unbalanced_ratio, obs.coordination);
             // A loose sample (a gas of particles that barely touch, e.g. hexagons
             // grown to a porosity they cannot jam at) has nothing to settle: its
@@ -234,20 +247,24 @@ fn generate_step(world: &mut World) {
     world.insert_resource(st);
 }
 
-/// Adds the protocol to `Control` and its measurements to `Measure`.
-pub struct ControlPlugin;
+/// The Run and Biaxial state machine as the `Control` stage's driver.
+pub struct StateMachine;
 
-impl crate::schedule::StagePlugin for ControlPlugin {
-    fn build(&self, schedule: &mut Schedule) {
-        use crate::schedule::SimSet;
-        schedule.add_systems(protocol_control.in_set(SimSet::Control));
-        schedule.add_systems(
-            (biaxial::measure, tracks::record_tracks)
-                .chain()
-                .run_if(crate::measure::sample_due)
-                .in_set(SimSet::Measure)
-                .after(crate::measure::observables::measure_walls)
-                .before(crate::measure::guards::check_state),
-        );
+impl ControlDriver for StateMachine {
+    fn control(&self, world: &mut World) {
+        protocol_control(world);
     }
+    fn measure(&self, world: &mut World) {
+        biaxial::measure(world);
+        world
+            .run_system_cached(tracks::record_tracks)
+            .expect("record_tracks runs on the world it was built for");
+    }
+}
+
+/// Put the protocol's state into the world and make its state machine the
+/// `Control` stage's driver.
+pub fn install(world: &mut World, state: ProtocolState) {
+    world.insert_resource(state);
+    world.insert_resource(ActiveControl(std::sync::Arc::new(StateMachine)));
 }

@@ -8,11 +8,11 @@ use std::path::Path;
 
 use bevy_ecs::prelude::*;
 
+use super::spec::Protocol;
 use super::{Phase, ProtocolState};
-use crate::measure::Observables;
 use crate::model::*;
-use crate::scene::Protocol;
 use crate::shape::Shape;
+use crate::stages::measure::Observables;
 
 /// One particle in one frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -83,9 +83,14 @@ impl TracksWriter {
     /// Continue `tracks.csv` (at `path`) and `contacts.csv` after a
     /// checkpoint: cut both back to what the checkpoint recorded and append.
     pub fn open_append(&mut self, path: &Path) -> Result<(), String> {
-        let f = crate::output::reopen_truncated(path, self.written, self.rows.len() as u64 + 1)?;
+        let f =
+            crate::core::output::reopen_truncated(path, self.written, self.rows.len() as u64 + 1)?;
         let cpath = path.with_file_name("contacts.csv");
-        let c = crate::output::reopen_truncated(&cpath, self.contacts_written, self.contact_lines)?;
+        let c = crate::core::output::reopen_truncated(
+            &cpath,
+            self.contacts_written,
+            self.contact_lines,
+        )?;
         self.file = Some(BufWriter::new(f));
         self.contacts = Some(BufWriter::new(c));
         Ok(())

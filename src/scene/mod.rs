@@ -1,8 +1,7 @@
-//! Scenes: the RON schema, loading with line:column errors, `--set`
-//! overrides, validation, and building a world from a scene.
+//! Scenes as pure data: the RON schema, loading with line:column errors,
+//! `--set` overrides and validation. Building a world from a scene is
+//! [`crate::setup`].
 
-pub mod build;
-pub mod cell_order;
 pub mod overrides;
 pub mod schema;
 pub mod validate;
@@ -10,6 +9,9 @@ pub mod validate;
 use std::path::{Path, PathBuf};
 
 pub use schema::*;
+
+use crate::shape::{ConvexPolygon, Shape};
+use glam::DVec2;
 
 /// A scene with the folder its relative paths are resolved against.
 #[derive(Clone, Debug)]
@@ -47,4 +49,34 @@ pub fn load(path: &Path, sets: &[String]) -> Result<LoadedScene, String> {
 pub fn to_ron(scene: &Scene) -> String {
     ron::ser::to_string_pretty(scene, ron::ser::PrettyConfig::default().struct_names(false))
         .unwrap_or_else(|e| format!("// could not serialise the scene: {e}"))
+}
+
+/// The shape a spec describes.
+pub fn shape_of(s: &ShapeSpec) -> Result<Shape, String> {
+    match s {
+        ShapeSpec::Disk { radius } => {
+            if radius.is_finite() && *radius > 0.0 {
+                Ok(Shape::Disk { radius: *radius })
+            } else {
+                Err(format!("radius must be > 0, got {radius}"))
+            }
+        }
+        ShapeSpec::Regular {
+            sides,
+            inscribed_radius,
+            overlap,
+        } => {
+            if !(inscribed_radius.is_finite() && *inscribed_radius > 0.0) {
+                return Err(format!(
+                    "inscribed_radius must be > 0, got {inscribed_radius}"
+                ));
+            }
+            ConvexPolygon::regular(*sides, *inscribed_radius)
+                .map(|p| Shape::Polygon(Box::new(p.with_overlap(*overlap))))
+        }
+        ShapeSpec::Vertices(v) => {
+            ConvexPolygon::from_vertices(v.iter().map(|&(x, y)| DVec2::new(x, y)).collect())
+                .map(|p| Shape::Polygon(Box::new(p.with_overlap(schema::scene_overlap()))))
+        }
+    }
 }

@@ -2,8 +2,9 @@
 //! unknown fields so a typo is an error with its line and column.
 use serde::{Deserialize, Serialize};
 
+use crate::core::Executor;
 use crate::law::LawParams;
-use crate::schedule::Executor;
+pub use crate::protocol::spec::{BiaxialSpec, Protocol, StressSource};
 
 fn one() -> f64 {
     1.0
@@ -193,7 +194,7 @@ pub enum DriveSpec {
 }
 
 pub fn default_gain() -> f64 {
-    0.5
+    crate::protocol::spec::DEFAULT_SERVO_GAIN
 }
 pub fn default_max_speed() -> f64 {
     0.05
@@ -266,94 +267,6 @@ impl Default for TimeStep {
     }
 }
 
-/// What the run does.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub enum Protocol {
-    /// Run a fixed number of steps, or for a duration (s).
-    Run {
-        #[serde(default)]
-        steps: Option<u64>,
-        #[serde(default)]
-        duration: Option<f64>,
-    },
-    /// The seed study's biaxial test.
-    Biaxial(BiaxialSpec),
-}
-
-impl Default for Protocol {
-    fn default() -> Self {
-        Protocol::Run {
-            steps: Some(1000),
-            duration: None,
-        }
-    }
-}
-
-fn default_strain() -> f64 {
-    0.2
-}
-fn default_i() -> Option<f64> {
-    Some(1e-4)
-}
-fn default_tol() -> f64 {
-    0.01
-}
-fn default_track_interval() -> f64 {
-    0.01
-}
-
-/// Which walls σ1 and σ3 are read from.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
-pub enum StressSource {
-    /// As the apparatus: axial = mean of top and bottom, lateral = right.
-    #[default]
-    Apparatus,
-    /// The moving walls only: axial = top, lateral = right.
-    MovingWalls,
-    /// Means of both opposite walls.
-    AllWalls,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct BiaxialSpec {
-    /// σ3 (Pa): isotropic confinement and lateral stress during shear.
-    pub confining_stress: f64,
-    /// Interparticle friction used during generation (zero in the study).
-    #[serde(default)]
-    pub generation_friction: f64,
-    /// Stop shearing at this deviatoric strain εs = ε1 − ε3.
-    #[serde(default = "default_strain")]
-    pub target_deviatoric_strain: f64,
-    /// Target inertial number I = ε̇s·d·√(ρ/p) that sets the strain rate.
-    #[serde(default = "default_i")]
-    pub inertial_number: Option<f64>,
-    /// Explicit axial strain rate (1/s), overriding the inertial number.
-    #[serde(default)]
-    pub strain_rate: Option<f64>,
-    #[serde(default = "default_gain")]
-    pub servo_gain: f64,
-    /// Relative stress tolerance for the isotropic state.
-    #[serde(default = "default_tol")]
-    pub stress_tolerance: f64,
-    /// Equilibrium when the unbalanced-force ratio is below this.
-    #[serde(default = "default_equilibrium")]
-    pub equilibrium_ratio: f64,
-    /// A `tracks.csv` frame every this much εs.
-    #[serde(default = "default_track_interval")]
-    pub track_interval: f64,
-    #[serde(default)]
-    pub stress_source: StressSource,
-    /// Give up a phase after this many steps.
-    #[serde(default = "default_phase_limit")]
-    pub max_phase_steps: u64,
-}
-
-fn default_phase_limit() -> u64 {
-    200_000
-}
-
 fn default_every() -> u64 {
     100
 }
@@ -407,13 +320,13 @@ pub struct ScheduleSpec {
     #[serde(default = "default_skin")]
     pub skin: f64,
     /// Evaluate the laws of continuing contacts inside `Detect`'s narrow-phase
-    /// pass ([`crate::forces::FusedLaw`]; the same numbers). Scenes whose
+    /// pass ([`crate::stages::contact_law::FusedLaw`]; the same numbers). Scenes whose
     /// `systems` sit in `Detect` or `ContactLaw` run unfused anyway.
     #[serde(default = "default_on")]
     pub fuse_contact_passes: bool,
     /// Skip the narrow phase of a candidate pair of polygons while its two
     /// bodies have moved less than 0.9 of the gap it was last found apart by
-    /// ([`crate::detect::BroadPhase`]'s separation certificates; the same
+    /// ([`crate::stages::detect::BroadPhase`]'s separation certificates; the same
     /// numbers). No effect on disk-only samples.
     #[serde(default = "default_on")]
     pub separation_certificates: bool,
@@ -425,9 +338,9 @@ pub struct ScheduleSpec {
     /// When `ContactForce` (and in disk samples `ContactGeometry`) are
     /// written: `Auto` (the default: `SampleSteps` in samples of 16 384
     /// bodies and more without `systems`, else `EveryStep`), `EveryStep`,
-    /// `SampleSteps` ([`crate::contact_records`]; the same numbers).
+    /// `SampleSteps` ([`crate::stages::contact_law::records`]; the same numbers).
     #[serde(default)]
-    pub contact_records: crate::contact_records::RecordPolicy,
+    pub contact_records: crate::stages::contact_law::records::RecordPolicy,
 }
 
 impl Default for ScheduleSpec {

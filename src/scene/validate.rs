@@ -72,7 +72,7 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), Vec<String>> {
         }
     }
     let shape_ok = |field: String, s: &ShapeSpec, err: &mut dyn FnMut(String)| {
-        if let Err(e) = super::build::shape_of(s) {
+        if let Err(e) = super::shape_of(s) {
             err(format!("{field}: {e}"));
         }
     };
@@ -273,7 +273,7 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), Vec<String>> {
         ));
     }
     for (i, s) in scene.systems.iter().enumerate() {
-        if let Err(e) = crate::schedule::SimSet::from_name(&s.stage) {
+        if let Err(e) = crate::core::SimSet::from_name(&s.stage) {
             err(format!("systems[{i}].stage: {e}"));
         }
         if !registry.systems.contains(&s.name) {

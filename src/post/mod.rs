@@ -1,0 +1,8 @@
+//! Post-processing of run directories: the analysis of histories and tracks
+//! ([`analysis`]), plots ([`plot`]), the HTML report ([`report`]) and VTK
+//! files ([`vtk`]). It reads files and knows nothing of the world.
+
+pub mod analysis;
+pub mod plot;
+pub mod report;
+pub mod vtk;

@@ -1,0 +1,607 @@
+//! Run analysis and the HTML report of a run directory.
+//!
+//! [`analyse_run`] computes the shear band and rotation statistics from `tracks.csv`;
+//! [`write_report`] reads whatever of `history.csv`, `tracks.csv`, `contacts.csv` and
+//! `summary.json` exists, draws every plot the data allows into `DIR/plots/`, writes
+//! `DIR/analysis.json`, a band snapshot `DIR/snapshots/analysis_band.vtp`, and `DIR/report.html`.
+use crate::post::analysis::fabric::Fabric;
+use crate::post::analysis::io::write_atomic;
+use crate::post::analysis::{
+    BandOptions, Frame, Histogram, RmHistory, ShearBand, fabric_tensor, load_contacts,
+    load_history, load_tracks, rm_history, rm_sets, rose, rotation_histogram,
+    shear_band_from_frames,
+};
+use crate::post::plot::{self, Curve};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Headline numbers of the offline analysis, named like the `summary.json` keys.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct AnalysisSummary {
+    /// Fraction of particles in the shear band (None without two frames).
+    pub band_fraction: Option<f64>,
+    /// r_m of all particles at the final band frame (degrees).
+    pub rm_total_deg: Option<f64>,
+    /// r_m inside the band (degrees).
+    pub rm_inside_band_deg: Option<f64>,
+    /// r_m outside the band (degrees).
+    pub rm_outside_band_deg: Option<f64>,
+    /// r_m of small particles (degrees).
+    pub rm_small_deg: Option<f64>,
+    /// r_m of big particles (degrees).
+    pub rm_big_deg: Option<f64>,
+    /// r_m small / r_m big.
+    pub rotation_ratio_small_big: Option<f64>,
+    /// εs of the frame the r_m values are taken at.
+    pub rm_deviatoric_strain: Option<f64>,
+    /// εs of the two frames used for the band.
+    pub band_strains: Option<[f64; 2]>,
+    /// Band threshold on the local deviatoric strain.
+    pub band_threshold: f64,
+    /// Number of tracked particles in that frame.
+    pub particles: usize,
+}
+
+/// Options of the report.
+#[derive(Clone, Debug)]
+pub struct ReportOptions {
+    /// Shear band identification.
+    pub band: BandOptions,
+    /// Other run or measured-dataset directories whose history curves are overlaid
+    /// (a directory with `dataset.ron` is drawn as measured markers).
+    pub compare: Vec<PathBuf>,
+    /// Rotation histogram half range and bin width (degrees).
+    pub histogram_range_deg: f64,
+    /// Rotation histogram bin width (degrees).
+    pub histogram_bin_deg: f64,
+    /// Rose diagram bins over [0, π).
+    pub rose_bins: usize,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        ReportOptions {
+            band: BandOptions::default(),
+            compare: Vec::new(),
+            histogram_range_deg: 90.0,
+            histogram_bin_deg: 5.0,
+            rose_bins: 18,
+        }
+    }
+}
+
+struct RunAnalysis {
+    summary: AnalysisSummary,
+    band: Option<ShearBand>,
+    final_index: usize,
+    history: RmHistory,
+}
+
+fn ratio(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(a), Some(b)) if b > 0.0 => Some(a / b),
+        _ => None,
+    }
+}
+
+fn analyse_frames(frames: &[Frame], opts: &BandOptions) -> Result<RunAnalysis, String> {
+    if frames.is_empty() {
+        return Err("analysis: no frame".into());
+    }
+    let band = if frames.len() >= 2 {
+        Some(shear_band_from_frames(frames, opts)?)
+    } else {
+        None
+    };
+    let final_index = match &band {
+        Some(b) => frames
+            .iter()
+            .position(|f| f.frame == b.frames[1])
+            .unwrap_or(frames.len() - 1),
+        None => frames.len() - 1,
+    };
+    let membership = band.as_ref().map(ShearBand::membership);
+    let f = &frames[final_index];
+    let s = rm_sets(f, membership.as_ref());
+    let summary = AnalysisSummary {
+        band_fraction: band.as_ref().map(|b| b.fraction),
+        rm_total_deg: s.all,
+        rm_inside_band_deg: s.inside,
+        rm_outside_band_deg: s.outside,
+        rm_small_deg: s.small,
+        rm_big_deg: s.big,
+        rotation_ratio_small_big: ratio(s.small, s.big),
+        rm_deviatoric_strain: Some(f.deviatoric_strain),
+        band_strains: band.as_ref().map(|b| b.strains),
+        band_threshold: opts.threshold,
+        particles: f.len(),
+    };
+    let history = rm_history(frames, membership.as_ref());
+    Ok(RunAnalysis {
+        summary,
+        band,
+        final_index,
+        history,
+    })
+}
+
+/// Band fraction and rotation statistics of a run directory (needs `DIR/tracks.csv`), with the
+/// default [`BandOptions`] (frames nearest εs = 16 % and 20 %, threshold 0.05).
+pub fn analyse_run(dir: &Path) -> Result<AnalysisSummary, String> {
+    let frames = load_tracks(&dir.join("tracks.csv"))?;
+    Ok(analyse_frames(&frames, &BandOptions::default())?.summary)
+}
+
+#[derive(Serialize)]
+struct FabricEntry {
+    frame: i64,
+    deviatoric_strain: f64,
+    fabric: Fabric,
+}
+
+#[derive(Serialize, Default)]
+struct AnalysisJson<'a> {
+    summary: Option<AnalysisSummary>,
+    band: Option<BandJson>,
+    rm_history: Option<&'a RmHistory>,
+    rotation_histograms: Vec<(String, &'a Histogram)>,
+    fabric: Vec<FabricEntry>,
+    /// (εs, anisotropy, principal direction in rad) at every contact frame.
+    fabric_history: Vec<(f64, f64, f64)>,
+    plots: Vec<String>,
+}
+
+#[derive(Serialize)]
+struct BandJson {
+    fraction: f64,
+    threshold: f64,
+    convention: String,
+    frames: [i64; 2],
+    strains: [f64; 2],
+    triangles: usize,
+    triangles_kept: usize,
+    particles: usize,
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn fmt_json(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::Number(n) => match n.as_f64() {
+            Some(x) if n.is_f64() => {
+                if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e6) {
+                    format!("{x:.4e}")
+                } else {
+                    format!("{x:.4}")
+                }
+            }
+            _ => n.to_string(),
+        },
+        serde_json::Value::String(s) => s.clone(),
+        serde_json::Value::Null => "–".into(),
+        other => other.to_string(),
+    }
+}
+
+fn history_curves(
+    dir: &Path,
+    label: &str,
+    measured: bool,
+) -> Result<(Option<Curve>, Option<Curve>), String> {
+    let p = dir.join("history.csv");
+    if !p.is_file() {
+        return Ok((None, None));
+    }
+    let h = load_history(&p)?;
+    let mk = |xy: Option<(Vec<f64>, Vec<f64>)>| {
+        xy.map(|(x, y)| {
+            if measured {
+                Curve::measured(label, x, y)
+            } else {
+                Curve::line(label, x, y)
+            }
+        })
+    };
+    let sr = h.stress_ratio().and_then(|y| h.xy("deviatoric_strain", &y));
+    let ev = h.xy_cols("deviatoric_strain", "volumetric_strain");
+    Ok((mk(sr), mk(ev)))
+}
+
+fn label_of(dir: &Path) -> String {
+    dir.canonicalize()
+        .ok()
+        .and_then(|p| p.file_name().map(|s| s.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| dir.display().to_string())
+}
+
+/// Write the report of `dir` with default options; returns the path of `report.html`.
+pub fn write_report(dir: &Path) -> Result<PathBuf, String> {
+    write_report_with(dir, &ReportOptions::default())
+}
+
+/// Write the report of `dir` with `opts` (see the module doc for what is written).
+pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, String> {
+    if !dir.is_dir() {
+        return Err(format!("{}: not a directory", dir.display()));
+    }
+    let plots_dir = dir.join("plots");
+    let mut plots: Vec<(String, String)> = Vec::new(); // (file stem, caption)
+    let mut add = |paths: Vec<PathBuf>, caption: &str| {
+        if let Some(stem) = paths
+            .first()
+            .and_then(|p| p.file_stem())
+            .map(|s| s.to_string_lossy().into_owned())
+        {
+            plots.push((stem, caption.to_string()));
+        }
+    };
+    let mut notes: Vec<String> = Vec::new();
+
+    // Macroscopic curves, this run first, then the comparisons.
+    let me = label_of(dir);
+    let mut sr = Vec::new();
+    let mut ev = Vec::new();
+    let (a, b) = history_curves(dir, &me, dir.join("dataset.ron").is_file())?;
+    sr.extend(a);
+    ev.extend(b);
+    for other in &opts.compare {
+        let (a, b) = history_curves(other, &label_of(other), other.join("dataset.ron").is_file())?;
+        sr.extend(a);
+        ev.extend(b);
+    }
+    if !sr.is_empty() {
+        add(
+            plot::stress_ratio_plot(&plots_dir, "stress_ratio", &sr)?,
+            "Stress ratio σ1/σ3 versus deviatoric strain εs.",
+        );
+    }
+    if !ev.is_empty() {
+        add(
+            plot::volumetric_plot(&plots_dir, "volumetric_strain", &ev)?,
+            "Volumetric strain εv versus εs (compression positive).",
+        );
+    }
+    if dir.join("history.csv").is_file() && sr.is_empty() && ev.is_empty() {
+        notes.push("history.csv has no deviatoric_strain with stress_ratio/sigma1,sigma3/volumetric_strain columns: no curve plotted.".into());
+    }
+
+    // Particle-scale analysis.
+    let mut json = AnalysisJson::default();
+    let tracks_path = dir.join("tracks.csv");
+    let frames = if tracks_path.is_file() {
+        Some(load_tracks(&tracks_path)?)
+    } else {
+        None
+    };
+    let run = match &frames {
+        Some(fr) => Some(analyse_frames(fr, &opts.band)?),
+        None => None,
+    };
+    let mut hists: Vec<(String, Histogram)> = Vec::new();
+    if let (Some(frames), Some(run)) = (&frames, &run) {
+        let f = &frames[run.final_index];
+        let eps = f.deviatoric_strain * 100.0;
+        let membership = run.band.as_ref().map(ShearBand::membership);
+        if frames.len() >= 2 {
+            add(
+                plot::rm_history_plot(
+                    &plots_dir,
+                    "rm_history",
+                    "Mean absolute cumulative rotation rm",
+                    &run.history,
+                )?,
+                "rm = Σ|θ|/N versus εs for all particles and inside/outside the shear band (membership from the final pair of frames).",
+            );
+            add(
+                plot::rm_size_plot(
+                    &plots_dir,
+                    "rm_history_size",
+                    "rm by particle size",
+                    &run.history,
+                )?,
+                "rm versus εs for small and big particles.",
+            );
+        }
+        let (lo, hi, bw) = (
+            -opts.histogram_range_deg,
+            opts.histogram_range_deg,
+            opts.histogram_bin_deg,
+        );
+        let sel = |pred: &dyn Fn(usize) -> bool| -> Vec<f64> {
+            (0..f.len())
+                .filter(|&i| pred(i))
+                .map(|i| f.rotation[i])
+                .collect()
+        };
+        hists.push(("all".into(), rotation_histogram(&f.rotation, lo, hi, bw)));
+        let small = sel(&|i| f.size_class[i] == 0);
+        let big = sel(&|i| f.size_class[i] == 1);
+        add(
+            plot::histogram_plot(
+                &plots_dir,
+                "rotation_hist",
+                &format!("Cumulative rotation at εs = {eps:.1} %"),
+                "cumulative rotation θ (°)",
+                &[("all".into(), &hists[0].1)],
+            )?,
+            "Density histogram of cumulative particle rotation since the start of shear.",
+        );
+        // One histogram per compared run (e.g. the three confining pressures).
+        let mut others: Vec<(String, Histogram)> = Vec::new();
+        for other in &opts.compare {
+            let p = other.join("tracks.csv");
+            if p.is_file() {
+                let fr = load_tracks(&p)?;
+                if let Some(last) = fr.last() {
+                    others.push((
+                        label_of(other),
+                        rotation_histogram(&last.rotation, lo, hi, bw),
+                    ));
+                }
+            }
+        }
+        if !others.is_empty() {
+            let mut series: Vec<(String, &Histogram)> = vec![(me.clone(), &hists[0].1)];
+            series.extend(others.iter().map(|(n, h)| (n.clone(), h)));
+            add(
+                plot::histogram_plot(
+                    &plots_dir,
+                    "rotation_hist_runs",
+                    "Cumulative rotation at the end of shear, by run",
+                    "cumulative rotation θ (°)",
+                    &series,
+                )?,
+                "Density histograms of cumulative rotation of this run and the compared runs (e.g. per confining pressure).",
+            );
+        }
+        if !small.is_empty() && !big.is_empty() {
+            hists.push(("small".into(), rotation_histogram(&small, lo, hi, bw)));
+            hists.push(("big".into(), rotation_histogram(&big, lo, hi, bw)));
+            add(
+                plot::histogram_plot(
+                    &plots_dir,
+                    "rotation_hist_size",
+                    &format!("Cumulative rotation by size at εs = {eps:.1} %"),
+                    "cumulative rotation θ (°)",
+                    &[("small".into(), &hists[1].1), ("big".into(), &hists[2].1)],
+                )?,
+                "Size-wise density histograms of cumulative rotation.",
+            );
+        }
+        add(
+            plot::rotation_map(
+                &plots_dir,
+                "rotation_map",
+                &format!("Cumulative rotation at εs = {eps:.1} %"),
+                f,
+            )?,
+            "Particles coloured by cumulative rotation (blue clockwise, red counter-clockwise).",
+        );
+        if let (Some(b), Some(m)) = (&run.band, &membership) {
+            add(
+                plot::band_map(
+                    &plots_dir,
+                    "band_map",
+                    &format!(
+                        "Shear band (local εd > {} between εs = {:.1} % and {:.1} %)",
+                        b.threshold,
+                        b.strains[0] * 100.0,
+                        b.strains[1] * 100.0
+                    ),
+                    f,
+                    m,
+                )?,
+                "Black particles are in the shear band (Delaunay micro-strain above the threshold).",
+            );
+            json.band = Some(BandJson {
+                fraction: b.fraction,
+                threshold: b.threshold,
+                convention: format!("{:?}", b.convention),
+                frames: b.frames,
+                strains: b.strains,
+                triangles: b.triangles[0],
+                triangles_kept: b.triangles[1],
+                particles: b.id.len(),
+            });
+        } else {
+            notes.push("tracks.csv has fewer than 2 frames: no shear band.".into());
+        }
+        crate::post::vtk::write_frame_vtp(
+            &dir.join("snapshots").join("analysis_band.vtp"),
+            f,
+            membership.as_ref(),
+        )?;
+    }
+
+    // Fabric.
+    let contacts_path = dir.join("contacts.csv");
+    if contacts_path.is_file() {
+        let cf = load_contacts(&contacts_path)?;
+        let mut picks = vec![0usize, cf.len() - 1];
+        if let Some(fr) = &frames
+            && let Some(i) = run
+                .as_ref()
+                .map(|r| fr[r.final_index].deviatoric_strain)
+                .and_then(|e| nearest_frame_contacts(&cf, e))
+        {
+            picks[1] = i;
+        }
+        picks.dedup();
+        for (k, &i) in picks.iter().enumerate() {
+            let c = &cf[i];
+            if let Some(fab) = fabric_tensor(&c.normal) {
+                let name = if k == 0 { "rose_initial" } else { "rose_final" };
+                let eps = if c.deviatoric_strain.is_finite() {
+                    format!(" at εs = {:.1} %", c.deviatoric_strain * 100.0)
+                } else {
+                    String::new()
+                };
+                let r = rose(&c.normal, Some(&c.force), opts.rose_bins);
+                add(
+                    plot::rose_plot(
+                        &plots_dir,
+                        name,
+                        &format!("Contact normals, frame {}{eps}", c.frame),
+                        &r,
+                        Some(&fab),
+                    )?,
+                    "Rose diagram of contact normals (axial, drawn at θ and θ+π); red dashed: principal direction of the fabric tensor.",
+                );
+                json.fabric.push(FabricEntry {
+                    frame: c.frame,
+                    deviatoric_strain: c.deviatoric_strain,
+                    fabric: fab,
+                });
+            }
+        }
+
+        // Anisotropy through the test: every contact frame.
+        let (mut xs, mut ys) = (Vec::new(), Vec::new());
+        for c in &cf {
+            if let Some(fab) = fabric_tensor(&c.normal)
+                && c.deviatoric_strain.is_finite()
+            {
+                xs.push(100.0 * c.deviatoric_strain);
+                ys.push(fab.anisotropy);
+                json.fabric_history
+                    .push((c.deviatoric_strain, fab.anisotropy, fab.direction));
+            }
+        }
+        if xs.len() >= 2 {
+            add(
+                plot::line_plot(
+                    &plots_dir,
+                    "fabric_anisotropy",
+                    "Contact-normal fabric anisotropy during shear",
+                    "deviatoric strain εs (%)",
+                    "anisotropy 2(λ1−λ2) (−)",
+                    &[plot::Curve::line("particle contacts", xs, ys)],
+                )?,
+                "Anisotropy of the contact-normal fabric tensor at every tracks frame.",
+            );
+        }
+    }
+
+    // analysis.json
+    json.summary = run.as_ref().map(|r| r.summary.clone());
+    json.rm_history = run.as_ref().map(|r| &r.history);
+    json.rotation_histograms = hists.iter().map(|(n, h)| (n.clone(), h)).collect();
+    json.plots = plots.iter().map(|p| format!("plots/{}.png", p.0)).collect();
+    let text = serde_json::to_string_pretty(&json).map_err(|e| format!("analysis.json: {e}"))?;
+    write_atomic(&dir.join("analysis.json"), text.as_bytes())?;
+
+    // report.html
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>grainbox report: {t}</title>\n<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 10px;text-align:left}}th{{background:#f3f3f3}}img{{max-width:100%;border:1px solid #ddd}}figure{{margin:2em 0}}</style></head><body>\n<h1>Run report: {t}</h1>\n",
+        t = esc(&me)
+    );
+    let summary_path = dir.join("summary.json");
+    if summary_path.is_file() {
+        let s = std::fs::read_to_string(&summary_path)
+            .map_err(|e| format!("{}: {e}", summary_path.display()))?;
+        let v: serde_json::Value = serde_json::from_str(&s).map_err(|e| {
+            format!(
+                "{}:{}:{}: {e}",
+                summary_path.display(),
+                e.line(),
+                e.column()
+            )
+        })?;
+        h.push_str(
+            "<h2>Summary (summary.json)</h2>\n<table><tr><th>quantity</th><th>value</th></tr>\n",
+        );
+        match v.as_object() {
+            Some(o) => {
+                for (k, v) in o {
+                    let _ = writeln!(
+                        h,
+                        "<tr><td>{}</td><td>{}</td></tr>",
+                        esc(k),
+                        esc(&fmt_json(v))
+                    );
+                }
+            }
+            None => {
+                let _ = writeln!(
+                    h,
+                    "<tr><td>(not an object)</td><td>{}</td></tr>",
+                    esc(&fmt_json(&v))
+                );
+            }
+        }
+        h.push_str("</table>\n");
+    }
+    if let Some(r) = &run {
+        let v = serde_json::to_value(&r.summary).unwrap_or_default();
+        h.push_str("<h2>Particle-scale analysis (analysis.json)</h2>\n<table><tr><th>quantity</th><th>value</th></tr>\n");
+        if let Some(o) = v.as_object() {
+            for (k, v) in o {
+                let _ = writeln!(
+                    h,
+                    "<tr><td>{}</td><td>{}</td></tr>",
+                    esc(k),
+                    esc(&fmt_json(v))
+                );
+            }
+        }
+        if let Some(b) = &json.band {
+            let _ = writeln!(
+                h,
+                "<tr><td>band convention</td><td>{} (local ε1−ε2 by default)</td></tr><tr><td>triangles kept</td><td>{} of {}</td></tr>",
+                esc(&b.convention),
+                b.triangles_kept,
+                b.triangles
+            );
+        }
+        h.push_str("</table>\n");
+    }
+    for f in &json.fabric {
+        let _ = writeln!(
+            h,
+            "<p>Fabric, frame {}: anisotropy a = 2(λ1−λ2) = {:.4}, principal direction {:.1}°, {} contacts.</p>",
+            f.frame,
+            f.fabric.anisotropy,
+            f.fabric.direction.to_degrees(),
+            f.fabric.contacts
+        );
+    }
+    for n in &notes {
+        let _ = writeln!(h, "<p><em>{}</em></p>", esc(n));
+    }
+    if plots.is_empty() {
+        h.push_str("<p>No plot: the directory has no history.csv, tracks.csv or contacts.csv with usable columns.</p>\n");
+    }
+    h.push_str("<h2>Plots</h2>\n");
+    for (stem, caption) in &plots {
+        let _ = writeln!(
+            h,
+            "<figure><img src=\"plots/{s}.png\" alt=\"{s}\"><figcaption>{c} (<a href=\"plots/{s}.svg\">SVG</a>)</figcaption></figure>",
+            s = esc(stem),
+            c = esc(caption)
+        );
+    }
+    h.push_str("</body></html>\n");
+    let out = dir.join("report.html");
+    write_atomic(&out, h.as_bytes())?;
+    Ok(out)
+}
+
+fn nearest_frame_contacts(cf: &[crate::post::analysis::ContactFrame], eps: f64) -> Option<usize> {
+    cf.iter()
+        .enumerate()
+        .filter(|(_, c)| c.deviatoric_strain.is_finite())
+        .min_by(|a, b| {
+            (a.1.deviatoric_strain - eps)
+                .abs()
+                .total_cmp(&(b.1.deviatoric_strain - eps).abs())
+        })
+        .map(|(i, _)| i)
+}

@@ -1,0 +1,233 @@
+//! VTK XML PolyData (`.vtp`, ASCII) snapshots of particles for ParaView.
+//!
+//! Points are particle centres (z = 0) with one vertex cell each; contacts, if given, are line
+//! cells between two particles. Point data: `id`, `radius`, `rotation` (rad), `rotation_deg`,
+//! `size_class`, `sides`, `angle` (if known), `velocity` (3 components, if given), `band`
+//! (0/1, if given). Cell data: `force` (0 for the vertex cells, the contact normal force for
+//! lines). The file is written to a temporary sibling and renamed into place.
+use crate::post::analysis::io::write_atomic;
+use crate::post::analysis::tracks::Frame;
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Particle data of one snapshot; optional fields are left out of the file when None.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct VtkParticles<'a> {
+    /// Particle ids.
+    pub id: Option<&'a [u64]>,
+    /// Centre x (m).
+    pub x: &'a [f64],
+    /// Centre y (m).
+    pub y: &'a [f64],
+    /// Radius (m).
+    pub radius: &'a [f64],
+    /// Cumulative rotation (rad).
+    pub rotation: &'a [f64],
+    /// Size class (0 small, 1 big).
+    pub size_class: &'a [u8],
+    /// Polygon sides (0 = disk).
+    pub sides: Option<&'a [u32]>,
+    /// Orientation (rad).
+    pub angle: Option<&'a [f64]>,
+    /// Velocity (m/s).
+    pub velocity: Option<&'a [[f64; 2]]>,
+    /// Shear band flag.
+    pub band: Option<&'a [bool]>,
+}
+
+/// A contact drawn as a line between particles `i` and `j` (indices into the particle arrays).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VtkContact {
+    /// First particle index.
+    pub i: usize,
+    /// Second particle index.
+    pub j: usize,
+    /// Normal force (N).
+    pub force: f64,
+}
+
+fn check_len(name: &str, len: usize, n: usize) -> Result<(), String> {
+    if len != n {
+        return Err(format!("vtk: '{name}' has {len} values for {n} particles"));
+    }
+    Ok(())
+}
+
+fn num(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:e}")
+    } else {
+        "0".into()
+    }
+}
+
+fn array<T>(
+    out: &mut String,
+    ty: &str,
+    name: &str,
+    comps: usize,
+    vals: impl Iterator<Item = T>,
+    f: impl Fn(T) -> String,
+) {
+    let _ = writeln!(
+        out,
+        "        <DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"ascii\">"
+    );
+    out.push_str("          ");
+    for (k, v) in vals.enumerate() {
+        if k > 0 {
+            out.push(if k % 12 == 0 { '\n' } else { ' ' });
+        }
+        out.push_str(&f(v));
+    }
+    out.push_str("\n        </DataArray>\n");
+}
+
+/// Build the `.vtp` document as a string (no file I/O).
+pub fn vtp_string(p: &VtkParticles, contacts: &[VtkContact]) -> Result<String, String> {
+    let n = p.x.len();
+    check_len("y", p.y.len(), n)?;
+    check_len("radius", p.radius.len(), n)?;
+    check_len("rotation", p.rotation.len(), n)?;
+    check_len("size_class", p.size_class.len(), n)?;
+    if let Some(v) = p.id {
+        check_len("id", v.len(), n)?;
+    }
+    if let Some(v) = p.sides {
+        check_len("sides", v.len(), n)?;
+    }
+    if let Some(v) = p.angle {
+        check_len("angle", v.len(), n)?;
+    }
+    if let Some(v) = p.velocity {
+        check_len("velocity", v.len(), n)?;
+    }
+    if let Some(v) = p.band {
+        check_len("band", v.len(), n)?;
+    }
+    if let Some(c) = contacts.iter().find(|c| c.i >= n || c.j >= n) {
+        return Err(format!(
+            "vtk: contact ({}, {}) refers past the {n} particles",
+            c.i, c.j
+        ));
+    }
+    let nl = contacts.len();
+    let mut s = String::with_capacity(200 * n + 64 * nl + 1024);
+    s.push_str("<?xml version=\"1.0\"?>\n");
+    s.push_str("<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n  <PolyData>\n");
+    let _ = writeln!(
+        s,
+        "    <Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"{nl}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">"
+    );
+    s.push_str("      <PointData Scalars=\"radius\">\n");
+    if let Some(id) = p.id {
+        array(&mut s, "Int64", "id", 1, id.iter(), |v| v.to_string());
+    }
+    array(&mut s, "Float64", "radius", 1, p.radius.iter(), |v| num(*v));
+    array(&mut s, "Float64", "rotation", 1, p.rotation.iter(), |v| {
+        num(*v)
+    });
+    array(
+        &mut s,
+        "Float64",
+        "rotation_deg",
+        1,
+        p.rotation.iter(),
+        |v| num(v.to_degrees()),
+    );
+    array(&mut s, "UInt8", "size_class", 1, p.size_class.iter(), |v| {
+        v.to_string()
+    });
+    let zeros = vec![0u32; n];
+    array(
+        &mut s,
+        "Int32",
+        "sides",
+        1,
+        p.sides.unwrap_or(&zeros).iter(),
+        |v| v.to_string(),
+    );
+    if let Some(a) = p.angle {
+        array(&mut s, "Float64", "angle", 1, a.iter(), |v| num(*v));
+    }
+    if let Some(v) = p.velocity {
+        array(&mut s, "Float64", "velocity", 3, v.iter(), |v| {
+            format!("{} {} 0", num(v[0]), num(v[1]))
+        });
+    }
+    if let Some(b) = p.band {
+        array(&mut s, "UInt8", "band", 1, b.iter(), |v| {
+            if *v { "1".into() } else { "0".into() }
+        });
+    }
+    s.push_str("      </PointData>\n      <CellData Scalars=\"force\">\n");
+    array(
+        &mut s,
+        "Float64",
+        "force",
+        1,
+        (0..n).map(|_| 0.0).chain(contacts.iter().map(|c| c.force)),
+        num,
+    );
+    s.push_str("      </CellData>\n      <Points>\n");
+    array(&mut s, "Float64", "Points", 3, 0..n, |i| {
+        format!("{} {} 0", num(p.x[i]), num(p.y[i]))
+    });
+    s.push_str("      </Points>\n      <Verts>\n");
+    array(&mut s, "Int64", "connectivity", 1, 0..n, |i| i.to_string());
+    array(&mut s, "Int64", "offsets", 1, 1..=n, |i| i.to_string());
+    s.push_str("      </Verts>\n      <Lines>\n");
+    array(
+        &mut s,
+        "Int64",
+        "connectivity",
+        1,
+        contacts.iter().flat_map(|c| [c.i, c.j]),
+        |i| i.to_string(),
+    );
+    array(
+        &mut s,
+        "Int64",
+        "offsets",
+        1,
+        (1..=nl).map(|k| 2 * k),
+        |i| i.to_string(),
+    );
+    s.push_str("      </Lines>\n    </Piece>\n  </PolyData>\n</VTKFile>\n");
+    Ok(s)
+}
+
+/// Write a `.vtp` snapshot (temp file + rename).
+pub fn write_vtp(path: &Path, p: &VtkParticles, contacts: &[VtkContact]) -> Result<(), String> {
+    let s = vtp_string(p, contacts).map_err(|e| format!("{}: {e}", path.display()))?;
+    write_atomic(path, s.as_bytes())
+}
+
+/// Write a `.vtp` snapshot of a tracks frame, with band flags when `band` (id → inside) is given.
+pub fn write_frame_vtp(
+    path: &Path,
+    frame: &Frame,
+    band: Option<&HashMap<u64, bool>>,
+) -> Result<(), String> {
+    let flags: Option<Vec<bool>> = band.map(|b| {
+        frame
+            .id
+            .iter()
+            .map(|id| b.get(id).copied().unwrap_or(false))
+            .collect()
+    });
+    let p = VtkParticles {
+        id: Some(&frame.id),
+        x: &frame.x,
+        y: &frame.y,
+        radius: &frame.radius,
+        rotation: &frame.rotation,
+        size_class: &frame.size_class,
+        sides: frame.sides.as_deref(),
+        angle: frame.angle.as_deref(),
+        velocity: None,
+        band: flags.as_deref(),
+    };
+    write_vtp(path, &p, &[])
+}
