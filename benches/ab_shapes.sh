@@ -1,6 +1,6 @@
 #!/bin/bash
 # Two or more builds of the shapes bench against each other on the full hexagon (or disk) sample
-# (issue 7, goal 2): single rounds of each binary interleaved on one core, so that the host's
+#: single rounds of each binary interleaved on one core, so that the host's
 # drift (±15 % within minutes here, systems_docs/performance.md) hits every build alike; prints
 # each build's CPU time per step, min and median over the rounds. Resolves ≈ 3–5 % on a quiet
 # host; for smaller differences count instructions (callgrind, see systems_docs/shapes.md).

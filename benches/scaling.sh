@@ -1,5 +1,5 @@
 #!/bin/bash
-# Particle-steps/s at 2.7k, 27k and 270k disks (issue 7 goal 3: within 15 % of the 2.7k figure)
+# Particle-steps/s at 2.7k, 27k and 270k disks (a well-scaling code stays within 15 % of the 2.7k figure)
 # and memory per particle. The peers' 2676-disk packing is tiled 1x1, 5x2 and 10x10
 # (benches/tile_packing.py; every other copy mirrored, so each wall contact of the packing becomes
 # a contact with its mirror image and the tiling stays at rest like the 2.7k sample; TILING=shift

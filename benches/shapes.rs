@@ -1,6 +1,6 @@
 //! One time step of the study's full samples at the start of shear: 2708 disks vs the hexagon
 //! sample (same box, σ3 = 39.2 kPa, Hertz–Mindlin, Table 1), to give the hexagon/disk cost
-//! ratio of issue 4 / issue 7 (goal: ≤ 3×).
+//! ratio (the aim: ≤ 3×).
 //!
 //! The scenes `benches/data/shear_start_{disks,hexagons}_hertz.ron` were written by
 //! `benches/snapshot_scene.py` from frame 0 of the full biaxial runs' tracks.csv (positions,
@@ -23,7 +23,7 @@
 //! none in vector lanes (`schedule.contact_lanes=false`; `SHAPES_SET=schedule.contact_lanes=false`
 //! does the same in the `SHAPES_STEPS` mode).
 
-//! `SHAPES_SAMPLE=full` (the reference for goal 2) takes both samples from the full biaxial
+//! `SHAPES_SAMPLE=full` (the reference figure) takes both samples from the full biaxial
 //! runs instead (`scenes/biaxial_{disks,hexagons}_hertz.ron`, 1000 steps into the shear phase,
 //! with their velocities, contact histories and servo state): the first use runs both tests
 //! that far (≈ 70 s of CPU) and keeps checkpoints in `target/bench-data/`, keyed by the scene

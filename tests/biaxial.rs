@@ -1,4 +1,4 @@
-//! The biaxial protocol end to end on the quick disk scenes (issue 3).
+//! The biaxial protocol end to end on the quick disk scenes.
 use std::path::PathBuf;
 
 use grainbox::Registry;

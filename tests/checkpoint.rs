@@ -1,4 +1,4 @@
-//! Checkpoints and resume (issue 8, items 1 and 5): a run killed with
+//! Checkpoints and resume: a run killed with
 //! SIGKILL or stopped with SIGTERM and resumed writes the same bytes as an
 //! uninterrupted run; a state restored in-process continues bit for bit; a
 //! bad checkpoint is a clear error; the full state is the same on 1 and 2

@@ -1,4 +1,4 @@
-//! Diagnosis with hidden effects (issue 6): "measured" data are made from a truth scene that
+//! Diagnosis with hidden effects: "measured" data are made from a truth scene that
 //! differs from the model by one hidden effect; `diagnose` must rank that cause first,
 //! recover its parameter and at least halve the misfit.
 //!

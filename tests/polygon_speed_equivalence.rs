@@ -226,12 +226,12 @@ fn fast_narrow_phase_matches_reference_dump() {
 }
 
 /// Without a reference dump, the cases are checked against a fingerprint of
-/// the dump written with the session-3 code (0d6be51): the number of
+/// the dump written with the clipping code of 0d6be51: the number of
 /// contacts and four sums over them (overlap, force scale, |point.x|,
 /// |normal.y|), to 1e-9 relative. A change of any contact beyond round-off
 /// (or a contact found or lost) moves them.
 #[test]
-fn narrow_phase_matches_the_session_3_fingerprint() {
+fn narrow_phase_matches_the_clipping_code_fingerprint() {
     let cs = cases();
     let found: Vec<&ContactPoint> = cs.iter().flatten().collect();
     assert_eq!(
@@ -265,7 +265,7 @@ fn narrow_phase_matches_the_session_3_fingerprint() {
         let rel = (got - want).abs() / want;
         assert!(
             rel < 1e-9,
-            "Σ {name} = {got:e}, session 3: {want:e} (rel {rel:e})"
+            "Σ {name} = {got:e}, 0d6be51: {want:e} (rel {rel:e})"
         );
     }
 }

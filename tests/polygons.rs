@@ -872,7 +872,7 @@ fn frictionless_hexagon_pile_comes_to_rest_with(overlap: &str) {
     assert!(ke[0] > 1e-2 * pe_scale, "the pile never moved");
     // The frictionless pile creeps and re-settles in small avalanches, so
     // the tail's KE depends on the realisation: over five seeds of the pile
-    // and two last-bit variants of the polygon rotations (session 6), the
+    // and two last-bit variants of the polygon rotations, the
     // median of the last 10 samples ranged over 1e-5..6e-4 of the scale
     // (from ≈ 1 at the first sample). A pile that does not dissipate stays
     // near 1e-1.
@@ -890,7 +890,7 @@ fn frictionless_hexagon_pile_comes_to_rest_with(overlap: &str) {
 /// the disk scene alone scatters by ±17 % between seeds, and even the same
 /// seed scatters by ±0.3 between builds (round-off changes the trajectory),
 /// so the means of thirty seeds are compared, within 5 %, and the standard
-/// errors printed (session 3: 64-gons 2.342 ± 0.051, disks 2.446 ± 0.059,
+/// errors printed (at 0d6be51: 64-gons 2.342 ± 0.051, disks 2.446 ± 0.059,
 /// ratio 0.958 ± 0.031). About 30 minutes of CPU (a 64-gon step costs ~50
 /// disk steps), hence ignored in the suite; systems_docs/shapes.md.
 #[test]

@@ -14,7 +14,7 @@
 //! reach on this machine), so the streams pay page walks; 2 MiB pages
 //! reach the whole working set with ≈ 250 entries (measured: the 270k
 //! sample's rate rose from 0.63–0.71 to 0.82–1.06 of the 2.7k sample's,
-//! systems_docs/performance.md, session 15). Most kernels ship THP in
+//! systems_docs/performance.md). Most kernels ship THP in
 //! `madvise` mode (`/sys/kernel/mm/transparent_hugepage/enabled`), where a
 //! process gets huge pages only for the ranges it advises.
 //!

@@ -5,7 +5,7 @@
 //! ahead of the first: its state is read for the first time out of
 //! sequence, which the hardware prefetcher does not foresee. At 270k disks
 //! that first read missed the caches in ≈ 11 % of the step (perf,
-//! systems_docs/performance.md, session 11). The passes ask for the state
+//! systems_docs/performance.md). The passes ask for the state
 //! of the pair [`AHEAD`] rows on while they work on the current one, in
 //! samples of at least [`MIN_BODIES`].
 
@@ -15,7 +15,7 @@
 /// of the step as yardstick, 400 steps per run) 8 rows gave 16.9 % (four
 /// runs), 16 18.0 %, 32 18.1 %, 64 **18.3 %** (five runs), 128 17.5 %:
 /// 64 shortens the step by ≈ 8 % against 8 (timed pairs are within the
-/// host's noise, median +0.5 … +10 %), at 27k by ≈ 1.5 % (session 14).
+/// host's noise, median +0.5 … +10 %), at 27k by ≈ 1.5 %.
 pub const AHEAD: usize = 64;
 
 /// Fewest bodies for which the passes hint: 16 384 packed states are

@@ -2,7 +2,7 @@
 //!
 //! glibc's `sincos` costs ≈ 25–30 ns here (it is written for every
 //! argument up to 1e308); a hexagon step packs ≈ 2 400 rotations, 4 % of the
-//! step (systems_docs/performance.md, session 6). Body angles are moderate
+//! step (systems_docs/performance.md). Body angles are moderate
 //! (a particle would need 3 000 turns to leave the fast range), so this
 //! reduces the argument by a three-part π/2 (Cody–Waite) and evaluates
 //! fdlibm's minimax kernels on |r| ≤ π/4: within 1 ulp of the correctly
@@ -10,7 +10,7 @@
 //! arguments fall back to `f64::sin_cos`. Plain arithmetic only (no FMA, no
 //! libm rounding call), so the bits do not depend on the thread.
 //! The quadrant is applied without a branch, and [`sin_cos4`] evaluates
-//! four angles in vector lanes with the same bits (session 16: the
+//! four angles in vector lanes with the same bits (the
 //! rotations fell from ≈ 7 % to ≈ 3 % of a hexagon step).
 use std::f64::consts::FRAC_2_PI;
 

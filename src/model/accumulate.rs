@@ -10,10 +10,10 @@
 //! read-modify-writes (the expensive part). A gather through a per-body
 //! index of rows (CSR) was tried first: with its random reads of the rows
 //! it took ≈ 60 µs per step on 2 676 disks and 2 threads, against ≈ 21 µs
-//! for the serial sum (systems_docs/performance.md, session 4). With the
+//! for the serial sum (systems_docs/performance.md). With the
 //! particles in cell order the body ranges are slabs of the sample, and a
 //! task reads the loads of the other task's rows only for the contacts
-//! across the slab boundary (session 5: with file-order particles, two
+//! across the slab boundary (with file-order particles, two
 //! ranges lost to one task on 2 676 disks, since every row crossed over).
 use glam::DVec2;
 use rayon::prelude::*;

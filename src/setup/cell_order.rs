@@ -4,7 +4,7 @@
 //! spawn order ([`crate::model::Particle::index`]), so particles that touch
 //! sit close in memory: on the peers' packing tiled to 27k and 270k disks,
 //! file order ran at 0.70 and 0.35 of the 2.7k rate per CPU second, cell
-//! order at 0.84 and 0.45 (systems_docs/performance.md, session 5).
+//! order at 0.84 and 0.45 (systems_docs/performance.md).
 use glam::DVec2;
 
 /// The input positions' indices in cell order (a permutation of

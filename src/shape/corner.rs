@@ -580,7 +580,7 @@ fn contact(pt: Option<Potential>) -> Corner {
     }
 }
 
-/// Test builds: how often each configuration added in session 10 was
+/// Test builds: how often each of the later-added configurations was
 /// recognised on this thread (a face of b and of a in a face) or decided a
 /// contact (the deeper neighbour of b's and of a's deepest corner), so that
 /// the tests can tell that they ran.

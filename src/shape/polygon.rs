@@ -2514,7 +2514,7 @@ mod tests {
             taken[0], taken[1], taken[2], taken[3]
         );
         assert!(contacts > 15_000 && corners > 4_000, "{contacts} {corners}");
-        // Each configuration added in session 10 decided some contacts
+        // Each later-added configuration decided some contacts
         // (checked against the clip above).
         assert!(taken.iter().all(|t| *t > 20), "{taken:?}");
     }

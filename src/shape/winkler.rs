@@ -27,7 +27,7 @@
 //! closed forms directly when it recognises their regions without
 //! clipping ([`triangle_potential`], [`quad_potential`],
 //! [`trapezoid_potential`], see `super::corner`). The forward-mode dual-number
-//! version of session 3 (`potential_dual`, test builds only) is the
+//! first version (`potential_dual`, test builds only) is the
 //! reference the unit tests compare these with. `super::noted4` repeats
 //! `edge_crossing`, the chord frame, `triangle`, `quad`, `pose_gradient`
 //! and `finish` in vector lanes with the same operations in the same order

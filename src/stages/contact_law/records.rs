@@ -9,7 +9,7 @@
 //! walls' servo takes the stiffness of wall rows, which are always
 //! written), but writing them streams ≈ 120 bytes per contact per step
 //! through memory, which in samples far larger than the cache is ≈ 6 % of
-//! the step each (systems_docs/performance.md, session 12). So, as LAMMPS
+//! the step each (systems_docs/performance.md). So, as LAMMPS
 //! computes per-contact forces only when a `compute pair/local` asks, a
 //! large sample without user systems writes them on the steps whose records
 //! are read:

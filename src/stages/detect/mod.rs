@@ -182,7 +182,7 @@ pub fn pack_bodies(
                     // computed and not written). Exact chunks and a scalar
                     // remainder: one loop over padded short chunks packed
                     // less well (pack_bodies 3.2–3.4 % → 5.2–5.6 % of the
-                    // hexagon step, session 16).
+                    // hexagon step).
                     let mut rot4 = rot.chunks_exact_mut(4);
                     let mut state4 = state.chunks_exact(4);
                     for (r, st) in (&mut rot4).zip(&mut state4) {
@@ -252,7 +252,7 @@ pub use crate::core::CHUNK;
 /// despawned in table order, new ones spawned in candidate order — costs
 /// what changed, not a scan of the whole table and list (which, with a few
 /// contacts changing in most steps, made detection grow faster than the
-/// sample: systems_docs/performance.md, session 5).
+/// sample: systems_docs/performance.md).
 #[allow(clippy::too_many_arguments)]
 pub fn detect_contacts(
     mut commands: Commands,
