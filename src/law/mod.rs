@@ -73,8 +73,9 @@ pub fn harmonic(r1: f64, r2: f64) -> f64 {
     }
 }
 
-/// What a law returns: normal force (≥ 0), tangential force and rolling
-/// moment on body b, and the current normal tangent stiffness dFn/dδ.
+/// What a law returns: normal force (repulsive when positive; the built-in laws
+/// do not clamp it, so a dashpot can make it slightly attractive just
+/// before separation), tangential force and rolling moment on body b, and the current normal tangent stiffness dFn/dδ.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ContactOutput {
     pub normal: f64,

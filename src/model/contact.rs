@@ -50,8 +50,8 @@ pub struct ContactHistory {
     pub extra: [f64; 2],
 }
 
-/// Result of the contact law this step: normal force (≥ 0, acting on `b`
-/// along +normal), tangential force (on `b` along the tangent
+/// Result of the contact law this step: normal force (on `b` along +normal;
+/// positive is repulsive, a dashpot can pull slightly), tangential force (on `b` along the tangent
 /// `perp(normal)`), rolling moment (on `b`), the normal tangent stiffness
 /// (N/m) and the world force on `b`. Written every step, or, in large
 /// samples without user systems, on the steps whose records are read (wall

@@ -29,7 +29,7 @@ pub use polygon::{ConvexPolygon, OverlapMeasure};
 /// `force_scale` multiplies everything the law returns (forces, moment and
 /// stiffness) before it is applied. It is 1 except for contacts whose
 /// overlap is a potential of the configuration
-/// ([`OverlapMeasure::Conservative`]): there the elastic force must be
+/// ([`OverlapMeasure::Conservative`] and [`OverlapMeasure::Winkler`]): there the elastic force must be
 /// f(δ)·|∂δ/∂x| along `normal` to be the exact gradient of the energy, and
 /// `force_scale` = |∂δ/∂x| (about ½ at a corner, 1 for a face). The laws
 /// never see it.
