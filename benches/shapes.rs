@@ -43,6 +43,7 @@ use grainbox::scene;
 use grainbox::sim::Simulation;
 
 /// The binary's allocator (huge pages for large blocks), so the benches time what `grainbox` runs.
+#[cfg(feature = "huge-pages")]
 #[global_allocator]
 static ALLOC: grainbox::core::huge_pages::HugePageAlloc = grainbox::core::huge_pages::HugePageAlloc;
 
