@@ -81,7 +81,9 @@ impl State {
                 return mismatch("the expansion does not cover every particle");
             }
             if !matches!(scene.particles, ParticleSource::Generate(_)) {
-                return mismatch("a radius expansion, but the scene does not generate its particles");
+                return mismatch(
+                    "a radius expansion, but the scene does not generate its particles",
+                );
             }
             for (s, _) in &e.full {
                 check_shape(s)?;
@@ -231,7 +233,7 @@ fn apply_broad(world: &mut World, b: BroadState, contacts: &[Entity]) {
 /// The protocol's state machine (the expansion plan is the scene's).
 fn apply_protocol(world: &mut World, p: ProtocolSaved, wall_entity: &[Entity]) -> R<()> {
     let mut st = world.resource_mut::<ProtocolState>();
-    let spec = st.expansion.as_ref().map(|e| e.spec.clone());
+    let spec = st.expansion.as_ref().map(|e| e.spec);
     st.expansion = match (p.expansion, spec) {
         (None, _) => None,
         (Some(e), Some(spec)) => Some(Expansion {

@@ -62,8 +62,12 @@ impl State {
 
     /// Read a payload (structure only; [`State::check`] checks indices).
     pub fn decode(bytes: &[u8]) -> Result<State, CheckpointError> {
-        let (state, rest) = postcard::take_from_bytes::<State>(bytes)
-            .map_err(|source| CheckpointError::Decode { part: "state", source })?;
+        let (state, rest) = postcard::take_from_bytes::<State>(bytes).map_err(|source| {
+            CheckpointError::Decode {
+                part: "state",
+                source,
+            }
+        })?;
         if !rest.is_empty() {
             return Err(CheckpointError::Trailing { extra: rest.len() });
         }
@@ -107,7 +111,9 @@ pub(super) struct ParticleState {
 }
 
 impl From<ParticleBundle> for ParticleState {
-    fn from((particle, shape, pose, velocity, load, mass, material, class, rotation): ParticleBundle) -> Self {
+    fn from(
+        (particle, shape, pose, velocity, load, mass, material, class, rotation): ParticleBundle,
+    ) -> Self {
         Self {
             particle,
             shape: shape.0,

@@ -28,7 +28,10 @@ fn nan(k: usize) -> f64 {
 
 fn particle(index: u32, shape: Shape) -> ParticleBundle {
     (
-        Particle { index, id: 7 - index },
+        Particle {
+            index,
+            id: 7 - index,
+        },
         ShapeComp(shape),
         Pose {
             pos: DVec2::new(-0.0, nan(0)),
@@ -254,7 +257,10 @@ fn state_round_trips_bit_for_bit() {
     let a = sample_state();
     let bytes = a.encode();
     let mut b = State::decode(&bytes).unwrap();
-    assert!(b.encode() == bytes, "the decoded state re-encodes differently");
+    assert!(
+        b.encode() == bytes,
+        "the decoded state re-encodes differently"
+    );
     let bits = |v: f64| v.to_bits();
     assert_eq!(bits(b.clock.time), bits(0.1 + 0.2));
     assert_eq!(bits(b.energy.kinetic), bits(-0.0));
@@ -324,7 +330,10 @@ fn old_format_and_garbage_are_refused_with_what_to_do() {
     let mut newer = old.clone();
     newer[12] = 99;
     let e = parse_error(&newer);
-    assert!(e.contains("newer grainbox") && e.contains("format version 99"), "{e}");
+    assert!(
+        e.contains("newer grainbox") && e.contains("format version 99"),
+        "{e}"
+    );
     for garbage in [
         &b"hello, this is not a checkpoint"[..],
         &b"GRAINBOX-CKPT-NOT"[..],
