@@ -7,10 +7,12 @@ use glam::DVec2;
 
 use crate::core::SimSet;
 use crate::law::{LawParams, LawRegistry};
+pub use crate::law::registry::{NameKind, RegistryError};
 use crate::model::{Gravity, Load, MassProps};
 
 /// Adds a named system into `stage` of `schedule`, reading its parameters;
-/// may insert resources into `world`.
+/// may insert resources into `world`. The error is a message naming the
+/// parameter or stage, shown as is.
 pub type SystemFactory = fn(&mut Schedule, SimSet, &LawParams, &mut World) -> Result<(), String>;
 
 /// Known extra systems.
@@ -39,6 +41,9 @@ impl SystemRegistry {
     pub fn names(&self) -> Vec<String> {
         self.factories.keys().cloned().collect()
     }
+    /// Add the system `name` into `stage`: [`RegistryError::Unknown`] for a
+    /// name not registered, [`RegistryError::System`] for what its factory
+    /// refuses.
     pub fn add(
         &self,
         name: &str,
@@ -46,14 +51,19 @@ impl SystemRegistry {
         stage: SimSet,
         params: &LawParams,
         world: &mut World,
-    ) -> Result<(), String> {
-        let f = self.factories.get(name).ok_or_else(|| {
-            format!(
-                "unknown system `{name}`; known systems: {}",
-                self.names().join(", ")
-            )
-        })?;
-        f(schedule, stage, params, world)
+    ) -> Result<(), RegistryError> {
+        let f = self
+            .factories
+            .get(name)
+            .ok_or_else(|| RegistryError::Unknown {
+                kind: NameKind::System,
+                name: name.to_string(),
+                known: self.names(),
+            })?;
+        f(schedule, stage, params, world).map_err(|message| RegistryError::System {
+            name: name.to_string(),
+            message,
+        })
     }
 }
 

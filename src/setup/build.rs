@@ -13,6 +13,8 @@ use crate::scene::shape_of;
 use crate::shape::Shape;
 use crate::stages::detect::BroadPhase;
 
+use super::error::{PackingProblem, SetupError};
+
 /// One particle to spawn.
 #[derive(Clone, Debug)]
 pub struct NewParticle {
@@ -100,53 +102,54 @@ pub fn spawn_particles(
 }
 
 /// Read a packing CSV `id,x,y,radius`.
-pub fn read_packing(path: &Path) -> Result<Vec<(DVec2, f64)>, String> {
+pub fn read_packing(path: &Path) -> Result<Vec<(DVec2, f64)>, SetupError> {
+    let at = |line: Option<usize>, problem| SetupError::Packing {
+        path: path.to_path_buf(),
+        line,
+        problem,
+    };
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_path(path)
-        .map_err(|e| format!("particles.file: cannot read {}: {e}", path.display()))?;
+        .map_err(|source| SetupError::PackingRead {
+            path: path.to_path_buf(),
+            source,
+        })?;
     let headers = rdr
         .headers()
-        .map_err(|e| format!("{}: {e}", path.display()))?
+        .map_err(|e| at(None, PackingProblem::Csv(e)))?
         .clone();
-    let col = |name: &str| {
-        headers.iter().position(|h| h == name).ok_or_else(|| {
-            format!(
-                "{}: missing column `{name}` (need id,x,y,radius)",
-                path.display()
-            )
-        })
+    let col = |name: &'static str| {
+        headers
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| at(None, PackingProblem::MissingColumn(name)))
     };
     let (cx, cy, cr) = (col("x")?, col("y")?, col("radius")?);
     let mut out = Vec::new();
     for (line, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(|e| format!("{}: {e}", path.display()))?;
-        let num = |c: usize, name: &str| -> Result<f64, String> {
-            let v: f64 = rec.get(c).unwrap_or("").parse().map_err(|_| {
-                format!("{}:{}: `{name}` is not a number", path.display(), line + 2)
-            })?;
+        let rec = rec.map_err(|e| at(None, PackingProblem::Csv(e)))?;
+        let line = Some(line + 2);
+        let num = |c: usize, name: &'static str| -> Result<f64, SetupError> {
+            let v: f64 = rec
+                .get(c)
+                .unwrap_or("")
+                .parse()
+                .map_err(|_| at(line, PackingProblem::NotANumber(name)))?;
             if v.is_finite() {
                 Ok(v)
             } else {
-                Err(format!(
-                    "{}:{}: `{name}` is not finite",
-                    path.display(),
-                    line + 2
-                ))
+                Err(at(line, PackingProblem::NotFinite(name)))
             }
         };
         let r = num(cr, "radius")?;
         if r <= 0.0 {
-            return Err(format!(
-                "{}:{}: radius must be > 0",
-                path.display(),
-                line + 2
-            ));
+            return Err(at(line, PackingProblem::RadiusNotPositive));
         }
         out.push((DVec2::new(num(cx, "x")?, num(cy, "y")?), r));
     }
     if out.is_empty() {
-        return Err(format!("{}: no particles", path.display()));
+        return Err(at(None, PackingProblem::Empty));
     }
     Ok(out)
 }
@@ -210,7 +213,11 @@ pub fn drive_of(d: &DriveSpec) -> WallDrive {
 }
 
 /// Create the world's resources, walls and particles.
-pub fn build_world(scene: &Scene, base_dir: &Path, registry: &Registry) -> Result<World, String> {
+pub fn build_world(
+    scene: &Scene,
+    base_dir: &Path,
+    registry: &Registry,
+) -> Result<World, SetupError> {
     build_world_with(scene, base_dir, registry, None)
 }
 
@@ -224,9 +231,43 @@ pub fn build_world_with(
     base_dir: &Path,
     registry: &Registry,
     restored: Option<Vec<ParticleBundle>>,
-) -> Result<World, String> {
+) -> Result<World, SetupError> {
     let mut world = World::new();
-    let materials = Materials {
+    let materials = materials_of(scene);
+    let mut interactions = interaction_table(scene, &materials, registry)?;
+    insert_resources(&mut world, scene, &materials);
+    let box_dims = spawn_walls(&mut world, scene, &materials)?;
+    let is_restore = restored.is_some();
+    let mean_r = if let Some(list) = restored {
+        world.spawn_batch(list);
+        0.0
+    } else {
+        spawn_scene_particles(&mut world, scene, base_dir, &materials, box_dims)?
+    };
+    if !is_restore {
+        check_inside_walls(&mut world)?;
+    }
+    check_laws(&mut world, &interactions, &materials)?;
+    for k in interactions.pair.iter_mut() {
+        if *k == u16::MAX {
+            *k = 0;
+        }
+    }
+    world.insert_resource(interactions);
+    let mut broad = BroadPhase::new(scene.schedule.skin * mean_r.max(1e-9));
+    broad.certificates = scene.schedule.separation_certificates;
+    world.insert_resource(broad);
+
+    if !is_restore {
+        let dt = time_step(&mut world, &scene.time_step)?;
+        world.resource_mut::<Clock>().dt = dt;
+    }
+    Ok(world)
+}
+
+/// The scene's materials, in its order.
+fn materials_of(scene: &Scene) -> Materials {
+    Materials {
         list: scene
             .materials
             .iter()
@@ -235,26 +276,47 @@ pub fn build_world_with(
                 density: m.density,
             })
             .collect(),
-    };
+    }
+}
+
+/// The laws of `interactions`, and for each pair of materials its law
+/// (`u16::MAX`: none yet).
+fn interaction_table(
+    scene: &Scene,
+    materials: &Materials,
+    registry: &Registry,
+) -> Result<Interactions, SetupError> {
     let nm = materials.list.len();
     let mut interactions = Interactions {
         laws: Vec::new(),
         pair: vec![u16::MAX; nm * nm],
         materials: nm,
     };
+    let index = |name: &str| {
+        materials
+            .index_of(name)
+            .map(usize::from)
+            .ok_or_else(|| SetupError::UnknownMaterial {
+                field: Some("interactions"),
+                name: name.to_string(),
+            })
+    };
     for it in &scene.interactions {
         let law = registry.laws.build(&it.law, &it.params)?;
-        let i = materials
-            .index_of(&it.materials.0)
-            .ok_or("unknown material")? as usize;
-        let j = materials
-            .index_of(&it.materials.1)
-            .ok_or("unknown material")? as usize;
+        let i = index(&it.materials.0)?;
+        let j = index(&it.materials.1)?;
         let k = interactions.laws.len() as u16;
         interactions.laws.push(law);
         interactions.pair[i * nm + j] = k;
         interactions.pair[j * nm + i] = k;
     }
+    Ok(interactions)
+}
+
+/// Writes the resources every world has: materials, settings, clock,
+/// energy, run control, gravity, the body and wall tables, the workers,
+/// contact records and the fused-law switch.
+fn insert_resources(world: &mut World, scene: &Scene, materials: &Materials) {
     world.insert_resource(materials.clone());
     world.insert_resource(Settings {
         thickness: scene.thickness,
@@ -290,8 +352,14 @@ pub fn build_world_with(
         enabled: scene.schedule.fuse_contact_passes && !scene.systems.iter().any(between),
         ..Default::default()
     });
+}
 
-    // Walls.
+/// Spawns the walls (box or list); the box's width and height if a box.
+fn spawn_walls(
+    world: &mut World,
+    scene: &Scene,
+    materials: &Materials,
+) -> Result<Option<(f64, f64)>, SetupError> {
     let walls = match &scene.walls {
         WallsSpec::Box(b) => box_walls(b),
         WallsSpec::List(l) => l.clone(),
@@ -304,7 +372,10 @@ pub fn build_world_with(
         let n = DVec2::new(w.normal.0, w.normal.1).normalize();
         let mat = materials
             .index_of(&w.material)
-            .ok_or_else(|| format!("walls: unknown material `{}`", w.material))?;
+            .ok_or_else(|| SetupError::UnknownMaterial {
+                field: Some("walls"),
+                name: w.material.clone(),
+            })?;
         let loaded = match (box_dims, w.name.as_str()) {
             (Some((_, h)), "left" | "right") => h,
             (Some((wd, _)), "bottom" | "top") => wd,
@@ -328,123 +399,127 @@ pub fn build_world_with(
         );
         world.spawn(bundle);
     }
+    Ok(box_dims)
+}
 
-    // Particles.
+/// Spawns the scene's particles (list, packing file or generation); their
+/// mean equivalent radius.
+fn spawn_scene_particles(
+    world: &mut World,
+    scene: &Scene,
+    base_dir: &Path,
+    materials: &Materials,
+    box_dims: Option<(f64, f64)>,
+) -> Result<f64, SetupError> {
     let mut mean_r = 0.0;
-    let is_restore = restored.is_some();
-    if let Some(list) = restored {
-        world.spawn_batch(list);
-    } else {
-        match &scene.particles {
-            ParticleSource::List(list) => {
-                let mut out = Vec::new();
-                for p in list {
-                    let shape = shape_of(&p.shape)?;
-                    mean_r += shape.equivalent_radius() / list.len() as f64;
-                    out.push(NewParticle {
-                        shape,
-                        pos: DVec2::new(p.pos.0, p.pos.1),
-                        angle: p.angle,
-                        velocity: DVec2::new(p.velocity.0, p.velocity.1),
-                        spin: p.spin,
-                        material: materials.index_of(&p.material).unwrap_or(0),
-                        size_class: p.size_class,
-                    });
-                }
-                spawn_particles(&mut world, out, scene.thickness, SpawnOrder::Given);
-            }
-            ParticleSource::Packing {
-                file,
-                material,
-                size_split,
-            } => {
-                let path = base_dir.join(file);
-                let disks = read_packing(&path)?;
-                let (rmin, rmax) = disks.iter().fold((f64::INFINITY, 0.0f64), |(a, b), d| {
-                    (a.min(d.1), b.max(d.1))
+    match &scene.particles {
+        ParticleSource::List(list) => {
+            let mut out = Vec::new();
+            for p in list {
+                let shape = shape_of(&p.shape)?;
+                mean_r += shape.equivalent_radius() / list.len() as f64;
+                out.push(NewParticle {
+                    shape,
+                    pos: DVec2::new(p.pos.0, p.pos.1),
+                    angle: p.angle,
+                    velocity: DVec2::new(p.velocity.0, p.velocity.1),
+                    spin: p.spin,
+                    material: materials.index_of(&p.material).unwrap_or(0),
+                    size_class: p.size_class,
                 });
-                let split = size_split.unwrap_or(0.5 * (rmin + rmax));
-                let mat = materials.index_of(material).unwrap_or(0);
-                mean_r = disks.iter().map(|d| d.1).sum::<f64>() / disks.len() as f64;
-                let out = disks
-                    .into_iter()
-                    .map(|(pos, r)| NewParticle {
-                        shape: Shape::Disk { radius: r },
-                        pos,
-                        angle: 0.0,
-                        velocity: DVec2::ZERO,
-                        spin: 0.0,
-                        material: mat,
-                        size_class: u8::from(r > split),
-                    })
-                    .collect();
-                spawn_particles(&mut world, out, scene.thickness, SpawnOrder::Cell);
             }
-            ParticleSource::Generate(g) => {
-                let (w, h) = box_dims.ok_or("particles: Generate needs walls: Box(...)")?;
-                let placed = crate::setup::generate::place(g, &materials, w, h, scene.seed)?;
-                mean_r = placed
-                    .iter()
-                    .map(|p| p.shape.equivalent_radius())
-                    .sum::<f64>()
-                    / placed.len().max(1) as f64;
-                spawn_particles(&mut world, placed, scene.thickness, SpawnOrder::Cell);
+            spawn_particles(world, out, scene.thickness, SpawnOrder::Given);
+        }
+        ParticleSource::Packing {
+            file,
+            material,
+            size_split,
+        } => {
+            let path = base_dir.join(file);
+            let disks = read_packing(&path)?;
+            let (rmin, rmax) = disks.iter().fold((f64::INFINITY, 0.0f64), |(a, b), d| {
+                (a.min(d.1), b.max(d.1))
+            });
+            let split = size_split.unwrap_or(0.5 * (rmin + rmax));
+            let mat = materials.index_of(material).unwrap_or(0);
+            mean_r = disks.iter().map(|d| d.1).sum::<f64>() / disks.len() as f64;
+            let out = disks
+                .into_iter()
+                .map(|(pos, r)| NewParticle {
+                    shape: Shape::Disk { radius: r },
+                    pos,
+                    angle: 0.0,
+                    velocity: DVec2::ZERO,
+                    spin: 0.0,
+                    material: mat,
+                    size_class: u8::from(r > split),
+                })
+                .collect();
+            spawn_particles(world, out, scene.thickness, SpawnOrder::Cell);
+        }
+        ParticleSource::Generate(g) => {
+            let (w, h) = box_dims.ok_or(SetupError::GenerateNeedsBox)?;
+            let placed = crate::setup::generate::place(g, materials, w, h, scene.seed)?;
+            mean_r = placed
+                .iter()
+                .map(|p| p.shape.equivalent_radius())
+                .sum::<f64>()
+                / placed.len().max(1) as f64;
+            spawn_particles(world, placed, scene.thickness, SpawnOrder::Cell);
+        }
+    }
+    Ok(mean_r)
+}
+
+/// Every particle must start inside the walls.
+fn check_inside_walls(world: &mut World) -> Result<(), SetupError> {
+    let walls: Vec<Wall> = world.query::<&Wall>().iter(world).cloned().collect();
+    let mut q = world.query::<(&Particle, &Pose, &ShapeComp)>();
+    for (p, pose, shape) in q.iter(world) {
+        for w in &walls {
+            let along = (pose.pos - w.center).dot(w.tangent()).abs();
+            if along <= w.half_length && w.distance(pose.pos) < -shape.0.bounding_radius() {
+                return Err(SetupError::OutsideWall {
+                    id: p.id,
+                    x: pose.pos.x,
+                    y: pose.pos.y,
+                    wall: w.name.clone(),
+                });
             }
         }
     }
-    // Every particle must start inside the walls.
-    if !is_restore {
-        let walls: Vec<Wall> = world.query::<&Wall>().iter(&world).cloned().collect();
-        let mut q = world.query::<(&Particle, &Pose, &ShapeComp)>();
-        for (p, pose, shape) in q.iter(&world) {
-            for w in &walls {
-                let along = (pose.pos - w.center).dot(w.tangent()).abs();
-                if along <= w.half_length && w.distance(pose.pos) < -shape.0.bounding_radius() {
-                    return Err(format!(
-                        "particles: particle {} at ({:.4}, {:.4}) lies outside wall `{}`",
-                        p.id, pose.pos.x, pose.pos.y, w.name
-                    ));
-                }
-            }
-        }
-    }
-    // Every pair of materials that can meet (particle–particle,
-    // particle–wall) needs a law.
+    Ok(())
+}
+
+/// Every pair of materials that can meet (particle–particle,
+/// particle–wall) needs a law.
+fn check_laws(
+    world: &mut World,
+    interactions: &Interactions,
+    materials: &Materials,
+) -> Result<(), SetupError> {
+    let nm = materials.list.len();
     let particle_mats: std::collections::BTreeSet<u16> = world
         .query_filtered::<&MaterialId, With<Particle>>()
-        .iter(&world)
+        .iter(world)
         .map(|m| m.0)
         .collect();
     let wall_mats: std::collections::BTreeSet<u16> = world
         .query_filtered::<&MaterialId, With<Wall>>()
-        .iter(&world)
+        .iter(world)
         .map(|m| m.0)
         .collect();
     for &i in &particle_mats {
         for &j in particle_mats.iter().chain(&wall_mats) {
             if interactions.pair[i as usize * nm + j as usize] == u16::MAX {
-                return Err(format!(
-                    "interactions: no law for materials ({}, {}); add an interaction for them",
-                    materials.list[i as usize].name, materials.list[j as usize].name
-                ));
+                return Err(SetupError::NoLaw {
+                    a: materials.list[i as usize].name.clone(),
+                    b: materials.list[j as usize].name.clone(),
+                });
             }
         }
     }
-    for k in interactions.pair.iter_mut() {
-        if *k == u16::MAX {
-            *k = 0;
-        }
-    }
-    world.insert_resource(interactions);
-    let mut broad = BroadPhase::new(scene.schedule.skin * mean_r.max(1e-9));
-    broad.certificates = scene.schedule.separation_certificates;
-    world.insert_resource(broad);
-
-    if !is_restore {
-        let dt = time_step(&mut world, &scene.time_step)?;
-        world.resource_mut::<Clock>().dt = dt;
-    }
-    Ok(world)
+    Ok(())
 }
 
 /// Critical time step √(m/k) of the most critical body against the stiffest
@@ -487,22 +562,19 @@ pub fn critical_time_step(world: &mut World) -> f64 {
     dt
 }
 
-fn time_step(world: &mut World, spec: &TimeStep) -> Result<f64, String> {
+fn time_step(world: &mut World, spec: &TimeStep) -> Result<f64, SetupError> {
     let crit = critical_time_step(world);
     match *spec {
         TimeStep::Auto { safety } => {
             if crit.is_finite() {
                 Ok(safety * crit)
             } else {
-                Err("time_step: cannot estimate a critical step (no contact stiffness); give Fixed(dt)".into())
+                Err(SetupError::NoStiffness)
             }
         }
         TimeStep::Fixed(dt) => {
             if crit.is_finite() && dt > crit {
-                Err(format!(
-                    "time_step: Fixed({dt:e}) s is above the critical step {crit:.3e} s (√(m/k) of the most critical body); use at most {:.3e} s, or Auto(safety: 0.2)",
-                    0.2 * crit
-                ))
+                Err(SetupError::AboveCritical { dt, critical: crit })
             } else {
                 Ok(dt)
             }

@@ -10,6 +10,9 @@ use crate::protocol::rng::Rng;
 use crate::scene::GenerateSpec;
 use crate::scene::shape_of;
 use crate::setup::build::NewParticle;
+use crate::shape::Shape;
+
+use super::error::SetupError;
 
 /// Most particles a scene may generate.
 pub const MAX_GENERATED: usize = 1_000_000;
@@ -21,13 +24,16 @@ pub fn species_counts(
     g: &GenerateSpec,
     materials: &Materials,
     area: f64,
-) -> Result<Vec<usize>, String> {
+) -> Result<Vec<usize>, SetupError> {
     let solid = (1.0 - g.porosity) * area;
     let mut dens = Vec::new();
     for s in &g.species {
         let m = materials
             .index_of(&s.material)
-            .ok_or_else(|| format!("unknown material `{}`", s.material))?;
+            .ok_or_else(|| SetupError::UnknownMaterial {
+                field: None,
+                name: s.material.clone(),
+            })?;
         dens.push(materials.list[m as usize].density);
     }
     let inv: f64 = g
@@ -56,23 +62,68 @@ pub fn place(
     w: f64,
     h: f64,
     seed: u64,
-) -> Result<Vec<NewParticle>, String> {
+) -> Result<Vec<NewParticle>, SetupError> {
     let counts = species_counts(g, materials, w * h)?;
     let total: usize = counts.iter().sum();
     if total > MAX_GENERATED {
-        return Err(format!(
-            "particles: the box ({w} × {h} m) and porosity {} imply {total} particles, more than the limit {MAX_GENERATED}",
-            g.porosity
-        ));
+        return Err(SetupError::TooManyParticles {
+            width: w,
+            height: h,
+            porosity: g.porosity,
+            count: total,
+            limit: MAX_GENERATED,
+        });
     }
     if total == 0 {
-        return Err("particles: the box, porosity and species imply no particle at all".into());
+        return Err(SetupError::NoParticles);
     }
     let mut shapes = Vec::new();
     for s in &g.species {
         shapes.push(shape_of(&s.shape)?);
     }
-    // Size classes: rank of the species by bounding radius.
+    let (order, class) = size_classes(&shapes);
+    let mut rng = Rng::new(seed);
+    // Biggest first: random sequential addition is easier that way.
+    let rmax = shapes
+        .iter()
+        .map(|s| s.bounding_radius())
+        .fold(0.0, f64::max)
+        * g.initial_scale;
+    let mut room = Room::new(w, h, rmax, total);
+    for &i in order.iter().rev() {
+        let r = shapes[i].bounding_radius() * g.initial_scale;
+        let mat = materials.index_of(&g.species[i].material).unwrap_or(0);
+        for _ in 0..counts[i] {
+            let Some(p) = room.find(&mut rng, r) else {
+                return Err(SetupError::CannotPlace {
+                    count: counts.iter().sum::<usize>(),
+                    initial_scale: g.initial_scale,
+                });
+            };
+            let angle = if g.random_orientation {
+                rng.next_f64() * std::f64::consts::TAU
+            } else {
+                0.0
+            };
+            room.out.push(NewParticle {
+                shape: shapes[i].clone(),
+                pos: p,
+                angle,
+                velocity: DVec2::ZERO,
+                spin: 0.0,
+                material: mat,
+                size_class: class[i],
+            });
+        }
+    }
+    let mut out = room.out;
+    sort_by_cell(&mut out, 2.0 * rmax / g.initial_scale);
+    Ok(out)
+}
+
+/// The species in order of bounding radius, and each species' size class
+/// (its rank in that order).
+fn size_classes(shapes: &[Shape]) -> (Vec<usize>, Vec<u8>) {
     let mut order: Vec<usize> = (0..shapes.len()).collect();
     order.sort_by(|&a, &b| {
         shapes[a]
@@ -83,83 +134,82 @@ pub fn place(
     for (rank, &i) in order.iter().enumerate() {
         class[i] = rank as u8;
     }
-    let mut rng = Rng::new(seed);
-    let mut out: Vec<NewParticle> = Vec::new();
-    // Biggest first: random sequential addition is easier that way.
-    let rmax = shapes
-        .iter()
-        .map(|s| s.bounding_radius())
-        .fold(0.0, f64::max)
-        * g.initial_scale;
-    // Cells at least 2·rmax wide, and never more than about 4 per particle.
-    let cell = (2.0 * rmax).max((w * h / (4 * total + 1024) as f64).sqrt());
-    let nx = ((w / cell).ceil().clamp(1.0, 32768.0)) as usize;
-    let ny = ((h / cell).ceil().clamp(1.0, 32768.0)) as usize;
-    let mut grid: Vec<Vec<usize>> = vec![Vec::new(); nx * ny];
-    let mut placed_r: Vec<f64> = Vec::new();
-    let (mut attempts, budget) = (0u64, 200 * total as u64 + 100_000);
-    for &i in order.iter().rev() {
-        let r = shapes[i].bounding_radius() * g.initial_scale;
-        let mat = materials.index_of(&g.species[i].material).unwrap_or(0);
-        for _ in 0..counts[i] {
-            let mut ok = false;
-            for _attempt in 0..100_000 {
-                // A box too full for random placement fails early instead of
-                // trying 1e5 times for every particle.
-                attempts += 1;
-                if attempts > budget {
-                    break;
-                }
-                let p = DVec2::new(
-                    r + rng.next_f64() * (w - 2.0 * r),
-                    r + rng.next_f64() * (h - 2.0 * r),
-                );
-                let ix = ((p.x / cell) as usize).min(nx - 1);
-                let iy = ((p.y / cell) as usize).min(ny - 1);
-                let mut free = true;
-                'scan: for jy in iy.saturating_sub(1)..=(iy + 1).min(ny - 1) {
-                    for jx in ix.saturating_sub(1)..=(ix + 1).min(nx - 1) {
-                        for &k in &grid[jy * nx + jx] {
-                            let d = out[k].pos.distance(p);
-                            if d < r + placed_r[k] {
-                                free = false;
-                                break 'scan;
-                            }
+    (order, class)
+}
+
+/// The box being filled: a grid of cells holding the particles placed so
+/// far (at their reduced radii), and the attempt budget.
+struct Room {
+    w: f64,
+    h: f64,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    grid: Vec<Vec<usize>>,
+    placed_r: Vec<f64>,
+    out: Vec<NewParticle>,
+    attempts: u64,
+    budget: u64,
+}
+
+impl Room {
+    fn new(w: f64, h: f64, rmax: f64, total: usize) -> Self {
+        // Cells at least 2·rmax wide, and never more than about 4 per particle.
+        let cell = (2.0 * rmax).max((w * h / (4 * total + 1024) as f64).sqrt());
+        let nx = ((w / cell).ceil().clamp(1.0, 32768.0)) as usize;
+        let ny = ((h / cell).ceil().clamp(1.0, 32768.0)) as usize;
+        Room {
+            w,
+            h,
+            cell,
+            nx,
+            ny,
+            grid: vec![Vec::new(); nx * ny],
+            placed_r: Vec::new(),
+            out: Vec::new(),
+            attempts: 0,
+            budget: 200 * total as u64 + 100_000,
+        }
+    }
+
+    /// A free position for a particle of radius `r`, recorded in the grid
+    /// (the caller pushes the particle to `out` next); `None` when the
+    /// attempts run out.
+    fn find(&mut self, rng: &mut Rng, r: f64) -> Option<DVec2> {
+        let (w, h, cell, nx, ny) = (self.w, self.h, self.cell, self.nx, self.ny);
+        for _attempt in 0..100_000 {
+            // A box too full for random placement fails early instead of
+            // trying 1e5 times for every particle.
+            self.attempts += 1;
+            if self.attempts > self.budget {
+                break;
+            }
+            let p = DVec2::new(
+                r + rng.next_f64() * (w - 2.0 * r),
+                r + rng.next_f64() * (h - 2.0 * r),
+            );
+            let ix = ((p.x / cell) as usize).min(nx - 1);
+            let iy = ((p.y / cell) as usize).min(ny - 1);
+            let mut free = true;
+            'scan: for jy in iy.saturating_sub(1)..=(iy + 1).min(ny - 1) {
+                for jx in ix.saturating_sub(1)..=(ix + 1).min(nx - 1) {
+                    for &k in &self.grid[jy * nx + jx] {
+                        let d = self.out[k].pos.distance(p);
+                        if d < r + self.placed_r[k] {
+                            free = false;
+                            break 'scan;
                         }
                     }
                 }
-                if free {
-                    grid[iy * nx + ix].push(out.len());
-                    placed_r.push(r);
-                    let angle = if g.random_orientation {
-                        rng.next_f64() * std::f64::consts::TAU
-                    } else {
-                        0.0
-                    };
-                    out.push(NewParticle {
-                        shape: shapes[i].clone(),
-                        pos: p,
-                        angle,
-                        velocity: DVec2::ZERO,
-                        spin: 0.0,
-                        material: mat,
-                        size_class: class[i],
-                    });
-                    ok = true;
-                    break;
-                }
             }
-            if !ok {
-                return Err(format!(
-                    "particles: could not place {} particles at initial_scale {} (box too full); lower initial_scale",
-                    counts.iter().sum::<usize>(),
-                    g.initial_scale
-                ));
+            if free {
+                self.grid[iy * nx + ix].push(self.out.len());
+                self.placed_r.push(r);
+                return Some(p);
             }
         }
+        None
     }
-    sort_by_cell(&mut out, 2.0 * rmax / g.initial_scale);
-    Ok(out)
 }
 
 /// Number the particles in cell order (rows of square cells of side

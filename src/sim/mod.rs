@@ -3,6 +3,7 @@
 
 pub mod checkpoint;
 pub mod cputime;
+pub mod error;
 pub mod stage_timer;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -11,7 +12,7 @@ use std::time::Instant;
 use bevy_ecs::prelude::*;
 use serde_json::json;
 
-use crate::core::{SimSet, stage_graph};
+use crate::core::stage_graph;
 use crate::law::Interactions;
 use crate::model::*;
 use crate::protocol::tracks::TracksWriter;
@@ -20,6 +21,7 @@ use crate::registry::Registry;
 use crate::scene::{self, LoadedScene, ParticleSource, Scene};
 use crate::stages::default_plugins;
 use crate::stages::measure::{HistoryWriter, Observables};
+pub use error::SimError;
 
 pub struct Simulation {
     pub world: World,
@@ -49,7 +51,7 @@ pub struct RunReport {
 
 impl Simulation {
     /// Validate `scene` and build its world and schedule.
-    pub fn new(loaded: &LoadedScene, registry: &Registry) -> Result<Self, String> {
+    pub fn new(loaded: &LoadedScene, registry: &Registry) -> Result<Self, SimError> {
         Self::build(loaded, registry, None)
     }
 
@@ -59,37 +61,43 @@ impl Simulation {
         loaded: &LoadedScene,
         registry: &Registry,
         bytes: &[u8],
-    ) -> Result<Self, String> {
-        let (header, payload) = checkpoint::parse(bytes)?;
+    ) -> Result<Self, SimError> {
+        let (header, payload) = checkpoint::parse(bytes).map_err(SimError::checkpoint)?;
         if header.scene_hash != checkpoint::scene_hash(&loaded.scene) {
-            return Err(format!(
-                "the checkpoint was written by scene `{}` with other settings than this scene `{}` (scene hash differs)",
-                header.scene_name, loaded.scene.name
-            ));
+            return Err(SimError::OtherScene {
+                checkpoint_scene: header.scene_name.to_string(),
+                scene: loaded.scene.name.clone(),
+            });
         }
-        let mut state = checkpoint::State::decode(payload)?;
-        state.check(&loaded.scene)?;
+        let mut state = checkpoint::State::decode(payload).map_err(SimError::checkpoint)?;
+        state
+            .check(&loaded.scene)
+            .map_err(SimError::checkpoint)?;
         let particles = state.take_particles();
         let mut sim = Self::build(loaded, registry, Some(particles))?;
-        state.apply(&mut sim.world)?;
+        state
+            .apply(&mut sim.world)
+            .map_err(SimError::checkpoint)?;
         Ok(sim)
     }
 
     /// Continue the run in `dir` from `dir/checkpoint.bin` with the scene
     /// `dir/scene.ron`: outputs are cut back to the checkpoint and appended.
-    pub fn resume(dir: &Path, registry: &Registry) -> Result<Self, String> {
+    pub fn resume(dir: &Path, registry: &Registry) -> Result<Self, SimError> {
         let scene_path = dir.join("scene.ron");
         if !scene_path.is_file() {
-            return Err(format!(
-                "cannot resume: {} has no scene.ron (not a run directory)",
-                dir.display()
-            ));
+            return Err(SimError::NotARunDirectory {
+                dir: dir.to_path_buf(),
+            });
         }
         let loaded = scene::load(&scene_path, &[])?;
-        let bytes = checkpoint::read(dir).map_err(|e| format!("cannot resume: {e}"))?;
+        let bytes = checkpoint::read(dir).map_err(|e| SimError::NoCheckpoint(e.to_string()))?;
         let ck = dir.join(checkpoint::FILE_NAME);
-        let mut sim = Self::from_checkpoint(&loaded, registry, &bytes)
-            .map_err(|e| format!("cannot resume from {}: {e}", ck.display()))?;
+        let mut sim =
+            Self::from_checkpoint(&loaded, registry, &bytes).map_err(|e| SimError::Resume {
+                path: ck,
+                source: Box::new(e),
+            })?;
         sim.open_outputs(dir, true)?;
         Ok(sim)
     }
@@ -100,28 +108,31 @@ impl Simulation {
     }
 
     /// The complete state as checkpoint file bytes.
-    pub fn checkpoint_bytes(&mut self) -> Result<Vec<u8>, String> {
-        let state = checkpoint::State::capture(&mut self.world)?;
+    pub fn checkpoint_bytes(&mut self) -> Result<Vec<u8>, SimError> {
+        let state = checkpoint::State::capture(&mut self.world).map_err(SimError::checkpoint)?;
         Ok(checkpoint::file_bytes(&self.scene, &state))
     }
 
     /// Hash of the complete state (see [`checkpoint::state_hash`]).
-    pub fn state_hash(&mut self) -> Result<u64, String> {
-        checkpoint::state_hash(&mut self.world)
+    pub fn state_hash(&mut self) -> Result<u64, SimError> {
+        checkpoint::state_hash(&mut self.world).map_err(SimError::checkpoint)
     }
 
     /// Write `checkpoint.bin` into the run directory (atomically, after
     /// syncing the outputs it refers to).
-    pub fn write_checkpoint(&mut self) -> Result<PathBuf, String> {
-        let dir = self
-            .out_dir
-            .clone()
-            .ok_or("no run directory attached: nowhere to write a checkpoint")?;
-        self.world.resource_mut::<HistoryWriter>().sync()?;
-        self.world.resource_mut::<TracksWriter>().sync()?;
+    pub fn write_checkpoint(&mut self) -> Result<PathBuf, SimError> {
+        let dir = self.out_dir.clone().ok_or(SimError::NoRunDirectory)?;
+        self.world
+            .resource_mut::<HistoryWriter>()
+            .sync()
+            .map_err(SimError::output)?;
+        self.world
+            .resource_mut::<TracksWriter>()
+            .sync()
+            .map_err(SimError::output)?;
         let bytes = self.checkpoint_bytes()?;
         let path = dir.join(checkpoint::FILE_NAME);
-        crate::core::output::write_atomic(&path, &bytes)?;
+        crate::core::output::write_atomic(&path, &bytes).map_err(SimError::output)?;
         Ok(path)
     }
 
@@ -129,9 +140,9 @@ impl Simulation {
         loaded: &LoadedScene,
         registry: &Registry,
         restored: Option<Vec<ParticleBundle>>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, SimError> {
         let scene = &loaded.scene;
-        scene::validate::validate(scene, registry).map_err(|e| e.join("\n"))?;
+        scene::validate::validate(scene, registry)?;
         let mut world =
             crate::setup::build::build_world_with(scene, &loaded.base_dir, registry, restored)?;
         let friction: Vec<f64> = world
@@ -173,8 +184,8 @@ impl Simulation {
         for p in default_plugins() {
             p.build(&mut schedule);
         }
-        for s in &scene.systems {
-            let stage = SimSet::from_name(&s.stage)?;
+        for (i, s) in scene.systems.iter().enumerate() {
+            let stage = scene::validate::stage_of(&format!("systems[{i}].stage"), &s.stage)?;
             registry
                 .systems
                 .add(&s.name, &mut schedule, stage, &s.params, &mut world)?;
@@ -188,39 +199,42 @@ impl Simulation {
     }
 
     /// Load, override, validate and build from a file.
-    pub fn from_file(path: &Path, sets: &[String], registry: &Registry) -> Result<Self, String> {
+    pub fn from_file(path: &Path, sets: &[String], registry: &Registry) -> Result<Self, SimError> {
         let loaded = scene::load(path, sets)?;
         Self::new(&loaded, registry)
     }
 
     /// Write outputs into `dir` from now on (`scene.ron`, `history.csv`, `tracks.csv`).
-    pub fn attach_output(&mut self, dir: &Path) -> Result<(), String> {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    pub fn attach_output(&mut self, dir: &Path) -> Result<(), SimError> {
+        std::fs::create_dir_all(dir).map_err(|source| SimError::CreateDir {
+            path: dir.to_path_buf(),
+            source,
+        })?;
         crate::core::output::write_atomic(
             &dir.join("scene.ron"),
             scene::to_ron(&self.scene).as_bytes(),
-        )?;
+        )
+        .map_err(SimError::output)?;
         self.open_outputs(dir, false)
     }
 
     /// Open history.csv (and tracks.csv) in `dir`, new or (`append`) for a
     /// resumed run, and make `dir` the run directory.
-    fn open_outputs(&mut self, dir: &Path, append: bool) -> Result<(), String> {
+    fn open_outputs(&mut self, dir: &Path, append: bool) -> Result<(), SimError> {
         let history = dir.join("history.csv");
         let mut h = self.world.resource_mut::<HistoryWriter>();
         if append {
-            h.open_append(&history)?;
+            h.open_append(&history).map_err(SimError::output)?;
         } else {
-            h.open(&history)?;
+            h.open(&history).map_err(SimError::output)?;
         }
         if self.writes_tracks() {
             let tracks = dir.join("tracks.csv");
             let mut t = self.world.resource_mut::<TracksWriter>();
             if append {
-                t.open_append(&tracks)?;
+                t.open_append(&tracks).map_err(SimError::output)?;
             } else {
-                t.open(&tracks)?;
+                t.open(&tracks).map_err(SimError::output)?;
             }
         }
         self.out_dir = Some(dir.to_path_buf());
@@ -515,7 +529,7 @@ impl Simulation {
     /// Write a VTK `.vtp` snapshot of the current state (particles with
     /// radius, rotation, velocity, size class, shape; particle contacts as
     /// lines with their normal force).
-    pub fn write_snapshot(&mut self, path: &Path) -> Result<(), String> {
+    pub fn write_snapshot(&mut self, path: &Path) -> Result<(), SimError> {
         use crate::shape::Shape;
         let mut q = self.world.query::<(
             &Particle,
@@ -581,18 +595,20 @@ impl Simulation {
             band: None,
         };
         if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir)
-                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            std::fs::create_dir_all(dir).map_err(|source| SimError::CreateDir {
+                path: dir.to_path_buf(),
+                source,
+            })?;
         }
-        crate::post::vtk::write_vtp(path, &particles, &contacts)
+        crate::post::vtk::write_vtp(path, &particles, &contacts).map_err(SimError::output)
     }
 }
 
 /// Write `summary.json` into `dir` (atomically).
-pub fn write_summary(dir: &Path, summary: &serde_json::Value) -> Result<PathBuf, String> {
+pub fn write_summary(dir: &Path, summary: &serde_json::Value) -> Result<PathBuf, SimError> {
     let p = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(summary).map_err(|e| e.to_string())?;
-    crate::core::output::write_atomic(&p, text.as_bytes())?;
+    let text = serde_json::to_string_pretty(summary).map_err(SimError::output)?;
+    crate::core::output::write_atomic(&p, text.as_bytes()).map_err(SimError::output)?;
     Ok(p)
 }
 
