@@ -6,8 +6,8 @@ use bevy_ecs::prelude::*;
 use glam::DVec2;
 
 use crate::core::SimSet;
-use crate::law::{LawParams, LawRegistry};
 pub use crate::law::registry::{NameKind, RegistryError};
+use crate::law::{LawParams, LawRegistry};
 use crate::model::{Gravity, Load, MassProps};
 
 /// Adds a named system into `stage` of `schedule`, reading its parameters;

@@ -354,7 +354,7 @@ fn error_of(loaded: &LoadedScene, bytes: &[u8]) -> String {
         Simulation::from_checkpoint(loaded, &Registry::default(), bytes).map(|_| ())
     }) {
         Ok(Ok(())) => panic!("a bad checkpoint was accepted"),
-        Ok(Err(e)) => e,
+        Ok(Err(e)) => e.to_string(),
         Err(_) => panic!("a bad checkpoint made grainbox panic"),
     }
 }

@@ -537,7 +537,12 @@ fn users_register_their_own_extension() {
         "servo_gain",
         "gain of the lateral stress servo",
         vec![Param::linear("gain", 0.2, 0.9)],
-        |s, p| scene::overrides::apply(s, &format!("protocol.servo_gain={}", p[0])),
+        |s, p| {
+            Ok(scene::overrides::apply(
+                s,
+                &format!("protocol.servo_gain={}", p[0]),
+            )?)
+        },
     ));
     let ext = o.extensions.get("servo_gain").unwrap();
     let base = scene::load(&scene_path("diagnose_model.ron"), &[])

@@ -36,7 +36,9 @@ fn outcome(text: &str) -> Result<(), String> {
             scene,
             base_dir: PathBuf::from("."),
         };
-        Simulation::new(&loaded, &Registry::default()).map(|_| ())
+        Simulation::new(&loaded, &Registry::default())
+            .map(|_| ())
+            .map_err(String::from)
     }));
     match res {
         Ok(r) => r,
@@ -450,15 +452,19 @@ fn set_override_bad_path_names_the_path() {
         let res = catch_unwind(AssertUnwindSafe(|| overrides::apply(&s, set)));
         let e = match res {
             Ok(Ok(_)) => panic!("`{set}` was accepted"),
-            Ok(Err(e)) => e,
+            Ok(Err(e)) => e.to_string(),
             Err(_) => panic!("`{set}` panicked"),
         };
         eprintln!("{e}");
         assert_contains(&e, &[path]);
     }
-    let e = overrides::apply(&s, "protocol.steps").unwrap_err();
+    let e = overrides::apply(&s, "protocol.steps")
+        .unwrap_err()
+        .to_string();
     assert_contains(&e, &["path.to.field=value"]);
-    let e = overrides::apply(&s, "protocol.steps=many").unwrap_err();
+    let e = overrides::apply(&s, "protocol.steps=many")
+        .unwrap_err()
+        .to_string();
     assert_contains(&e, &["protocol.steps"]);
 }
 
@@ -500,7 +506,8 @@ fn unknown_fields_in_enum_variants_are_errors() {
         assert_contains(&e, &[field, "test:"]);
     }
     let e = overrides::apply(&base_scene(), "protocol.stepz=10")
-        .expect_err("`protocol.stepz` was accepted");
+        .expect_err("`protocol.stepz` was accepted")
+        .to_string();
     assert_contains(&e, &["protocol.stepz"]);
 }
 

@@ -12,7 +12,7 @@
 //!     "servo_gain",
 //!     "gain of the lateral stress servo",
 //!     vec![Param::linear("gain", 0.2, 0.9)],
-//!     |scene, p| grainbox::scene::overrides::apply(scene, &format!("protocol.servo_gain={}", p[0])),
+//!     |scene, p| Ok(grainbox::scene::overrides::apply(scene, &format!("protocol.servo_gain={}", p[0]))?),
 //! ));
 //! assert!(opts.extensions.get("servo_gain").is_some());
 //! ```

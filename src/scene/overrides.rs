@@ -22,7 +22,8 @@ pub fn apply(scene: &Scene, assignment: &str) -> Result<Scene, SceneError> {
     }
     let value: Value =
         serde_json::from_str(raw.trim()).unwrap_or_else(|_| Value::String(raw.trim().to_string()));
-    let rejected = |e: serde_json::Error| failed(path, None, OverrideProblem::Rejected(e.to_string()));
+    let rejected =
+        |e: serde_json::Error| failed(path, None, OverrideProblem::Rejected(e.to_string()));
     let mut doc = serde_json::to_value(scene).map_err(rejected)?;
     let mut cur = &mut doc;
     for part in parts(path)? {
@@ -248,7 +249,12 @@ mod tests {
         let t: Vec<_> = p.iter().map(|p| (p.text, p.bracket, p.end)).collect();
         assert_eq!(
             t,
-            [("a", false, 1), ("1", true, 4), ("2", true, 7), ("b", false, 9)]
+            [
+                ("a", false, 1),
+                ("1", true, 4),
+                ("2", true, 7),
+                ("b", false, 9)
+            ]
         );
     }
 }

@@ -391,3 +391,68 @@ impl Checks<'_> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SCENE: &str = r#"(
+    name: "t",
+    materials: [(name: "grain", density: 2700.0)],
+    interactions: [(materials: ("grain", "grain"), law: "hooke", params: {"friction": 0.2})],
+    particles: List([(pos: (0.5, 0.5), shape: Disk(radius: 0.1), material: "grain")]),
+    walls: Box((width: 1.0, height: 1.0, material: "grain")),
+    damping: (local: 1.5),
+)"#;
+
+    fn problems() -> Vec<SceneError> {
+        let scene = super::super::parse(SCENE, "t").unwrap();
+        let errs = validate(&scene, &Registry::default()).expect_err("accepted");
+        errs.into_iter().collect()
+    }
+
+    #[test]
+    fn an_unknown_law_in_a_scene_is_matched_with_the_known_names() {
+        let errs = problems();
+        let found = errs.iter().find_map(|e| match e {
+            SceneError::UnknownName {
+                field,
+                kind: NameKind::Law,
+                name,
+                known,
+            } => Some((field.as_str(), name.as_str(), known.clone())),
+            _ => None,
+        });
+        let (field, name, known) = found.expect("no unknown-law error");
+        assert_eq!((field, name), ("interactions[0].law", "hooke"));
+        assert_eq!(known, ["hertz_mindlin", "linear", "rolling_linear"]);
+        assert_eq!(
+            errs[0].to_string(),
+            "interactions[0].law: unknown contact law `hooke`; known laws: hertz_mindlin, linear, rolling_linear"
+        );
+    }
+
+    #[test]
+    fn a_scene_value_out_of_range_carries_the_value_and_its_bound() {
+        let errs = problems();
+        let e = errs
+            .iter()
+            .find(|e| e.field() == Some("damping.local"))
+            .expect("no damping error");
+        let SceneError::OutOfRange { value, bound, .. } = e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(*value, 1.5);
+        assert_eq!(*bound, Bound::closed_open(0.0, 1.0));
+        assert_eq!(e.to_string(), "damping.local: must lie in [0, 1), got 1.5");
+    }
+
+    #[test]
+    fn every_scene_problem_is_reported_one_a_line() {
+        let scene = super::super::parse(SCENE, "t").unwrap();
+        let errs = validate(&scene, &Registry::default()).unwrap_err();
+        assert_eq!(errs.errors().len(), 2);
+        assert_eq!(errs.to_string(), errs.join("\n"));
+        assert_eq!(errs.to_string().lines().count(), 2);
+    }
+}

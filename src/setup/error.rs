@@ -38,7 +38,9 @@ pub enum SetupError {
     #[error("particles: Generate needs walls: Box(...)")]
     GenerateNeedsBox,
     /// The box, porosity and species imply more than `limit` particles.
-    #[error("particles: the box ({width} × {height} m) and porosity {porosity} imply {count} particles, more than the limit {limit}")]
+    #[error(
+        "particles: the box ({width} × {height} m) and porosity {porosity} imply {count} particles, more than the limit {limit}"
+    )]
     TooManyParticles {
         width: f64,
         height: f64,
@@ -49,18 +51,23 @@ pub enum SetupError {
     #[error("particles: the box, porosity and species imply no particle at all")]
     NoParticles,
     /// Random placement found no room for all `count` particles.
-    #[error("particles: could not place {count} particles at initial_scale {initial_scale} (box too full); lower initial_scale")]
+    #[error(
+        "particles: could not place {count} particles at initial_scale {initial_scale} (box too full); lower initial_scale"
+    )]
     CannotPlace { count: usize, initial_scale: f64 },
     /// A particle starts outside a wall.
     #[error("particles: particle {id} at ({x:.4}, {y:.4}) lies outside wall `{wall}`")]
-    OutsideWall { id: u32, x: f64, y: f64, wall: String },
+    OutsideWall {
+        id: u32,
+        x: f64,
+        y: f64,
+        wall: String,
+    },
     /// Two materials that can meet have no law.
     #[error("interactions: no law for materials ({a}, {b}); add an interaction for them")]
     NoLaw { a: String, b: String },
     /// `Auto` time step without any contact stiffness to estimate it from.
-    #[error(
-        "time_step: cannot estimate a critical step (no contact stiffness); give Fixed(dt)"
-    )]
+    #[error("time_step: cannot estimate a critical step (no contact stiffness); give Fixed(dt)")]
     NoStiffness,
     /// A `Fixed` time step above the critical one (s).
     #[error("time_step: Fixed({dt:e}) s is above the critical step {critical:.3e} s (√(m/k) of the most critical body); use at most {:.3e} s, or Auto(safety: 0.2)", 0.2 * .critical)]

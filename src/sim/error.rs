@@ -77,3 +77,46 @@ impl From<SimError> for String {
         e.to_string()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::registry::NameKind;
+    use crate::scene::LoadedScene;
+
+    #[test]
+    fn a_bad_scene_gives_a_matchable_sim_error() {
+        let text = r#"(
+    name: "t",
+    materials: [(name: "grain", density: 2700.0)],
+    interactions: [(materials: ("grain", "grain"), law: "linear", params: {"emod": 1e7})],
+    particles: List([(pos: (0.5, 0.5), shape: Disk(radius: 0.1), material: "sand")]),
+    walls: Box((width: 1.0, height: 1.0, material: "grain")),
+)"#;
+        let loaded = LoadedScene {
+            scene: crate::scene::parse(text, "t").unwrap(),
+            base_dir: PathBuf::from("."),
+        };
+        let Err(e) = crate::Simulation::new(&loaded, &crate::Registry::default()) else {
+            panic!("accepted")
+        };
+        let SimError::Invalid(errs) = &e else {
+            panic!("{e:?}")
+        };
+        assert!(matches!(
+            errs.errors(),
+            [SceneError::UnknownName { kind: NameKind::Material, name, known, .. }]
+                if name == "sand" && known == &["grain"]
+        ));
+        assert_eq!(
+            String::from(e),
+            "particles[0].material: unknown material `sand`; known materials: grain"
+        );
+        let e = crate::Simulation::from_file(
+            std::path::Path::new("no/such.ron"),
+            &[],
+            &Default::default(),
+        );
+        assert!(matches!(e, Err(SimError::Scene(SceneError::Read { .. }))));
+    }
+}

@@ -70,14 +70,10 @@ impl Simulation {
             });
         }
         let mut state = checkpoint::State::decode(payload).map_err(SimError::checkpoint)?;
-        state
-            .check(&loaded.scene)
-            .map_err(SimError::checkpoint)?;
+        state.check(&loaded.scene).map_err(SimError::checkpoint)?;
         let particles = state.take_particles();
         let mut sim = Self::build(loaded, registry, Some(particles))?;
-        state
-            .apply(&mut sim.world)
-            .map_err(SimError::checkpoint)?;
+        state.apply(&mut sim.world).map_err(SimError::checkpoint)?;
         Ok(sim)
     }
 
