@@ -419,6 +419,23 @@ impl Simulation {
         progress(self);
         let rc = self.world.resource::<RunControl>().clone();
         let wall_seconds = start.elapsed().as_secs_f64();
+        let summary = self.run_summary(wall_seconds, cpu0);
+        RunReport {
+            stop: rc.stop.unwrap_or_default(),
+            failed: rc.failed,
+            interrupted,
+            checkpoint: last_ck,
+            checkpoints,
+            checkpoint_seconds: ck_seconds,
+            steps: self.clock().step,
+            wall_seconds,
+            summary,
+        }
+    }
+
+    /// [`Simulation::summary`] with the run's CPU seconds since `cpu0` and
+    /// the stage timing if stages are timed.
+    fn run_summary(&mut self, wall_seconds: f64, cpu0: Option<f64>) -> serde_json::Value {
         let mut summary = self.summary(wall_seconds);
         if let (Some(a), Some(b)) = (cpu0, crate::sim::cputime::process_cpu_seconds()) {
             // CPU seconds of the stepping loop, all threads: the figure to
@@ -431,17 +448,7 @@ impl Simulation {
         {
             summary["stage_timing"] = t.to_json();
         }
-        RunReport {
-            stop: rc.stop.unwrap_or_default(),
-            failed: rc.failed,
-            interrupted,
-            checkpoint: last_ck,
-            checkpoints,
-            checkpoint_seconds: ck_seconds,
-            steps: self.clock().step,
-            wall_seconds,
-            summary,
-        }
+        summary
     }
 
     /// Headline observables and run facts.
