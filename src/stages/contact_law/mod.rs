@@ -139,7 +139,6 @@ pub(crate) fn compute_rows(
     row_loads: &mut [RowLoad],
     records: bool,
 ) {
-    let b = env.bodies;
     let mut inp = [NO_INPUT; BLOCK];
     let mut out = [NO_OUTPUT; BLOCK];
     let mut arm = [[DVec2::ZERO; 2]; BLOCK];
@@ -149,92 +148,141 @@ pub(crate) fn compute_rows(
         .zip(hist.chunks_mut(BLOCK).zip(force.chunks_mut(BLOCK)))
         .zip(row_loads.chunks_mut(BLOCK))
     {
-        let m = pairs.len();
-        // Gather.
-        for (((p, g), inp), arm) in pairs.iter().zip(geom).zip(&mut inp).zip(&mut arm) {
-            let cp = &g.0;
-            let sa = &b.state[p.a as usize];
-            let nrm = cp.normal;
-            let t = DVec2::new(-nrm.y, nrm.x);
-            let ra = cp.point - sa.pos;
-            let va = sa.vel + cross(sa.spin, ra);
-            let (vb, spin_b, m_eff, rb) = match p.b {
-                Other::Particle(j) => {
-                    let sb = &b.state[j as usize];
-                    let rb = cp.point - sb.pos;
-                    let (ma, mb) = (sa.mass, sb.mass);
-                    (
-                        sb.vel + cross(sb.spin, rb),
-                        sb.spin,
-                        ma * mb / (ma + mb),
-                        rb,
-                    )
-                }
-                Other::Wall(w) => (env.walls.velocity[w as usize], 0.0, sa.mass, DVec2::ZERO),
-            };
-            let dv = vb - va;
-            *inp = ContactInput {
-                overlap: cp.overlap,
-                normal_velocity: dv.dot(nrm),
-                tangential_velocity: dv.dot(t),
-                relative_spin: spin_b - sa.spin,
-                curvature_a: cp.curvature_a,
-                curvature_b: cp.curvature_b,
-                effective_mass: m_eff,
-                thickness: env.thickness,
-                dt: env.dt,
-                wall: matches!(p.b, Other::Wall(_)),
-            };
-            *arm = [ra, rb];
-        }
-        // Laws, one call per run of equal law.
-        let mut s = 0;
-        while s < m {
-            let law = pairs[s].law;
-            let mut e = s + 1;
-            while e < m && pairs[e].law == law {
-                e += 1;
-            }
-            env.interactions
-                .law(law)
-                .compute_batch(&inp[s..e], &mut hist[s..e], &mut out[s..e]);
-            s = e;
-        }
-        // Store.
-        for (((((p, g), res), [ra, rb]), f), row) in pairs
-            .iter()
-            .zip(geom)
-            .zip(&out)
-            .zip(&arm)
-            .zip(force.iter_mut())
-            .zip(row_loads.iter_mut())
-        {
-            let nrm = g.0.normal;
-            let t = DVec2::new(-nrm.y, nrm.x);
-            // Potential-based polygon contacts scale the law's result by
-            // |∂δ/∂x| (1 otherwise); the stiffness along the normal by its square.
-            let s = g.0.force_scale;
-            let (fnorm, ftan, mroll) = (s * res.normal, s * res.tangential, s * res.rolling);
-            let fv = nrm * fnorm + t * ftan;
-            if records || matches!(p.b, Other::Wall(_)) {
-                *f = ContactForce {
-                    normal: fnorm,
-                    tangential: ftan,
-                    rolling: mroll,
-                    stiffness: s * s * res.stiffness,
-                    force: fv,
-                    sliding: res.sliding,
-                };
-            }
-            // Force fv and moment Mr act on b; −fv and −Mr on a.
-            *row = RowLoad {
-                force: fv,
-                torque_a: -(ra.perp_dot(fv) + mroll),
-                torque_b: rb.perp_dot(fv) + mroll,
-            };
-        }
+        gather(env, pairs, geom, &mut inp, &mut arm);
+        run_laws(env.interactions, pairs, &inp, hist, &mut out);
+        store(pairs, geom, &out, &arm, force, row_loads, records);
     }
 }
+
+/// The law inputs of a block of rows, and each row's lever arms from the
+/// centres of its two bodies (zero for a wall).
+#[inline(always)]
+fn gather(
+    env: &Env,
+    pairs: &[ContactPair],
+    geom: &[ContactGeometry],
+    inp: &mut [ContactInput; BLOCK],
+    arm: &mut [[DVec2; 2]; BLOCK],
+) {
+    let b = env.bodies;
+    for (((p, g), inp), arm) in pairs.iter().zip(geom).zip(inp).zip(arm) {
+        let cp = &g.0;
+        let sa = &b.state[p.a as usize];
+        let nrm = cp.normal;
+        let t = DVec2::new(-nrm.y, nrm.x);
+        let ra = cp.point - sa.pos;
+        let va = sa.vel + cross(sa.spin, ra);
+        let (vb, spin_b, m_eff, rb) = match p.b {
+            Other::Particle(j) => {
+                let sb = &b.state[j as usize];
+                let rb = cp.point - sb.pos;
+                let (ma, mb) = (sa.mass, sb.mass);
+                (
+                    sb.vel + cross(sb.spin, rb),
+                    sb.spin,
+                    ma * mb / (ma + mb),
+                    rb,
+                )
+            }
+            Other::Wall(w) => (env.walls.velocity[w as usize], 0.0, sa.mass, DVec2::ZERO),
+        };
+        let dv = vb - va;
+        *inp = ContactInput {
+            overlap: cp.overlap,
+            normal_velocity: dv.dot(nrm),
+            tangential_velocity: dv.dot(t),
+            relative_spin: spin_b - sa.spin,
+            curvature_a: cp.curvature_a,
+            curvature_b: cp.curvature_b,
+            effective_mass: m_eff,
+            thickness: env.thickness,
+            dt: env.dt,
+            wall: matches!(p.b, Other::Wall(_)),
+        };
+        *arm = [ra, rb];
+    }
+}
+
+/// The laws of a block of rows (inputs `inp`, histories `hist` in place,
+/// results into `out`), one call per run of equal law.
+#[inline(always)]
+fn run_laws(
+    interactions: &Interactions,
+    pairs: &[ContactPair],
+    inp: &[ContactInput; BLOCK],
+    hist: &mut [ContactHistory],
+    out: &mut [ContactOutput; BLOCK],
+) {
+    let m = pairs.len();
+    let mut s = 0;
+    while s < m {
+        let law = pairs[s].law;
+        let mut e = s + 1;
+        while e < m && pairs[e].law == law {
+            e += 1;
+        }
+        interactions
+            .law(law)
+            .compute_batch(&inp[s..e], &mut hist[s..e], &mut out[s..e]);
+        s = e;
+    }
+}
+
+/// Store a block's results: each row's load on its bodies and, with
+/// `records` or for a wall row, its force.
+#[inline(always)]
+fn store(
+    pairs: &[ContactPair],
+    geom: &[ContactGeometry],
+    out: &[ContactOutput; BLOCK],
+    arm: &[[DVec2; 2]; BLOCK],
+    force: &mut [ContactForce],
+    row_loads: &mut [RowLoad],
+    records: bool,
+) {
+    for (((((p, g), res), [ra, rb]), f), row) in pairs
+        .iter()
+        .zip(geom)
+        .zip(out)
+        .zip(arm)
+        .zip(force.iter_mut())
+        .zip(row_loads.iter_mut())
+    {
+        let nrm = g.0.normal;
+        let t = DVec2::new(-nrm.y, nrm.x);
+        // Potential-based polygon contacts scale the law's result by
+        // |∂δ/∂x| (1 otherwise); the stiffness along the normal by its square.
+        let s = g.0.force_scale;
+        let (fnorm, ftan, mroll) = (s * res.normal, s * res.tangential, s * res.rolling);
+        let fv = nrm * fnorm + t * ftan;
+        if records || matches!(p.b, Other::Wall(_)) {
+            *f = ContactForce {
+                normal: fnorm,
+                tangential: ftan,
+                rolling: mroll,
+                stiffness: s * s * res.stiffness,
+                force: fv,
+                sliding: res.sliding,
+            };
+        }
+        // Force fv and moment Mr act on b; −fv and −Mr on a.
+        *row = RowLoad {
+            force: fv,
+            torque_a: -(ra.perp_dot(fv) + mroll),
+            torque_b: rb.perp_dot(fv) + mroll,
+        };
+    }
+}
+
+/// The contact components `ContactLaw` reads and writes.
+type LawRows = (
+    Entity,
+    &'static ContactPair,
+    &'static ContactGeometry,
+    &'static mut ContactHistory,
+    &'static mut ContactForce,
+    &'static mut RowLoad,
+);
 
 /// Reads `ContactPair`, `ContactGeometry`, [`Bodies`], [`WallBodies`],
 /// [`Interactions`], [`Clock`], [`Settings`], [`Workers`], [`FusedLaw`],
@@ -252,7 +300,7 @@ pub(crate) fn compute_rows(
 /// depend on the thread count. When the particles are one table in index
 /// order (the usual case) the tasks of that sum also add their bodies'
 /// sums to `Load`; otherwise a pass by particle index does.
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+#[allow(clippy::too_many_arguments)]
 pub fn compute_contact_forces(
     mut bodies: ResMut<Bodies>,
     mut walls: ResMut<WallBodies>,
@@ -263,15 +311,8 @@ pub fn compute_contact_forces(
     mut fused: ResMut<FusedLaw>,
     records: Res<crate::stages::contact_law::records::ContactRecords>,
     entities: &Entities,
-    mut contacts: Query<(
-        Entity,
-        &ContactPair,
-        &ContactGeometry,
-        &mut ContactHistory,
-        &mut ContactForce,
-        &mut RowLoad,
-    )>,
-    mut particle_loads: Query<(&Particle, &mut Load)>,
+    mut contacts: Query<LawRows>,
+    mut particle_loads: Query<(&'static Particle, &'static mut Load)>,
     mut wall_rows: Local<WallRows>,
 ) {
     let env = Env {
@@ -284,6 +325,35 @@ pub fn compute_contact_forces(
     let tables = contacts.contiguous_iter().map_or(0, |t| t.count());
     // The leading rows of a table that `Detect` evaluated, when it fused.
     let evaluated = fused.evaluated.take();
+    evaluate_rows(
+        &env,
+        &workers,
+        evaluated,
+        entities,
+        &mut contacts,
+        records.due,
+    );
+    sum_per_body(
+        &mut bodies,
+        &mut walls,
+        &workers,
+        &contacts,
+        tables,
+        &mut particle_loads,
+        &mut wall_rows,
+    );
+}
+
+/// The laws of every contact row but the leading rows `Detect` evaluated
+/// (`evaluated`), in parallel chunks of each table.
+fn evaluate_rows(
+    env: &Env,
+    workers: &Workers,
+    evaluated: Option<EvaluatedRows>,
+    entities: &Entities,
+    contacts: &mut Query<LawRows>,
+    records_due: bool,
+) {
     let done = |ents: &[Entity]| match (evaluated, ents.first()) {
         (Some(ev), Some(&e))
             if entities
@@ -316,14 +386,24 @@ pub fn compute_contact_forces(
                 .zip(geom.par_chunks(task))
                 .zip(hist.par_chunks_mut(task).zip(force.par_chunks_mut(task)))
                 .zip(loads.par_chunks_mut(task))
-                .for_each(|(((p, g), (h, f)), l)| compute_rows(&env, p, g, h, f, l, records.due))
+                .for_each(|(((p, g), (h, f)), l)| compute_rows(env, p, g, h, f, l, records_due))
         });
     }
+}
 
-    // Per body, in table order: bodies by ranges in parallel (each task
-    // notes its wall rows), then the walls over those rows only.
-    let b = &mut *bodies;
-    let w = &mut *walls;
+/// Each body's contact sum, in table order (`tables` contact tables):
+/// bodies by ranges in parallel (each task notes its wall rows), then the
+/// walls over those rows only; and the bodies' sums added to the
+/// particles' `Load`s.
+fn sum_per_body(
+    b: &mut Bodies,
+    w: &mut WallBodies,
+    workers: &Workers,
+    contacts: &Query<LawRows>,
+    tables: usize,
+    particle_loads: &mut Query<(&'static Particle, &'static mut Load)>,
+    wall_rows: &mut WallRows,
+) {
     for i in 0..w.len() {
         w.force[i] = DVec2::ZERO;
         w.normal_force[i] = 0.0;
@@ -361,7 +441,7 @@ pub fn compute_contact_forces(
         b.torque.fill(0.0);
     }
     if to_add.is_some() || in_order.is_none() {
-        add_to_loads(b, &workers, &mut particle_loads);
+        add_to_loads(b, workers, particle_loads);
     }
 }
 

@@ -2,25 +2,36 @@
 //! pairs (broad phase), run the narrow phase on every candidate, and keep
 //! contact entities in step with touching pairs (spawned on touch, updated
 //! while touching, despawned on separation).
+//!
+//! [`pack_bodies`] (`pack.rs`) copies the bodies' state; [`detect_contacts`]
+//! keeps the list ([`broad`]), refreshes the existing contacts (`refresh.rs`)
+//! and finds the new touches (`touch.rs`), both through `narrow_phase`.
 
 pub mod broad;
 pub mod narrow;
+mod pack;
+mod refresh;
+mod touch;
 
 use bevy_ecs::prelude::*;
 use rayon::prelude::*;
 
 pub use broad::{BroadPhase, Candidate};
+pub use pack::pack_bodies;
+pub use touch::{CERTIFIED_SHARE, MIN_CERTIFIED_GAP};
 
-use crate::core::prefetch::AHEAD;
 use crate::core::{SimSet, Workers};
 use crate::law::Interactions;
 use crate::model::accumulate::RowLoad;
 use crate::model::*;
-use crate::shape::{ContactPoint, disk, noted4};
+use crate::shape::{ContactPoint, disk};
+use crate::stages::contact_law::records::ContactRecords;
 use crate::stages::contact_law::{Env, EvaluatedRows, FusedLaw, compute_rows};
 use bevy_ecs::entity::Entities;
 use bevy_ecs::storage::TableId;
 use glam::DVec2;
+use refresh::refresh_rows;
+use touch::new_touches;
 
 /// Adds the detection systems to `Detect`.
 pub struct DetectPlugin;
@@ -38,200 +49,17 @@ impl crate::core::StagePlugin for DetectPlugin {
         );
     }
 }
-
-/// Reads `Particle, Pose, Velocity, MassProps, MaterialId, ShapeComp`, `Wall,
-/// WallMotion, MaterialId`; writes the packed [`Bodies`] and [`WallBodies`].
-#[allow(clippy::type_complexity)]
-pub fn pack_bodies(
-    mut bodies: ResMut<Bodies>,
-    mut walls: ResMut<WallBodies>,
-    mut broad: ResMut<BroadPhase>,
-    particles: Query<(&Particle, &Pose, &Velocity, &MassProps, &MaterialId)>,
-    shapes: Query<(&Particle, &ShapeComp), Changed<ShapeComp>>,
-    wall_q: Query<(&Wall, &WallMotion, &MaterialId)>,
-    workers: Res<Workers>,
-) {
-    let n = particles.iter().len();
-    if bodies.len() != n {
-        bodies.resize(n);
-        broad.dirty = true;
-    }
-    let b = &mut *bodies;
-    let mut tables = particles
-        .contiguous_iter()
-        .expect("particle components are table-stored");
-    let first = tables.next();
-    let rest = tables.next().is_some();
-    // The largest displacement since the Verlet list was built, found while
-    // copying (the skin check of `detect_contacts` then needs no pass).
-    let bp = &mut *broad;
-    let built: &[DVec2] = if bp.built_pos.len() == n {
-        &bp.built_pos
-    } else {
-        &[]
-    };
-    let have_built = !built.is_empty();
-    // The separation certificates' travel (`BroadPhase::certify`), from the
-    // packed state before and after.
-    let certify = bp.certify;
-    let travel = &mut bp.travel;
-    travel.resize(n, 0.0);
-    let bound = &b.bound;
-    let mut packed = None;
-    if let Some((ps, poses, vels, masses, mats)) = first.filter(|t| !rest && t.0.len() == n) {
-        // One table (the usual case): copy in one range per thread, checking
-        // that its rows are the particles 0..n in order.
-        let per = workers.particles_per_task(n);
-        packed = workers.install(|| {
-            (
-                ps.par_chunks(per),
-                poses.par_chunks(per),
-                vels.par_chunks(per),
-                masses.par_chunks(per),
-                mats.par_chunks(per),
-                b.state.par_chunks_mut(per),
-                b.material.par_chunks_mut(per),
-                travel.par_chunks_mut(per),
-                bound.par_chunks(per),
-            )
-                .into_par_iter()
-                .enumerate()
-                .map(
-                    |(c, (ps, poses, vels, masses, mats, state, mat, travel, bound))| {
-                        let base = c * per;
-                        let mut in_order = true;
-                        let mut moved = 0.0f64;
-                        let built = built.get(base..base + ps.len());
-                        // One pass over the range (a 270k sample's state is
-                        // streamed from memory once, not three times); the
-                        // branches are the same for every body.
-                        for k in 0..ps.len() {
-                            if certify {
-                                travel[k] += travel_between(&state[k], &poses[k], bound[k]);
-                            }
-                            in_order &= ps[k].index as usize == base + k;
-                            state[k].set_motion(&poses[k], &vels[k], &masses[k]);
-                            mat[k] = mats[k].0;
-                            if let Some(built) = built {
-                                moved = moved.max(poses[k].pos.distance_squared(built[k]));
-                            }
-                        }
-                        in_order.then_some(moved)
-                    },
-                )
-                .reduce(
-                    || Some(0.0),
-                    |x, y| match (x, y) {
-                        (Some(x), Some(y)) => Some(x.max(y)),
-                        _ => None,
-                    },
-                )
-        });
-    }
-    b.rows_in_order = packed.is_some();
-    match packed {
-        Some(moved) => {
-            bp.packed_moved_sq = have_built.then_some(moved);
-        }
-        None => {
-            bp.packed_moved_sq = None;
-            for (ps, poses, vels, masses, mats) in particles
-                .contiguous_iter()
-                .expect("particle components are table-stored")
-            {
-                for ((((p, pose), vel), mass), mat) in
-                    ps.iter().zip(poses).zip(vels).zip(masses).zip(mats)
-                {
-                    let i = p.index as usize;
-                    if certify {
-                        travel[i] += travel_between(&b.state[i], pose, b.bound[i]);
-                    }
-                    b.state[i].set_motion(pose, vel, mass);
-                    b.material[i] = mat.0;
-                }
-            }
-        }
-    }
-    // The Verlet list depends on positions and bounding radii only: a
-    // changed shape forces a rebuild when its bounding radius changed (a
-    // shape re-inserted with the same value, as after a checkpoint restore,
-    // keeps the list).
-    let mut shapes_changed = false;
-    for (p, shape) in &shapes {
-        shapes_changed = true;
-        if b.set_shape(p.index as usize, &shape.0) {
-            broad.dirty = true;
-        }
-    }
-    if shapes_changed {
-        // A certificate holds for the shapes it was found with: a shape
-        // changed without changing its bounding radius keeps the list but
-        // not what is known about its pairs.
-        broad.apart_until.fill(0.0);
-        b.prune_shapes();
-        b.any_polygon = b.state.iter().any(|st| st.disk_radius == 0.0);
-    }
-    if b.any_polygon {
-        let Bodies { state, rot, .. } = b;
-        let per = workers.particles_per_task(rot.len());
-        workers.install(|| {
-            rot.par_chunks_mut(per)
-                .zip(state.par_chunks(per))
-                .for_each(|(rot, state)| {
-                    // Four bodies at a time, in vector lanes (disks are
-                    // computed and not written). Exact chunks and a scalar
-                    // remainder: one loop over padded short chunks packed
-                    // less well (pack_bodies 3.2–3.4 % → 5.2–5.6 % of the
-                    // hexagon step).
-                    let mut rot4 = rot.chunks_exact_mut(4);
-                    let mut state4 = state.chunks_exact(4);
-                    for (r, st) in (&mut rot4).zip(&mut state4) {
-                        let (s, c) = crate::core::sincos::sin_cos4([
-                            st[0].angle,
-                            st[1].angle,
-                            st[2].angle,
-                            st[3].angle,
-                        ]);
-                        for l in 0..4 {
-                            if st[l].disk_radius == 0.0 {
-                                r[l] = DVec2::new(c[l], s[l]);
-                            }
-                        }
-                    }
-                    for (r, st) in rot4.into_remainder().iter_mut().zip(state4.remainder()) {
-                        if st.disk_radius == 0.0 {
-                            let (s, c) = crate::core::sincos::sin_cos(st.angle);
-                            *r = DVec2::new(c, s);
-                        }
-                    }
-                })
-        });
-    }
-    let nw = wall_q.iter().len();
-    if walls.len() != nw {
-        walls.resize(nw);
-        broad.dirty = true;
-    }
-    for (w, motion, mat) in &wall_q {
-        let i = w.index as usize;
-        walls.center[i] = w.center;
-        walls.normal[i] = w.normal;
-        walls.half_length[i] = w.half_length;
-        walls.velocity[i] = motion.velocity;
-        walls.material[i] = mat.0;
-    }
-}
-
-/// How far any point of a body of bounding radius `bound` can have moved
-/// from its packed state `last` to `pose`: |Δx| + |Δy| + bound·|Δθ| (a turn
-/// by Δθ moves a point at most bound·|Δθ|). See `BroadPhase::certify`.
-#[inline(always)]
-fn travel_between(last: &BodyState, pose: &Pose, bound: f64) -> f64 {
-    let d = pose.pos - last.pos;
-    d.x.abs() + d.y.abs() + bound * (pose.angle - last.angle).abs()
-}
-
 pub use crate::core::CHUNK;
+
+/// The contact components `Detect` reads and writes.
+type ContactRows = (
+    Entity,
+    &'static mut ContactPair,
+    &'static mut ContactGeometry,
+    &'static mut ContactHistory,
+    &'static mut ContactForce,
+    &'static mut RowLoad,
+);
 
 /// Reads [`Bodies`], [`WallBodies`], [`Interactions`], [`Clock`],
 /// [`Settings`], `ContactPair`; writes [`BroadPhase`], `ContactPair::hint`
@@ -263,53 +91,109 @@ pub fn detect_contacts(
     workers: Res<Workers>,
     (clock, settings): (Res<Clock>, Res<Settings>),
     mut fused: ResMut<FusedLaw>,
-    records: Res<crate::stages::contact_law::records::ContactRecords>,
+    records: Res<ContactRecords>,
     entity_locations: &Entities,
-    mut contacts: Query<(
-        Entity,
-        &mut ContactPair,
-        &mut ContactGeometry,
-        &mut ContactHistory,
-        &mut ContactForce,
-        &mut RowLoad,
-    )>,
+    mut contacts: Query<ContactRows>,
     mut scratch: Local<DetectScratch>,
 ) {
     let bp = &mut *broad;
+    let scratch = &mut *scratch;
+    scratch.orphans.clear();
+    keep_list(bp, &bodies, &walls, &workers, &mut scratch.orphans);
+    scratch.ended.clear();
+    if bp.apart_until.len() != bp.candidates.len() {
+        // A list not made by `rebuild` (restored from a checkpoint): nothing
+        // known yet, and travel counted from here. (The zips of the passes
+        // stop at the shorter side.)
+        bp.reset_certificates(&bodies);
+    }
+    let env = Env {
+        bodies: &bodies,
+        walls: &walls,
+        interactions: &interactions,
+        dt: clock.dt,
+        thickness: settings.thickness,
+    };
+    let fuse = (fused.enabled, fused.block.max(1), records.due);
+    let fused_table = narrow_phases(
+        &mut contacts,
+        bp,
+        &env,
+        &workers,
+        fuse,
+        entity_locations,
+        scratch,
+    );
+
+    // 3. Serial, in a fixed order: despawn orphans (pairs that left the
+    // list) and separated contacts (table order), spawn new contacts
+    // (candidate order).
+    let despawned = despawn_separated(
+        &mut commands,
+        bp,
+        &mut contacts,
+        &scratch.orphans,
+        &scratch.ended,
+    );
+    spawn_touches(&mut commands, bp, &env, &scratch.hits);
+    // Despawns fill the holes from the end: the evaluated rows that stay
+    // are the table's first ones once the commands apply.
+    fused.evaluated = fused_table.map(|(table, n)| EvaluatedRows {
+        table,
+        rows: n.saturating_sub(despawned),
+    });
+}
+
+/// Rebuild the Verlet list when a body moved more than the skin allows
+/// (the displacement `pack_bodies` measured while copying, or a pass of
+/// its own), listing in `orphans` the contacts whose pairs left it.
+fn keep_list(
+    bp: &mut BroadPhase,
+    bodies: &Bodies,
+    walls: &WallBodies,
+    workers: &Workers,
+    orphans: &mut Vec<Entity>,
+) {
+    let per = workers.particles_per_task(bodies.len());
+    let rebuild = match bp.packed_moved_sq.take() {
+        // `pack_bodies` measured the displacements while copying.
+        Some(moved_sq) => bp.needs_rebuild_moved(bodies, walls, moved_sq),
+        None => workers.install(|| bp.needs_rebuild(bodies, walls, per)),
+    };
+    if rebuild {
+        bp.rebuild(bodies, walls, orphans);
+    }
+}
+
+/// The narrow phases of the step, into `scratch.ended` and `scratch.hits`:
+/// 1. Existing contacts: refresh their geometry in place; list the rows
+/// (numbered across tables) that no longer touch. 2. Candidates without a
+/// contact: do they touch now? (Listed with their geometry, in candidate
+/// order.) The two passes are independent; when the contacts are in one
+/// table and both passes split into the same number of tasks (the usual
+/// case), each task does its share of both ([`fused_pass`]), so the threads
+/// meet once instead of twice.
+///
+/// `fuse`: [`FusedLaw::enabled`], its block (at least 1) and whether the
+/// step writes the records. The table whose rows the fused pass evaluated,
+/// and its length.
+fn narrow_phases(
+    contacts: &mut Query<ContactRows>,
+    bp: &mut BroadPhase,
+    env: &Env,
+    workers: &Workers,
+    (laws, block, records_due): (bool, usize, bool),
+    entity_locations: &Entities,
+    scratch: &mut DetectScratch,
+) -> Option<(TableId, usize)> {
     let DetectScratch {
-        orphans,
         ended_per_task,
         ended,
         hits_per_task,
         hits,
         geom_per_task,
-    } = &mut *scratch;
-    orphans.clear();
-    let per = workers.particles_per_task(bodies.len());
-    let rebuild = match bp.packed_moved_sq.take() {
-        // `pack_bodies` measured the displacements while copying.
-        Some(moved_sq) => bp.needs_rebuild_moved(&bodies, &walls, moved_sq),
-        None => workers.install(|| bp.needs_rebuild(&bodies, &walls, per)),
-    };
-    if rebuild {
-        bp.rebuild(&bodies, &walls, orphans);
-    }
-    let (b, w) = (&*bodies, &*walls);
-
-    // 1. Existing contacts: refresh their geometry in place; list the rows
-    // (numbered across tables) that no longer touch. 2. Candidates without
-    // a contact: do they touch now? (Listed with their geometry, in
-    // candidate order.) The two passes are independent; when the contacts
-    // are in one table and both passes split into the same number of
-    // tasks (the usual case), each task does its share of both, so the
-    // threads meet once instead of twice.
-    ended.clear();
-    if bp.apart_until.len() != bp.candidates.len() {
-        // A list not made by `rebuild` (restored from a checkpoint): nothing
-        // known yet, and travel counted from here. (The zips below stop at
-        // the shorter side.)
-        bp.reset_certificates(&bodies);
-    }
+        ..
+    } = scratch;
     let candidates = &bp.candidates;
     let apart_until = &mut bp.apart_until;
     let certs = bp.certify.then_some(&bp.travel[..]);
@@ -320,13 +204,6 @@ pub fn detect_contacts(
     let mut candidates_done = false;
     // The table whose rows the fused pass evaluated, and its length.
     let mut fused_table: Option<(TableId, usize)> = None;
-    let env = Env {
-        bodies: b,
-        walls: w,
-        interactions: &interactions,
-        dt: clock.dt,
-        thickness: settings.thickness,
-    };
     let mut row0 = 0usize;
     for (entities, mut pairs, mut geom, mut hist, mut force, mut loads) in contacts
         .contiguous_iter_mut()
@@ -341,95 +218,46 @@ pub fn detect_contacts(
         let tasks = n.div_ceil(per_task);
         ended_per_task.resize_with(tasks, Vec::new);
         if one_table && tasks == cand_tasks {
-            // Fused: each task's rows get their law right after their
-            // narrow phase (rows that stopped touching too: they are
-            // despawned below, with what the law wrote).
-            let (fuse, fuse_block) = (fused.enabled, fused.block.max(1));
             // Disk samples keep their contacts' geometry in a buffer of the
             // block on the steps that write no records: only the law reads it
             // (polygon pairs read last step's normal from the record).
-            let records_due = records.due;
-            let geom_in_block = !records_due && !b.any_polygon;
+            let plan = FusePlan {
+                row0,
+                per_task,
+                cand_per,
+                laws,
+                block,
+                geom_in_block: !records_due && !env.bodies.any_polygon,
+                records_due,
+            };
             geom_per_task.resize_with(tasks, Vec::new);
             candidates_done = true;
-            if fuse {
+            if laws {
                 fused_table = entities
                     .first()
                     .and_then(|&e| entity_locations.get_spawned(e).ok())
                     .map(|l| (l.table_id, n));
             }
-            let hist: &mut [ContactHistory] = hist.bypass_change_detection();
-            let force: &mut [ContactForce] = force.bypass_change_detection();
-            let loads: &mut [RowLoad] = loads.bypass_change_detection();
-            workers.install(|| {
-                pairs
-                    .par_chunks_mut(per_task)
-                    .zip(geom.par_chunks_mut(per_task))
-                    .zip(ended_per_task.par_iter_mut())
-                    .zip(candidates.par_chunks(cand_per))
-                    .zip(apart_until.par_chunks_mut(cand_per))
-                    .zip(hits_per_task.par_iter_mut())
-                    .zip(hist.par_chunks_mut(per_task))
-                    .zip(force.par_chunks_mut(per_task))
-                    .zip(loads.par_chunks_mut(per_task))
-                    .zip(geom_per_task.par_iter_mut())
-                    .enumerate()
-                    .for_each(
-                        |(
-                            t,
-                            (((((((((pairs, geom), ended), cands), until), hits), h), f), l), buf),
-                        )| {
-                            let first = row0 + t * per_task;
-                            ended.clear();
-                            if fuse {
-                                // Block by block in large samples, so that
-                                // the law finds the geometry and the bodies'
-                                // states the narrow phase just read in cache.
-                                let (block, in_block) = if b.prefetching() {
-                                    (fuse_block, geom_in_block)
-                                } else {
-                                    (pairs.len().max(1), false)
-                                };
-                                if in_block {
-                                    buf.resize(block, ContactGeometry(ContactPoint::NONE));
-                                }
-                                for (k, ((((pairs, geom), h), f), l)) in pairs
-                                    .chunks_mut(block)
-                                    .zip(geom.chunks_mut(block))
-                                    .zip(h.chunks_mut(block))
-                                    .zip(f.chunks_mut(block))
-                                    .zip(l.chunks_mut(block))
-                                    .enumerate()
-                                {
-                                    let first = first + k * block;
-                                    let geom = if in_block {
-                                        &mut buf[..pairs.len()]
-                                    } else {
-                                        geom
-                                    };
-                                    refresh_rows(pairs, geom, first, b, w, ended);
-                                    compute_rows(&env, pairs, geom, h, f, l, records_due);
-                                }
-                            } else {
-                                refresh_rows(pairs, geom, first, b, w, ended);
-                            }
-                            let first = t * cand_per;
-                            new_touches(cands, until, certs, first, b, w, hits);
-                        },
-                    )
-            });
+            let rows = TableRows {
+                pairs,
+                geom,
+                hist: hist.bypass_change_detection(),
+                force: force.bypass_change_detection(),
+                loads: loads.bypass_change_detection(),
+            };
+            let cands = CandidateRows {
+                list: candidates,
+                until: apart_until,
+                certs,
+            };
+            let lists = (
+                &mut **ended_per_task,
+                &mut **hits_per_task,
+                &mut **geom_per_task,
+            );
+            fused_pass(workers, env, &plan, rows, cands, lists);
         } else {
-            workers.install(|| {
-                pairs
-                    .par_chunks_mut(per_task)
-                    .zip(geom.par_chunks_mut(per_task))
-                    .zip(ended_per_task.par_iter_mut())
-                    .enumerate()
-                    .for_each(|(t, ((pairs, geom), ended))| {
-                        ended.clear();
-                        refresh_rows(pairs, geom, row0 + t * per_task, b, w, ended);
-                    })
-            });
+            refresh_pass(workers, env, pairs, geom, row0, per_task, ended_per_task);
         }
         for t in &ended_per_task[..tasks] {
             ended.extend_from_slice(t);
@@ -437,25 +265,222 @@ pub fn detect_contacts(
         row0 += n;
     }
     if !candidates_done {
-        workers.install(|| {
-            candidates
-                .par_chunks(cand_per)
-                .zip(apart_until.par_chunks_mut(cand_per))
-                .zip(hits_per_task.par_iter_mut())
-                .enumerate()
-                .for_each(|(t, ((cands, until), hits))| {
-                    new_touches(cands, until, certs, t * cand_per, b, w, hits)
-                })
-        });
+        let cands = CandidateRows {
+            list: candidates,
+            until: apart_until,
+            certs,
+        };
+        touches_pass(workers, env, cands, cand_per, hits_per_task);
     }
     hits.clear();
     for t in &hits_per_task[..cand_tasks] {
         hits.extend_from_slice(t);
     }
+    fused_table
+}
 
-    // 3. Serial, in a fixed order: despawn orphans (pairs that left the
-    // list) and separated contacts (table order), spawn new contacts
-    // (candidate order).
+/// One contact table's component slices, or one task's share of them.
+struct TableRows<'a> {
+    pairs: &'a mut [ContactPair],
+    geom: &'a mut [ContactGeometry],
+    hist: &'a mut [ContactHistory],
+    force: &'a mut [ContactForce],
+    loads: &'a mut [RowLoad],
+}
+
+/// The Verlet list's candidates, their separation certificates
+/// (`BroadPhase::apart_until`) and, when certifying, the bodies' travel.
+struct CandidateRows<'a> {
+    list: &'a [Candidate],
+    until: &'a mut [f64],
+    certs: Option<&'a [f64]>,
+}
+
+/// How [`fused_pass`] splits and evaluates one contact table.
+struct FusePlan {
+    /// The table's first row, numbered across tables.
+    row0: usize,
+    /// Rows per task of the table.
+    per_task: usize,
+    /// Candidates per task of the list.
+    cand_per: usize,
+    /// Each task's rows get their law right after their narrow phase
+    /// ([`FusedLaw::enabled`]; rows that stopped touching too: they are
+    /// despawned later, with what the law wrote).
+    laws: bool,
+    /// Rows per block of a large sample ([`FusedLaw::block`], at least 1).
+    block: usize,
+    /// A large sample's block keeps its geometry in the task's buffer, not
+    /// in the table.
+    geom_in_block: bool,
+    /// The step writes the contact records.
+    records_due: bool,
+}
+
+/// Per task of [`fused_pass`]: its ended rows, its new touches, and its
+/// block's geometry buffer.
+type TaskLists<'a> = (
+    &'a mut [Vec<u32>],
+    &'a mut [Vec<(u32, ContactPoint)>],
+    &'a mut [Vec<ContactGeometry>],
+);
+
+/// Both narrow-phase passes over one table and the candidate list, split
+/// into the same tasks: each task refreshes its rows (and evaluates their
+/// laws, with `plan.laws`), then tests its candidates.
+fn fused_pass(
+    workers: &Workers,
+    env: &Env,
+    plan: &FusePlan,
+    rows: TableRows,
+    cands: CandidateRows,
+    (ended_per_task, hits_per_task, geom_per_task): TaskLists,
+) {
+    let (b, w) = (env.bodies, env.walls);
+    let (per_task, cand_per) = (plan.per_task, plan.cand_per);
+    let certs = cands.certs;
+    workers.install(|| {
+        rows.pairs
+            .par_chunks_mut(per_task)
+            .zip(rows.geom.par_chunks_mut(per_task))
+            .zip(ended_per_task.par_iter_mut())
+            .zip(cands.list.par_chunks(cand_per))
+            .zip(cands.until.par_chunks_mut(cand_per))
+            .zip(hits_per_task.par_iter_mut())
+            .zip(rows.hist.par_chunks_mut(per_task))
+            .zip(rows.force.par_chunks_mut(per_task))
+            .zip(rows.loads.par_chunks_mut(per_task))
+            .zip(geom_per_task.par_iter_mut())
+            .enumerate()
+            .for_each(
+                |(t, (((((((((pairs, geom), ended), cands), until), hits), h), f), l), buf))| {
+                    let first = plan.row0 + t * per_task;
+                    ended.clear();
+                    if plan.laws {
+                        let rows = TableRows {
+                            pairs,
+                            geom,
+                            hist: h,
+                            force: f,
+                            loads: l,
+                        };
+                        fused_rows(env, plan, rows, buf, first, ended);
+                    } else {
+                        refresh_rows(pairs, geom, first, b, w, ended);
+                    }
+                    let first = t * cand_per;
+                    new_touches(cands, until, certs, first, b, w, hits);
+                },
+            )
+    });
+}
+
+/// One task's rows of [`fused_pass`] with laws (table rows `first..`):
+/// narrow phase, then law. Block by block in large samples, so that the
+/// law finds the geometry and the bodies' states the narrow phase just read
+/// in cache.
+#[inline(always)]
+fn fused_rows(
+    env: &Env,
+    plan: &FusePlan,
+    rows: TableRows,
+    buf: &mut Vec<ContactGeometry>,
+    first: usize,
+    ended: &mut Vec<u32>,
+) {
+    let (b, w) = (env.bodies, env.walls);
+    let TableRows {
+        pairs,
+        geom,
+        hist,
+        force,
+        loads,
+    } = rows;
+    let (block, in_block) = if b.prefetching() {
+        (plan.block, plan.geom_in_block)
+    } else {
+        (pairs.len().max(1), false)
+    };
+    if in_block {
+        buf.resize(block, ContactGeometry(ContactPoint::NONE));
+    }
+    for (k, ((((pairs, geom), h), f), l)) in pairs
+        .chunks_mut(block)
+        .zip(geom.chunks_mut(block))
+        .zip(hist.chunks_mut(block))
+        .zip(force.chunks_mut(block))
+        .zip(loads.chunks_mut(block))
+        .enumerate()
+    {
+        let first = first + k * block;
+        let geom = if in_block {
+            &mut buf[..pairs.len()]
+        } else {
+            geom
+        };
+        refresh_rows(pairs, geom, first, b, w, ended);
+        compute_rows(env, pairs, geom, h, f, l, plan.records_due);
+    }
+}
+
+/// The narrow phase of one table's contacts alone (rows numbered from
+/// `row0`, `per_task` per task).
+fn refresh_pass(
+    workers: &Workers,
+    env: &Env,
+    pairs: &mut [ContactPair],
+    geom: &mut [ContactGeometry],
+    row0: usize,
+    per_task: usize,
+    ended_per_task: &mut [Vec<u32>],
+) {
+    let (b, w) = (env.bodies, env.walls);
+    workers.install(|| {
+        pairs
+            .par_chunks_mut(per_task)
+            .zip(geom.par_chunks_mut(per_task))
+            .zip(ended_per_task.par_iter_mut())
+            .enumerate()
+            .for_each(|(t, ((pairs, geom), ended))| {
+                ended.clear();
+                refresh_rows(pairs, geom, row0 + t * per_task, b, w, ended);
+            })
+    });
+}
+
+/// The new touches of the candidate list alone (`cand_per` per task).
+fn touches_pass(
+    workers: &Workers,
+    env: &Env,
+    cands: CandidateRows,
+    cand_per: usize,
+    hits_per_task: &mut [Vec<(u32, ContactPoint)>],
+) {
+    let (b, w) = (env.bodies, env.walls);
+    let certs = cands.certs;
+    workers.install(|| {
+        cands
+            .list
+            .par_chunks(cand_per)
+            .zip(cands.until.par_chunks_mut(cand_per))
+            .zip(hits_per_task.par_iter_mut())
+            .enumerate()
+            .for_each(|(t, ((cands, until), hits))| {
+                new_touches(cands, until, certs, t * cand_per, b, w, hits)
+            })
+    });
+}
+
+/// Despawn the `orphans` (pairs that left the list), then the contacts of
+/// the `ended` rows (ascending, numbered across tables) in table order;
+/// how many were despawned.
+fn despawn_separated(
+    commands: &mut Commands,
+    bp: &mut BroadPhase,
+    contacts: &mut Query<ContactRows>,
+    orphans: &[Entity],
+    ended: &[u32],
+) -> usize {
     let mut despawned = orphans.len();
     for &e in orphans.iter() {
         commands.entity(e).despawn();
@@ -483,13 +508,25 @@ pub fn detect_contacts(
             row0 = end;
         }
     }
+    despawned
+}
+
+/// Spawn a contact for each of the new touches `hits` (candidate
+/// positions with their geometry), in candidate order.
+fn spawn_touches(
+    commands: &mut Commands,
+    bp: &mut BroadPhase,
+    env: &Env,
+    hits: &[(u32, ContactPoint)],
+) {
+    let (b, w) = (env.bodies, env.walls);
     for &(i, cp) in hits.iter() {
         let c = &mut bp.candidates[i as usize];
         let mat_b = match c.b {
             Other::Particle(j) => b.material[j as usize],
             Other::Wall(k) => w.material[k as usize],
         };
-        let law = interactions.law_index(b.material[c.a as usize], mat_b);
+        let law = env.interactions.law_index(b.material[c.a as usize], mat_b);
         let bundle: ContactBundle = (
             ContactPair {
                 a: c.a,
@@ -504,261 +541,7 @@ pub fn detect_contacts(
         let e = commands.spawn(bundle).id();
         c.contact = Some(e);
     }
-    // Despawns fill the holes from the end: the evaluated rows that stay
-    // are the table's first ones once the commands apply.
-    fused.evaluated = fused_table.map(|(table, n)| EvaluatedRows {
-        table,
-        rows: n.saturating_sub(despawned),
-    });
 }
-
-/// The narrow phase of existing contacts `pairs` (table rows `first..`):
-/// geometry refreshed in place, the rows that no longer touch appended to
-/// `ended`.
-fn refresh_rows(
-    pairs: &mut [ContactPair],
-    geom: &mut [ContactGeometry],
-    first: usize,
-    b: &Bodies,
-    w: &WallBodies,
-    ended: &mut Vec<u32>,
-) {
-    // Disk samples keep the plain loop (no lane test per row).
-    match (b.prefetching(), b.any_polygon && !b.scalar_narrow_phase) {
-        (true, true) => refresh::<true, true>(pairs, geom, first, b, w, ended),
-        (true, false) => refresh::<true, false>(pairs, geom, first, b, w, ended),
-        (false, true) => refresh::<false, true>(pairs, geom, first, b, w, ended),
-        (false, false) => refresh::<false, false>(pairs, geom, first, b, w, ended),
-    }
-}
-
-/// [`refresh_rows`], asking for the second body of the row [`AHEAD`] on
-/// when `HINT` ([`Bodies::prefetching`]). With `LANES` (a sample with
-/// polygons) the rows of hexagon pairs whose note is a corner in a face or
-/// a face across a face go four at a time to [`noted4::noted_contacts`]
-/// (the scalar path's bits); the rows whose note no longer decides them,
-/// and those left in a queue at the end, take the scalar narrow phase.
-/// Rows finish out of order then, so `ended` is sorted at the end.
-#[inline(always)]
-fn refresh<const HINT: bool, const LANES: bool>(
-    pairs: &mut [ContactPair],
-    geom: &mut [ContactGeometry],
-    first: usize,
-    b: &Bodies,
-    w: &WallBodies,
-    ended: &mut Vec<u32>,
-) {
-    let mut gap = 0.0;
-    let start = ended.len();
-    let mut scalar = |k: usize, pairs: &mut [ContactPair], geom: &mut [ContactGeometry]| {
-        let (p, g) = (&mut pairs[k], &mut geom[k]);
-        let prev = Some(g.0.normal);
-        if !narrow_phase(p.a, p.b, b, w, prev, &mut g.0, &mut gap, &mut p.hint) {
-            ended.push((first + k) as u32);
-        }
-    };
-    // The lane rows wait in a queue per kind (B, A, Q) until four are there.
-    let mut queues: [Option<LaneQueue>; 3] = [None, None, None];
-    let (mut batched, mut decided) = (false, 0);
-    for k in 0..pairs.len().min(geom.len()) {
-        if HINT && let Some(ahead) = pairs.get(k + AHEAD) {
-            b.prefetch_other(ahead.b);
-        }
-        if LANES && let Some((kind, lane)) = lane_row(&pairs[k], b) {
-            let q = &mut queues[kind as usize];
-            let q = q.get_or_insert(LaneQueue {
-                lanes: [lane; 4],
-                rows: [k; 4],
-                len: 0,
-            });
-            q.lanes[q.len] = lane;
-            q.rows[q.len] = k;
-            q.len += 1;
-            if q.len == 4 {
-                q.len = 0;
-                batched = true;
-                let mut out = [ContactPoint::NONE; 4];
-                let held =
-                    noted4::noted_contacts::<{ noted4::LANE_VERTICES }>(kind, &q.lanes, &mut out);
-                decided += held.count_ones() as usize;
-                for (l, &k) in q.rows.iter().enumerate() {
-                    if held & 1 << l != 0 {
-                        geom[k].0 = out[l];
-                    } else {
-                        scalar(k, pairs, geom);
-                    }
-                }
-            }
-            continue;
-        }
-        scalar(k, pairs, geom);
-    }
-    if !LANES {
-        return;
-    }
-    for q in queues.iter().flatten() {
-        for &k in &q.rows[..q.len] {
-            scalar(k, pairs, geom);
-        }
-    }
-    if batched {
-        ended[start..].sort_unstable();
-        b.add_lane_rows(decided);
-    }
-}
-
-/// Up to four rows waiting for the lanes ([`noted4::noted_contacts`]).
-struct LaneQueue<'a> {
-    lanes: [noted4::Lane<'a>; 4],
-    rows: [usize; 4],
-    len: usize,
-}
-
-/// The lane kind and inputs of row `p` if it can go to the lanes
-/// ([`noted4::lane_kind`]).
-#[inline(always)]
-fn lane_row<'a>(p: &ContactPair, b: &'a Bodies) -> Option<(noted4::Kind, noted4::Lane<'a>)> {
-    let Other::Particle(j) = p.b else {
-        return None;
-    };
-    let (i, j) = (p.a as usize, j as usize);
-    let (kind, pa, pb, corner, a_corner) = noted4::lane_kind(&b.shape[i], &b.shape[j], p.hint)?;
-    Some((
-        kind,
-        noted4::Lane {
-            a: pa,
-            b: pb,
-            pa: b.state[i].pos,
-            rot_a: b.rot[i],
-            pb: b.state[j].pos,
-            rot_b: b.rot[j],
-            corner,
-            a_corner,
-        },
-    ))
-}
-
-/// The candidates `cands` (list positions `first..`) without a contact
-/// that touch now, with their geometry, in `hits` (cleared first).
-///
-/// With `certs` (polygon samples), `until` are the candidates' separation
-/// certificates ([`BroadPhase`]'s `apart_until`): a pair whose bodies have
-/// travelled less than its certificate allows is skipped, and a pair found
-/// apart by a gap of at least [`MIN_CERTIFIED_GAP`] of the bodies' bounding
-/// radii gets a new certificate.
-fn new_touches(
-    cands: &[Candidate],
-    until: &mut [f64],
-    certs: Option<&[f64]>,
-    first: usize,
-    b: &Bodies,
-    w: &WallBodies,
-    hits: &mut Vec<(u32, ContactPoint)>,
-) {
-    hits.clear();
-    let mut cp = ContactPoint::NONE;
-    let mut gap = 0.0;
-    let Some(travel) = certs else {
-        if b.prefetching() {
-            touches::<true>(cands, first, b, w, hits);
-        } else {
-            touches::<false>(cands, first, b, w, hits);
-        }
-        return;
-    };
-    for_free(cands, |k| {
-        // (The lists have one certificate per candidate: `detect_contacts`.)
-        let (c, Some(until)) = (&cands[k], until.get_mut(k)) else {
-            return;
-        };
-        let Other::Particle(j) = c.b else {
-            if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap, &mut 0) {
-                hits.push(((first + k) as u32, cp));
-            }
-            return;
-        };
-        let (i, j) = (c.a as usize, j as usize);
-        let moved = travel[i] + travel[j];
-        if moved < *until {
-            return;
-        }
-        gap = 0.0;
-        if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap, &mut 0) {
-            hits.push(((first + k) as u32, cp));
-        } else if gap >= MIN_CERTIFIED_GAP * (b.bound[i] + b.bound[j]) {
-            *until = moved + CERTIFIED_SHARE * gap;
-        }
-    });
-}
-
-/// Call `f` with the index of every candidate of `cands` without a
-/// contact, in order. The candidates are read 64 at a time into a mask of
-/// the free ones, whose set bits are then visited: whether a candidate
-/// has a contact is data (about half of a dense sample's candidates do),
-/// and a branch on it per candidate was a third of a disk step's
-/// mispredicted branches (callgrind); now one loop exit per 64 candidates
-/// is.
-#[inline(always)]
-fn for_free(cands: &[Candidate], mut f: impl FnMut(usize)) {
-    for (g, group) in cands.chunks(64).enumerate() {
-        let mut free = 0u64;
-        for (k, c) in group.iter().enumerate() {
-            free |= u64::from(c.contact.is_none()) << k;
-        }
-        while free != 0 {
-            let k = free.trailing_zeros() as usize;
-            free &= free - 1;
-            f(g * 64 + k);
-        }
-    }
-}
-
-/// [`new_touches`] without separation certificates (disk samples), asking
-/// for the second body of the candidate [`AHEAD`] on when `HINT`
-/// ([`Bodies::prefetching`]).
-#[inline(always)]
-fn touches<const HINT: bool>(
-    cands: &[Candidate],
-    first: usize,
-    b: &Bodies,
-    w: &WallBodies,
-    hits: &mut Vec<(u32, ContactPoint)>,
-) {
-    let mut cp = ContactPoint::NONE;
-    let mut gap = 0.0;
-    if HINT {
-        // Large samples: every candidate asks for the body of the one
-        // `AHEAD` on, so each free candidate's body is on its way when it
-        // comes (the mask below would skip the asks of the busy ones).
-        for (k, c) in cands.iter().enumerate() {
-            if let Some(ahead) = cands.get(k + AHEAD) {
-                b.prefetch_other(ahead.b);
-            }
-            if c.contact.is_none() && narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap, &mut 0)
-            {
-                hits.push(((first + k) as u32, cp));
-            }
-        }
-        return;
-    }
-    for_free(cands, |k| {
-        let c = &cands[k];
-        if narrow_phase(c.a, c.b, b, w, None, &mut cp, &mut gap, &mut 0) {
-            hits.push(((first + k) as u32, cp));
-        }
-    });
-}
-
-/// The smallest gap, relative to the sum of the two bounding radii, for
-/// which a pair found apart gets a separation certificate.
-pub const MIN_CERTIFIED_GAP: f64 = 1e-6;
-
-/// The share of its gap a certified pair may close before its narrow phase
-/// runs again. The pair is then still apart by (1 − this) of the gap,
-/// ≥ 1e-7 of the bounding radii: far above the narrow phase's round-off
-/// (≈ 1e-15 of them), so the narrow phase would find it apart too, and
-/// skipping it changes nothing.
-pub const CERTIFIED_SHARE: f64 = 0.9;
 
 /// Reusable buffers of [`detect_contacts`].
 #[derive(Default)]
