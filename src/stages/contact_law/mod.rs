@@ -139,6 +139,7 @@ pub(crate) fn compute_rows(
     row_loads: &mut [RowLoad],
     records: bool,
 ) {
+    let b = env.bodies;
     let mut inp = [NO_INPUT; BLOCK];
     let mut out = [NO_OUTPUT; BLOCK];
     let mut arm = [[DVec2::ZERO; 2]; BLOCK];
@@ -148,23 +149,23 @@ pub(crate) fn compute_rows(
         .zip(hist.chunks_mut(BLOCK).zip(force.chunks_mut(BLOCK)))
         .zip(row_loads.chunks_mut(BLOCK))
     {
-        gather(env, pairs, geom, &mut inp, &mut arm);
+        gather(env, b, pairs, geom, &mut inp, &mut arm);
         run_laws(env.interactions, pairs, &inp, hist, &mut out);
         store(pairs, geom, &out, &arm, force, row_loads, records);
     }
 }
 
 /// The law inputs of a block of rows, and each row's lever arms from the
-/// centres of its two bodies (zero for a wall).
+/// centres of its two bodies (zero for a wall); `b` is `env.bodies`.
 #[inline(always)]
 fn gather(
     env: &Env,
+    b: &Bodies,
     pairs: &[ContactPair],
     geom: &[ContactGeometry],
     inp: &mut [ContactInput; BLOCK],
     arm: &mut [[DVec2; 2]; BLOCK],
 ) {
-    let b = env.bodies;
     for (((p, g), inp), arm) in pairs.iter().zip(geom).zip(inp).zip(arm) {
         let cp = &g.0;
         let sa = &b.state[p.a as usize];

@@ -182,7 +182,7 @@ fn narrow_phases(
     bp: &mut BroadPhase,
     env: &Env,
     workers: &Workers,
-    (laws, block, records_due): (bool, usize, bool),
+    fuse: (bool, usize, bool),
     entity_locations: &Entities,
     scratch: &mut DetectScratch,
 ) -> Option<(TableId, usize)> {
@@ -194,11 +194,13 @@ fn narrow_phases(
         geom_per_task,
         ..
     } = scratch;
-    let candidates = &bp.candidates;
-    let apart_until = &mut bp.apart_until;
-    let certs = bp.certify.then_some(&bp.travel[..]);
-    let cand_per = workers.rows_per_task(candidates.len());
-    let cand_tasks = candidates.len().div_ceil(cand_per);
+    let mut cands = CandidateRows {
+        list: &bp.candidates,
+        until: &mut bp.apart_until,
+        certs: bp.certify.then_some(&bp.travel[..]),
+    };
+    let cand_per = workers.rows_per_task(cands.list.len());
+    let cand_tasks = cands.list.len().div_ceil(cand_per);
     hits_per_task.resize_with(cand_tasks, Vec::new);
     let one_table = contacts.contiguous_iter().is_ok_and(|t| t.count() == 1);
     let mut candidates_done = false;
@@ -218,25 +220,11 @@ fn narrow_phases(
         let tasks = n.div_ceil(per_task);
         ended_per_task.resize_with(tasks, Vec::new);
         if one_table && tasks == cand_tasks {
-            // Disk samples keep their contacts' geometry in a buffer of the
-            // block on the steps that write no records: only the law reads it
-            // (polygon pairs read last step's normal from the record).
-            let plan = FusePlan {
-                row0,
-                per_task,
-                cand_per,
-                laws,
-                block,
-                geom_in_block: !records_due && !env.bodies.any_polygon,
-                records_due,
-            };
+            let plan = FusePlan::new(row0, per_task, cand_per, fuse, env.bodies);
             geom_per_task.resize_with(tasks, Vec::new);
             candidates_done = true;
-            if laws {
-                fused_table = entities
-                    .first()
-                    .and_then(|&e| entity_locations.get_spawned(e).ok())
-                    .map(|l| (l.table_id, n));
+            if plan.laws {
+                fused_table = table_of(entities, entity_locations);
             }
             let rows = TableRows {
                 pairs,
@@ -245,17 +233,12 @@ fn narrow_phases(
                 force: force.bypass_change_detection(),
                 loads: loads.bypass_change_detection(),
             };
-            let cands = CandidateRows {
-                list: candidates,
-                until: apart_until,
-                certs,
-            };
             let lists = (
                 &mut **ended_per_task,
                 &mut **hits_per_task,
                 &mut **geom_per_task,
             );
-            fused_pass(workers, env, &plan, rows, cands, lists);
+            fused_pass(workers, env, &plan, rows, cands.reborrow(), lists);
         } else {
             refresh_pass(workers, env, pairs, geom, row0, per_task, ended_per_task);
         }
@@ -265,11 +248,6 @@ fn narrow_phases(
         row0 += n;
     }
     if !candidates_done {
-        let cands = CandidateRows {
-            list: candidates,
-            until: apart_until,
-            certs,
-        };
         touches_pass(workers, env, cands, cand_per, hits_per_task);
     }
     hits.clear();
@@ -296,6 +274,26 @@ struct CandidateRows<'a> {
     certs: Option<&'a [f64]>,
 }
 
+/// The table of the contacts `entities` (its first row's) and their
+/// number.
+fn table_of(entities: &[Entity], locations: &Entities) -> Option<(TableId, usize)> {
+    entities
+        .first()
+        .and_then(|&e| locations.get_spawned(e).ok())
+        .map(|l| (l.table_id, entities.len()))
+}
+
+impl CandidateRows<'_> {
+    /// The same rows, borrowed for one pass.
+    fn reborrow(&mut self) -> CandidateRows<'_> {
+        CandidateRows {
+            list: self.list,
+            until: self.until,
+            certs: self.certs,
+        }
+    }
+}
+
 /// How [`fused_pass`] splits and evaluates one contact table.
 struct FusePlan {
     /// The table's first row, numbered across tables.
@@ -315,6 +313,32 @@ struct FusePlan {
     geom_in_block: bool,
     /// The step writes the contact records.
     records_due: bool,
+}
+
+impl FusePlan {
+    /// The plan of a table whose first row is `row0`; `fuse` is
+    /// [`FusedLaw::enabled`], its block (at least 1), and whether the step
+    /// writes the records. Disk samples keep their contacts' geometry in a
+    /// buffer of the block on the steps that write no records: only the
+    /// law reads it (polygon pairs read last step's normal from the
+    /// record).
+    fn new(
+        row0: usize,
+        per_task: usize,
+        cand_per: usize,
+        (laws, block, records_due): (bool, usize, bool),
+        bodies: &Bodies,
+    ) -> Self {
+        FusePlan {
+            row0,
+            per_task,
+            cand_per,
+            laws,
+            block,
+            geom_in_block: !records_due && !bodies.any_polygon,
+            records_due,
+        }
+    }
 }
 
 /// Per task of [`fused_pass`]: its ended rows, its new touches, and its
