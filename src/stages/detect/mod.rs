@@ -165,10 +165,10 @@ fn keep_list(
     }
 }
 
-/// The narrow phases of the step, into `scratch.ended` and `scratch.hits`:
-/// 1. Existing contacts: refresh their geometry in place; list the rows
-/// (numbered across tables) that no longer touch. 2. Candidates without a
-/// contact: do they touch now? (Listed with their geometry, in candidate
+/// The narrow phases of the step, into `scratch.ended` and `scratch.hits`.
+/// First, existing contacts: refresh their geometry in place; list the rows
+/// (numbered across tables) that no longer touch. Second, candidates without
+/// a contact: do they touch now? (Listed with their geometry, in candidate
 /// order.) The two passes are independent; when the contacts are in one
 /// table and both passes split into the same number of tasks (the usual
 /// case), each task does its share of both ([`fused_pass`]), so the threads
