@@ -21,10 +21,9 @@ pub enum SimError {
     /// An extra system of `systems` refused its parameters or stage.
     #[error(transparent)]
     Registry(#[from] RegistryError),
-    /// A checkpoint cannot be read, decoded, captured or applied (its
-    /// message).
-    #[error("{0}")]
-    Checkpoint(String),
+    /// A checkpoint cannot be read, decoded, captured, applied or written.
+    #[error(transparent)]
+    Checkpoint(#[from] crate::sim::checkpoint::CheckpointError),
     /// The checkpoint was written by another scene (or other settings).
     #[error(
         "the checkpoint was written by scene `{checkpoint_scene}` with other settings than this scene `{scene}` (scene hash differs)"
@@ -61,11 +60,6 @@ pub enum SimError {
 }
 
 impl SimError {
-    /// A checkpoint error from its message.
-    pub(crate) fn checkpoint(e: impl std::fmt::Display) -> Self {
-        SimError::Checkpoint(e.to_string())
-    }
-
     /// An output error from its message.
     pub(crate) fn output(e: impl std::fmt::Display) -> Self {
         SimError::Output(e.to_string())

@@ -62,18 +62,18 @@ impl Simulation {
         registry: &Registry,
         bytes: &[u8],
     ) -> Result<Self, SimError> {
-        let (header, payload) = checkpoint::parse(bytes).map_err(SimError::checkpoint)?;
+        let (header, payload) = checkpoint::parse(bytes)?;
         if header.scene_hash != checkpoint::scene_hash(&loaded.scene) {
             return Err(SimError::OtherScene {
                 checkpoint_scene: header.scene_name.to_string(),
                 scene: loaded.scene.name.clone(),
             });
         }
-        let mut state = checkpoint::State::decode(payload).map_err(SimError::checkpoint)?;
-        state.check(&loaded.scene).map_err(SimError::checkpoint)?;
+        let mut state = checkpoint::State::decode(payload)?;
+        state.check(&loaded.scene)?;
         let particles = state.take_particles();
         let mut sim = Self::build(loaded, registry, Some(particles))?;
-        state.apply(&mut sim.world).map_err(SimError::checkpoint)?;
+        state.apply(&mut sim.world)?;
         Ok(sim)
     }
 
@@ -105,13 +105,13 @@ impl Simulation {
 
     /// The complete state as checkpoint file bytes.
     pub fn checkpoint_bytes(&mut self) -> Result<Vec<u8>, SimError> {
-        let state = checkpoint::State::capture(&mut self.world).map_err(SimError::checkpoint)?;
+        let state = checkpoint::State::capture(&mut self.world)?;
         Ok(checkpoint::file_bytes(&self.scene, &state))
     }
 
     /// Hash of the complete state (see [`checkpoint::state_hash`]).
     pub fn state_hash(&mut self) -> Result<u64, SimError> {
-        checkpoint::state_hash(&mut self.world).map_err(SimError::checkpoint)
+        Ok(checkpoint::state_hash(&mut self.world)?)
     }
 
     /// Write `checkpoint.bin` into the run directory (atomically, after
@@ -127,9 +127,7 @@ impl Simulation {
             .sync()
             .map_err(SimError::output)?;
         let bytes = self.checkpoint_bytes()?;
-        let path = dir.join(checkpoint::FILE_NAME);
-        crate::core::output::write_atomic(&path, &bytes).map_err(SimError::output)?;
-        Ok(path)
+        Ok(checkpoint::write(&dir, &bytes)?)
     }
 
     fn build(

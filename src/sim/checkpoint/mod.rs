@@ -114,6 +114,6 @@ pub fn scene_hash(scene: &Scene) -> u64 {
 /// FNV-1a of the state payload of `world`: equal hashes mean equal state
 /// (every component, contact, counter and output row, as bits). The error
 /// is the [`CheckpointError`]'s text, as `Simulation::state_hash` returns it.
-pub fn state_hash(world: &mut bevy_ecs::world::World) -> Result<u64, String> {
+pub fn state_hash(world: &mut bevy_ecs::world::World) -> Result<u64, CheckpointError> {
     Ok(fnv1a(&State::capture(world)?.encode()))
 }
