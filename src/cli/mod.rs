@@ -1,12 +1,12 @@
 //! The `grainbox` command line: run, resume, check, list, report, diagnose.
-use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use crate::registry::Registry;
-use crate::sim::{Simulation, write_summary};
+use crate::sim::Simulation;
 use clap::{Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
+
+mod run;
 
 #[derive(Parser)]
 #[command(
@@ -133,37 +133,16 @@ pub fn main() -> ExitCode {
 }
 
 /// The whole command line with a caller's registry (their own contact laws
-/// and systems): a downstream crate's `main` is one call.
+/// and systems): a downstream crate's `main` is one call. Every subcommand
+/// (`run`, `check`, `list`, `diagnose`, `report`) sees this registry.
 pub fn main_with(registry: Registry) -> ExitCode {
     if let Err(code) = check_cpu() {
         return code;
     }
     let cli = Cli::parse();
     match cli.command {
-        Command::List => {
-            println!("contact laws: {}", registry.laws.names().join(", "));
-            println!("shapes:       {}", registry.shapes().join(", "));
-            println!("systems:      {}", registry.systems.names().join(", "));
-            let stages: Vec<_> = crate::core::SimSet::ALL.iter().map(|s| s.name()).collect();
-            println!("stages:       {}", stages.join(" → "));
-            ExitCode::SUCCESS
-        }
-        Command::Check { scene, sets } => match Simulation::from_file(&scene, &sets, &registry) {
-            Ok(sim) => {
-                let n = sim.world.resource::<crate::model::Bodies>().len();
-                let _ = n;
-                println!(
-                    "{}: ok (time step {:.3e} s)",
-                    scene.display(),
-                    sim.clock().dt
-                );
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(2)
-            }
-        },
+        Command::List => list(&registry),
+        Command::Check { scene, sets } => check(&registry, &scene, &sets),
         Command::Diagnose {
             measured,
             model,
@@ -183,36 +162,12 @@ pub fn main_with(registry: Registry) -> ExitCode {
                 runs_per_parameter: runs_per_parameter.unwrap_or(d.runs_per_parameter),
                 jobs: jobs.unwrap_or(d.jobs),
                 quiet,
+                registry: registry.clone(),
                 ..d
             };
-            match crate::diagnose::diagnose(&measured, &model, &out, &opts) {
-                Ok(_) => {
-                    println!("diagnosis: {}", out.join("diagnosis.json").display());
-                    println!("report:    {}", out.join("report.html").display());
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(2)
-                }
-            }
+            diagnose(&measured, &model, &out, &opts)
         }
-        Command::Report { dir, compare } => match crate::post::report::write_report_with(
-            &dir,
-            &crate::post::report::ReportOptions {
-                compare,
-                ..Default::default()
-            },
-        ) {
-            Ok(p) => {
-                println!("report: {}", p.display());
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(2)
-            }
-        },
+        Command::Report { dir, compare } => report(&dir, compare),
         Command::Run {
             scene,
             out,
@@ -225,16 +180,77 @@ pub fn main_with(registry: Registry) -> ExitCode {
             let start = match (resume, scene) {
                 (Some(dir), _) => Start::Resume(dir),
                 (None, Some(scene)) => Start::Scene { scene, out, sets },
-                (None, None) => {
-                    eprintln!("error: give a scene or --resume DIR");
-                    return ExitCode::from(2);
-                }
+                (None, None) => return bad_input("give a scene or --resume DIR"),
             };
-            run(&registry, start, max_steps, quiet, profile_stages)
+            run::run(&registry, start, max_steps, quiet, profile_stages)
         }
     }
 }
 
+/// Say `error: {e}` on stderr; exit code 2 (bad input).
+fn bad_input(e: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(2)
+}
+
+/// `grainbox list`: the registered contact laws, shapes, systems and the stages.
+fn list(registry: &Registry) -> ExitCode {
+    println!("contact laws: {}", registry.laws.names().join(", "));
+    println!("shapes:       {}", registry.shapes().join(", "));
+    println!("systems:      {}", registry.systems.names().join(", "));
+    let stages: Vec<_> = crate::core::SimSet::ALL.iter().map(|s| s.name()).collect();
+    println!("stages:       {}", stages.join(" → "));
+    ExitCode::SUCCESS
+}
+
+/// `grainbox check`: build the scene (syntax, names, values) and print its time step.
+fn check(registry: &Registry, scene: &Path, sets: &[String]) -> ExitCode {
+    match Simulation::from_file(scene, sets, registry) {
+        Ok(sim) => {
+            println!(
+                "{}: ok (time step {:.3e} s)",
+                scene.display(),
+                sim.clock().dt
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => bad_input(e),
+    }
+}
+
+/// `grainbox diagnose`: write `OUT/diagnosis.json` and `OUT/report.html`.
+fn diagnose(
+    measured: &Path,
+    model: &Path,
+    out: &Path,
+    opts: &crate::diagnose::DiagnoseOptions,
+) -> ExitCode {
+    match crate::diagnose::diagnose(measured, model, out, opts) {
+        Ok(_) => {
+            println!("diagnosis: {}", out.join("diagnosis.json").display());
+            println!("report:    {}", out.join("report.html").display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => bad_input(e),
+    }
+}
+
+/// `grainbox report`: write `DIR/report.html`, overlaying the `compare` directories.
+fn report(dir: &Path, compare: Vec<PathBuf>) -> ExitCode {
+    let opts = crate::post::report::ReportOptions {
+        compare,
+        ..Default::default()
+    };
+    match crate::post::report::write_report_with(dir, &opts) {
+        Ok(p) => {
+            println!("report: {}", p.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => bad_input(e),
+    }
+}
+
+/// Where `grainbox run` starts: a scene file or an interrupted run directory.
 enum Start {
     Scene {
         scene: PathBuf,
@@ -242,216 +258,4 @@ enum Start {
         sets: Vec<String>,
     },
     Resume(PathBuf),
-}
-
-fn run(
-    registry: &Registry,
-    start: Start,
-    max_steps: Option<u64>,
-    quiet: bool,
-    profile_stages: bool,
-) -> ExitCode {
-    let (mut sim, out) = match start {
-        Start::Scene { scene, out, sets } => {
-            let mut sim = match Simulation::from_file(&scene, &sets, registry) {
-                Ok(s) => s,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(2);
-                }
-            };
-            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&sim.scene.name));
-            if let Err(e) = sim.attach_output(&out) {
-                eprintln!("error: {e}");
-                return ExitCode::from(2);
-            }
-            (sim, out)
-        }
-        Start::Resume(dir) => match Simulation::resume(&dir, registry) {
-            Ok(sim) => {
-                eprintln!(
-                    "grainbox: resuming {} after step {} (phase {})",
-                    dir.display(),
-                    sim.clock().step,
-                    sim.phase().name()
-                );
-                (sim, dir)
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(2);
-            }
-        },
-    };
-    if profile_stages {
-        sim.profile_stages();
-    }
-    crate::sim::checkpoint::install_signal_handlers();
-    let show = !quiet && std::io::stderr().is_terminal();
-    let bar = if show {
-        ProgressBar::new_spinner()
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {prefix:>9} {wide_bar} {pos:>4}/{len} {msg}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let mut phase = String::new();
-    eprintln!(
-        "grainbox: {} particles, dt = {:.3e} s → {}",
-        sim.world
-            .query::<&crate::model::Particle>()
-            .iter(&sim.world)
-            .len(),
-        sim.clock().dt,
-        out.display()
-    );
-    let mut report = sim.run(max_steps, |s| {
-        let obs = s.world.resource::<crate::stages::measure::Observables>();
-        let p = s.phase().name().to_string();
-        if p != phase {
-            if !phase.is_empty() && !show {
-                eprintln!("  phase {phase} done at step {}", s.clock().step);
-            }
-            phase = p.clone();
-            bar.set_prefix(p.clone());
-            bar.set_position(0);
-            bar.set_length(1000);
-        }
-        let (pos, msg) = match p.as_str() {
-            "shear" => {
-                let target = match &s.scene.protocol {
-                    crate::scene::Protocol::Biaxial(b) => b.target_deviatoric_strain,
-                    _ => 0.2,
-                };
-                (
-                    (1000.0 * obs.deviatoric_strain() / target).clamp(0.0, 1000.0) as u64,
-                    format!(
-                        "εs {:.3} σ1/σ3 {:.3} r_m {:.1}°",
-                        obs.deviatoric_strain(),
-                        obs.stress_ratio(),
-                        obs.rm_deg
-                    ),
-                )
-            }
-            _ => (
-                (s.clock().step % 1000),
-                format!(
-                    "step {} unbalanced {:.1e} σ3 {:.3e} Pa",
-                    s.clock().step,
-                    obs.unbalanced_ratio,
-                    obs.sigma3
-                ),
-            ),
-        };
-        bar.set_position(pos);
-        bar.set_message(msg);
-    });
-    bar.finish_and_clear();
-    if let Some(sig) = report.interrupted {
-        let name = crate::sim::checkpoint::signal_name(sig);
-        return match &report.checkpoint {
-            Some(p) => {
-                eprintln!(
-                    "grainbox: interrupted by {name} after step {}; state saved to {}",
-                    report.steps,
-                    p.display()
-                );
-                eprintln!("resume with: grainbox run --resume {}", out.display());
-                ExitCode::from(crate::sim::checkpoint::EXIT_INTERRUPTED)
-            }
-            None => {
-                eprintln!(
-                    "error: interrupted by {name} after step {}, and no checkpoint could be written now (an earlier one in {} may still resume)",
-                    report.steps,
-                    out.display()
-                );
-                ExitCode::from(3)
-            }
-        };
-    }
-    let snap = out.join("snapshots").join(if report.failed {
-        "failed_state.vtp"
-    } else {
-        "final_state.vtp"
-    });
-    if let Err(e) = sim.write_snapshot(&snap) {
-        eprintln!("note: no snapshot: {e}");
-    }
-    if let Err(e) = write_summary(&out, &report.summary) {
-        eprintln!("error: {e}");
-    }
-    if sim.scene.output.report && !report.failed {
-        match crate::post::report::analyse_run(&out) {
-            Ok(a) => {
-                if let Ok(v) = serde_json::to_value(&a)
-                    && let (Some(extra), Some(base)) = (v.as_object(), report.summary.as_object())
-                {
-                    let mut merged = base.clone();
-                    for (k, x) in extra {
-                        merged.insert(k.clone(), x.clone());
-                    }
-                    let _ = write_summary(&out, &serde_json::Value::Object(merged.clone()));
-                    report.summary = serde_json::Value::Object(merged);
-                }
-            }
-            Err(e) => eprintln!("note: no band analysis ({e})"),
-        }
-        if let Err(e) = crate::post::report::write_report(&out) {
-            eprintln!("note: report not written: {e}");
-        }
-    }
-    let s = &report.summary;
-    println!(
-        "run: {} ({} steps, {:.1} s)",
-        report.stop, report.steps, report.wall_seconds
-    );
-    if report.checkpoints > 0 {
-        println!(
-            "  {} checkpoints, {:.3} s writing them",
-            report.checkpoints, report.checkpoint_seconds
-        );
-    }
-    for k in [
-        "critical_stress_ratio",
-        "peak_stress_ratio",
-        "rm_total_deg",
-        "rm_inside_band_deg",
-        "rm_outside_band_deg",
-        "band_fraction",
-        "rotation_ratio_small_big",
-        "final_volumetric_strain",
-        "final_porosity",
-    ] {
-        if let Some(v) = s.get(k).and_then(|v| v.as_f64()) {
-            println!("  {k:28} {v:.4}");
-        }
-    }
-    if let Some(t) = sim
-        .world
-        .get_resource::<crate::sim::stage_timer::StageTimes>()
-    {
-        let per = t.micros_per_step();
-        let total: f64 = per.iter().map(|x| x.1).sum();
-        println!(
-            "  stage timing, µs per step ({} steps after the first):",
-            t.steps
-        );
-        for (name, us) in per {
-            println!(
-                "    {name:12} {us:10.1}  {:5.1} %",
-                100.0 * us / total.max(1e-300)
-            );
-        }
-        println!("    {:12} {total:10.1}", "step");
-    }
-    println!("  outputs in {}", out.display());
-    if report.failed {
-        eprintln!("error: {}", report.stop);
-        return ExitCode::from(3);
-    }
-    ExitCode::SUCCESS
 }
