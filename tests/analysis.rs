@@ -215,10 +215,10 @@ fn tracks_errors_name_file_line_and_column() {
     let dir = temp_dir("bad");
     let p = dir.join("tracks.csv");
     std::fs::write(&p, "frame,deviatoric_strain,id,size_class,x,y,radius,rotation\n0,0,1,0,0.1,0.2,0.01,0\n0,0,2,0,abc,0.2,0.01,0\n").unwrap();
-    let e = load_tracks(&p).unwrap_err();
+    let e = load_tracks(&p).unwrap_err().to_string();
     assert!(e.contains("tracks.csv:3:5"), "{e}");
     std::fs::write(&p, "frame,id,x\n0,1,0.1\n").unwrap();
-    let e = load_tracks(&p).unwrap_err();
+    let e = load_tracks(&p).unwrap_err().to_string();
     assert!(e.contains("deviatoric_strain"), "{e}");
     assert!(load_tracks(&dir.join("missing.csv")).is_err());
     cleanup(&dir);

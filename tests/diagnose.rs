@@ -451,14 +451,14 @@ fn bad_datasets_get_specific_errors() {
         "history.csv",
         "axial_strain,stress_ratio\n0.01,1.2\n0.02,1.4\n0.03,1.5\n",
     );
-    let e = diagnose::load_dataset(&d).unwrap_err();
+    let e = diagnose::load_dataset(&d).unwrap_err().to_string();
     assert!(e.contains("missing column `deviatoric_strain`"), "{e}");
     write(
         &d,
         "history.csv",
         "deviatoric_strain,sigma_x\n0.01,1.2\n0.02,1.4\n0.03,1.5\n",
     );
-    let e = diagnose::load_dataset(&d).unwrap_err();
+    let e = diagnose::load_dataset(&d).unwrap_err().to_string();
     assert!(
         e.contains("stress_ratio") && e.contains("volumetric_strain"),
         "{e}"
@@ -468,7 +468,7 @@ fn bad_datasets_get_specific_errors() {
         "history.csv",
         "deviatoric_strain,stress_ratio\n0.01,1.2\n0.05,1.4\n0.03,1.5\n0.06,1.5\n",
     );
-    let e = diagnose::load_dataset(&d).unwrap_err();
+    let e = diagnose::load_dataset(&d).unwrap_err().to_string();
     assert!(
         e.contains("history.csv:4") && e.contains("decreases"),
         "{e}"
@@ -478,26 +478,26 @@ fn bad_datasets_get_specific_errors() {
         "history.csv",
         "deviatoric_strain,stress_ratio\n0.01,1.2\n0.02,NaN\n0.03,1.5\n",
     );
-    let e = diagnose::load_dataset(&d).unwrap_err();
+    let e = diagnose::load_dataset(&d).unwrap_err().to_string();
     assert!(e.contains("history.csv:3") && e.contains("NaN"), "{e}");
     write(
         &d,
         "dataset.ron",
         r#"(name: "bad", tests: [(name: "a", confining_stress: 39200.0, colour: 1)])"#,
     );
-    let e = diagnose::load_dataset(&d).unwrap_err();
+    let e = diagnose::load_dataset(&d).unwrap_err().to_string();
     assert!(e.contains("dataset.ron:1:") && e.contains("colour"), "{e}");
     write(
         &d,
         "dataset.ron",
         r#"(name: "bad", tests: [(name: "a", confining_stress: 39200.0, history: "nope.csv")])"#,
     );
-    let e = diagnose::load_dataset(&d).unwrap_err();
+    let e = diagnose::load_dataset(&d).unwrap_err().to_string();
     assert!(
         e.contains("nope.csv") && e.contains("does not exist"),
         "{e}"
     );
-    let e = diagnose::load_dataset(&d.join("missing")).unwrap_err();
+    let e = diagnose::load_dataset(&d.join("missing")).unwrap_err().to_string();
     assert!(e.contains("not a directory"), "{e}");
     // A good one.
     write(&d, "dataset.ron", ron);
@@ -563,6 +563,7 @@ fn users_register_their_own_extension() {
     let err = o
         .extensions
         .select(Some(&["nope".to_string()]), false)
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("known extensions"), "{err}");
 }

@@ -15,6 +15,7 @@
 //! between runs come from the parameters, not from different packings.
 use serde::Serialize;
 
+use super::error::DiagnoseError;
 use super::extensions::Param;
 
 /// One evaluation.
@@ -40,15 +41,43 @@ const MIN_GAP: f64 = 0.01;
 pub fn minimise(
     params: &[Param],
     budget: usize,
-    mut f: impl FnMut(&[f64]) -> Result<f64, String>,
-) -> Result<Calibration, String> {
+    f: impl FnMut(&[f64]) -> Result<f64, DiagnoseError>,
+) -> Result<Calibration, DiagnoseError> {
     let budget = budget.max(1);
-    let mut evals: Vec<(Vec<f64>, f64)> = Vec::new(); // (unit coords, misfit)
-    let mut last_err = None;
-    let mut eval = |u: &[f64], evals: &mut Vec<(Vec<f64>, f64)>| -> f64 {
+    let mut s = Search {
+        params,
+        f,
+        evals: Vec::new(),
+        last_err: None,
+    };
+    match params.len() {
+        0 => {
+            s.eval(&[]);
+        }
+        1 if params[0].integer => s.integers(budget),
+        1 => s.line(budget),
+        k => s.coordinates(k, budget),
+    }
+    s.finish()
+}
+
+/// The evaluations of one calibration.
+struct Search<'a, F> {
+    params: &'a [Param],
+    f: F,
+    /// (unit coordinates, misfit) in evaluation order.
+    evals: Vec<(Vec<f64>, f64)>,
+    /// The error of the last failed evaluation.
+    last_err: Option<DiagnoseError>,
+}
+
+impl<F: FnMut(&[f64]) -> Result<f64, DiagnoseError>> Search<'_, F> {
+    /// The misfit at unit coordinates `u` (a point already evaluated is not run again).
+    fn eval(&mut self, u: &[f64]) -> f64 {
+        let params = self.params;
         let v: Vec<f64> = params.iter().zip(u).map(|(p, u)| p.at(*u)).collect();
         // Integer rounding can map two unit points to one value.
-        if let Some(e) = evals.iter().find(|e| {
+        if let Some(e) = self.evals.iter().find(|e| {
             e.0.iter()
                 .zip(params)
                 .map(|(u, p)| p.at(*u))
@@ -57,93 +86,101 @@ pub fn minimise(
         }) {
             return e.1;
         }
-        let m = match f(&v) {
+        let m = match (self.f)(&v) {
             Ok(m) if m.is_finite() => m,
             Ok(_) => f64::INFINITY,
             Err(e) => {
-                last_err = Some(e);
+                self.last_err = Some(e);
                 f64::INFINITY
             }
         };
-        evals.push((u.to_vec(), m));
+        self.evals.push((u.to_vec(), m));
         m
-    };
-    match params.len() {
-        0 => {
-            eval(&[], &mut evals);
+    }
+
+    /// One integer parameter: the integers in range, nearest the middle first.
+    fn integers(&mut self, budget: usize) {
+        let p = &self.params[0];
+        let (lo, hi) = (p.lo.round() as i64, p.hi.round() as i64);
+        let mid = (lo + hi) as f64 / 2.0;
+        let mut ints: Vec<i64> = (lo..=hi).collect();
+        ints.sort_by(|a, b| (*a as f64 - mid).abs().total_cmp(&(*b as f64 - mid).abs()));
+        for k in ints.into_iter().take(budget) {
+            self.eval(&[p.unit(k as f64)]);
         }
-        1 if params[0].integer => {
-            let p = &params[0];
-            let (lo, hi) = (p.lo.round() as i64, p.hi.round() as i64);
-            let mid = (lo + hi) as f64 / 2.0;
-            let mut ints: Vec<i64> = (lo..=hi).collect();
-            ints.sort_by(|a, b| (*a as f64 - mid).abs().total_cmp(&(*b as f64 - mid).abs()));
-            for k in ints.into_iter().take(budget) {
-                eval(&[p.unit(k as f64)], &mut evals);
-            }
+    }
+
+    /// One continuous parameter: a coarse grid, then [`next_1d`] refinement.
+    fn line(&mut self, budget: usize) {
+        let n0 = budget.min(4);
+        for i in 0..n0 {
+            self.eval(&[(i as f64 + 0.5) / n0 as f64]);
         }
-        1 => {
-            let n0 = budget.min(4);
-            for i in 0..n0 {
-                eval(&[(i as f64 + 0.5) / n0 as f64], &mut evals);
-            }
-            while evals.len() < budget {
-                let Some(u) = next_1d(&evals) else { break };
-                eval(&[u], &mut evals);
-            }
+        while self.evals.len() < budget {
+            let Some(u) = next_1d(&self.evals) else { break };
+            self.eval(&[u]);
         }
-        k => {
-            let mut x = vec![0.5; k];
-            let mut fx = eval(&x, &mut evals);
-            let mut step = 0.25;
-            while evals.len() < budget && step > 0.02 {
-                let mut moved = false;
-                for d in 0..k {
-                    for s in [step, -step] {
-                        if evals.len() >= budget {
-                            break;
-                        }
-                        let mut y = x.clone();
-                        y[d] = (y[d] + s).clamp(0.0, 1.0);
-                        if (y[d] - x[d]).abs() < 1e-12 {
-                            continue;
-                        }
-                        let fy = eval(&y, &mut evals);
-                        if fy < fx {
-                            x = y;
-                            fx = fy;
-                            moved = true;
-                            break;
-                        }
+    }
+
+    /// `k` ≥ 2 parameters: coordinate search from the centre, step halved when no move improves.
+    fn coordinates(&mut self, k: usize, budget: usize) {
+        let mut x = vec![0.5; k];
+        let mut fx = self.eval(&x);
+        let mut step = 0.25;
+        while self.evals.len() < budget && step > 0.02 {
+            let mut moved = false;
+            for d in 0..k {
+                for s in [step, -step] {
+                    if self.evals.len() >= budget {
+                        break;
+                    }
+                    let mut y = x.clone();
+                    y[d] = (y[d] + s).clamp(0.0, 1.0);
+                    if (y[d] - x[d]).abs() < 1e-12 {
+                        continue;
+                    }
+                    let fy = self.eval(&y);
+                    if fy < fx {
+                        x = y;
+                        fx = fy;
+                        moved = true;
+                        break;
                     }
                 }
-                if !moved {
-                    step /= 2.0;
-                }
+            }
+            if !moved {
+                step /= 2.0;
             }
         }
     }
-    let best = evals
-        .iter()
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .cloned()
-        .ok_or("calibration: no evaluation")?;
-    if !best.1.is_finite() {
-        return Err(last_err.unwrap_or_else(|| "calibration: every run failed".into()));
-    }
-    let to_values =
-        |u: &[f64]| -> Vec<f64> { params.iter().zip(u).map(|(p, u)| p.at(*u)).collect() };
-    Ok(Calibration {
-        best: to_values(&best.0),
-        misfit: best.1,
-        evaluations: evals
+
+    /// The best evaluation and every evaluation in parameter values.
+    fn finish(self) -> Result<Calibration, DiagnoseError> {
+        let params = self.params;
+        let best = self
+            .evals
             .iter()
-            .map(|e| Evaluation {
-                values: to_values(&e.0),
-                misfit: e.1,
-            })
-            .collect(),
-    })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .cloned()
+            .ok_or(DiagnoseError::NoEvaluation)?;
+        if !best.1.is_finite() {
+            return Err(self.last_err.unwrap_or(DiagnoseError::EveryRunFailed));
+        }
+        let to_values =
+            |u: &[f64]| -> Vec<f64> { params.iter().zip(u).map(|(p, u)| p.at(*u)).collect() };
+        Ok(Calibration {
+            best: to_values(&best.0),
+            misfit: best.1,
+            evaluations: self
+                .evals
+                .iter()
+                .map(|e| Evaluation {
+                    values: to_values(&e.0),
+                    misfit: e.1,
+                })
+                .collect(),
+        })
+    }
 }
 
 /// Next point of the one-dimensional refinement (None when the bracket is exhausted).

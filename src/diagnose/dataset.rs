@@ -9,6 +9,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::error::DatasetError;
+use crate::post::AnalysisError;
 use crate::post::analysis::{Frame, History, load_history, load_tracks};
 
 /// A reported scalar with its uncertainty and where it comes from.
@@ -128,70 +130,76 @@ pub const RUN_SCALAR_KEYS: &[&str] = &[
 pub const STRAIN_JITTER: f64 = 1e-3;
 
 /// Load a dataset folder (with `dataset.ron`) or a run directory.
-pub fn load_dataset(dir: &Path) -> Result<Dataset, String> {
+pub fn load_dataset(dir: &Path) -> Result<Dataset, DatasetError> {
     if !dir.is_dir() {
-        return Err(format!(
-            "dataset {}: not a directory (expected dataset.ron or a run directory)",
-            dir.display()
-        ));
+        return Err(DatasetError::NotADirectory(dir.to_path_buf()));
     }
     let ron_path = dir.join("dataset.ron");
     if ron_path.is_file() {
-        let text = std::fs::read_to_string(&ron_path)
-            .map_err(|e| format!("{}: {e}", ron_path.display()))?;
+        let text = std::fs::read_to_string(&ron_path).map_err(|e| read_error(&ron_path, e))?;
         let spec = parse_spec(&text, &ron_path.display().to_string())?;
         return from_spec(dir, spec);
     }
     if dir.join("history.csv").is_file() {
         return from_run_dir(dir);
     }
-    Err(format!(
-        "dataset {}: has neither dataset.ron nor history.csv",
-        dir.display()
-    ))
+    Err(DatasetError::Empty(dir.to_path_buf()))
+}
+
+fn read_error(path: &Path, e: impl std::fmt::Display) -> DatasetError {
+    DatasetError::Read {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
 }
 
 /// Parse `dataset.ron` text (errors carry line:column).
-pub fn parse_spec(text: &str, origin: &str) -> Result<DatasetSpec, String> {
+pub fn parse_spec(text: &str, origin: &str) -> Result<DatasetSpec, DatasetError> {
     ron::Options::default()
         .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
         .from_str::<DatasetSpec>(text)
-        .map_err(|e| {
-            format!(
-                "{origin}:{}:{}: {}",
-                e.span.start.line, e.span.start.col, e.code
-            )
+        .map_err(|e| DatasetError::Syntax {
+            origin: origin.to_string(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: e.code.to_string(),
         })
 }
 
-fn check_scalars(origin: &str, m: &BTreeMap<String, Scalar>) -> Result<(), String> {
+fn check_scalars(origin: &str, m: &BTreeMap<String, Scalar>) -> Result<(), DatasetError> {
     for (k, s) in m {
         if !s.value.is_finite() {
-            return Err(format!("{origin}: scalar `{k}` is not a finite number"));
+            return Err(DatasetError::field(
+                origin,
+                format!("scalar `{k}` is not a finite number"),
+            ));
         }
         if let Some(u) = s.uncertainty
             && !(u > 0.0 && u.is_finite())
         {
-            return Err(format!(
-                "{origin}: scalar `{k}` has uncertainty {u}; it must be > 0"
+            return Err(DatasetError::field(
+                origin,
+                format!("scalar `{k}` has uncertainty {u}; it must be > 0"),
             ));
         }
     }
     Ok(())
 }
 
-fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, String> {
+fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, DatasetError> {
     let origin = dir.join("dataset.ron").display().to_string();
     if spec.tests.is_empty() {
-        return Err(format!(
-            "{origin}: `tests` is empty; list at least one test"
+        return Err(DatasetError::field(
+            &origin,
+            "`tests` is empty; list at least one test",
         ));
     }
     check_scalars(&origin, &spec.scalars)?;
     for (k, u) in &spec.uncertainties {
         if !(*u > 0.0 && u.is_finite()) {
-            return Err(format!(
-                "{origin}: uncertainty of `{k}` is {u}; it must be > 0"
+            return Err(DatasetError::field(
+                &origin,
+                format!("uncertainty of `{k}` is {u}; it must be > 0"),
             ));
         }
     }
@@ -199,30 +207,37 @@ fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, String> {
     let mut tests = Vec::new();
     for t in &spec.tests {
         if !(t.confining_stress > 0.0 && t.confining_stress.is_finite()) {
-            return Err(format!(
-                "{origin}: test `{}` has confining_stress {}; it must be > 0 (Pa)",
-                t.name, t.confining_stress
+            return Err(DatasetError::field(
+                &origin,
+                format!(
+                    "test `{}` has confining_stress {}; it must be > 0 (Pa)",
+                    t.name, t.confining_stress
+                ),
             ));
         }
         check_scalars(&format!("{origin}: test `{}`", t.name), &t.scalars)?;
-        let pick = |given: &Option<String>, default: &str| -> Result<Option<PathBuf>, String> {
-            match given {
-                Some(f) => {
-                    let p = dir.join(f);
-                    if p.is_file() {
-                        Ok(Some(p))
-                    } else {
-                        Err(format!(
-                            "{origin}: test `{}` names {} which does not exist",
-                            t.name,
-                            p.display()
-                        ))
+        let pick =
+            |given: &Option<String>, default: &str| -> Result<Option<PathBuf>, DatasetError> {
+                match given {
+                    Some(f) => {
+                        let p = dir.join(f);
+                        if p.is_file() {
+                            Ok(Some(p))
+                        } else {
+                            Err(DatasetError::field(
+                                &origin,
+                                format!(
+                                    "test `{}` names {} which does not exist",
+                                    t.name,
+                                    p.display()
+                                ),
+                            ))
+                        }
                     }
+                    None if single && dir.join(default).is_file() => Ok(Some(dir.join(default))),
+                    None => Ok(None),
                 }
-                None if single && dir.join(default).is_file() => Ok(Some(dir.join(default))),
-                None => Ok(None),
-            }
-        };
+            };
         let hp = pick(&t.history, "history.csv")?;
         let tp = pick(&t.tracks, "tracks.csv")?;
         let curves = match &hp {
@@ -234,9 +249,12 @@ fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, String> {
             None => None,
         };
         if curves.is_none() && frames.is_none() && t.scalars.is_empty() && spec.scalars.is_empty() {
-            return Err(format!(
-                "{origin}: test `{}` has no history, no tracks and no scalars: nothing to compare",
-                t.name
+            return Err(DatasetError::field(
+                &origin,
+                format!(
+                    "test `{}` has no history, no tracks and no scalars: nothing to compare",
+                    t.name
+                ),
             ));
         }
         tests.push(TestData {
@@ -259,7 +277,7 @@ fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, String> {
     })
 }
 
-fn from_run_dir(dir: &Path) -> Result<Dataset, String> {
+fn from_run_dir(dir: &Path) -> Result<Dataset, DatasetError> {
     let test = load_run_test(dir)?;
     let name = dir
         .file_name()
@@ -279,15 +297,15 @@ fn from_run_dir(dir: &Path) -> Result<Dataset, String> {
 /// Read one run directory as a test: curves from `history.csv`, frames from `tracks.csv`,
 /// the confining stress from `scene.ron`, scalars from `summary.json` and `analysis.json`.
 /// Model runs of the diagnosis are read with this same function.
-pub fn load_run_test(dir: &Path) -> Result<TestData, String> {
+pub fn load_run_test(dir: &Path) -> Result<TestData, DatasetError> {
     let hp = dir.join("history.csv");
     let curves = load_curves(&hp)?;
     let tp = dir.join("tracks.csv");
     let frames = if tp.is_file() && std::fs::metadata(&tp).is_ok_and(|m| m.len() > 0) {
         match load_tracks(&tp) {
             Ok(f) => Some(f),
-            Err(e) if e.contains("no data rows") => None,
-            Err(e) => return Err(e),
+            Err(AnalysisError::NoData { .. }) => None,
+            Err(e) => return Err(e.into()),
         }
     } else {
         None
@@ -295,8 +313,9 @@ pub fn load_run_test(dir: &Path) -> Result<TestData, String> {
     let mut confining = None;
     let sp = dir.join("scene.ron");
     if sp.is_file() {
-        let text = std::fs::read_to_string(&sp).map_err(|e| format!("{}: {e}", sp.display()))?;
-        let scene = crate::scene::parse(&text, &sp.display().to_string())?;
+        let text = std::fs::read_to_string(&sp).map_err(|e| read_error(&sp, e))?;
+        let scene = crate::scene::parse(&text, &sp.display().to_string())
+            .map_err(|e| DatasetError::Scene(e.to_string()))?;
         if let crate::scene::Protocol::Biaxial(b) = &scene.protocol {
             confining = Some(b.confining_stress);
         }
@@ -307,9 +326,14 @@ pub fn load_run_test(dir: &Path) -> Result<TestData, String> {
         if !p.is_file() {
             continue;
         }
-        let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-        let v: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| format!("{}:{}:{}: {e}", p.display(), e.line(), e.column()))?;
+        let text = std::fs::read_to_string(&p).map_err(|e| read_error(&p, e))?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| DatasetError::Syntax {
+                origin: p.display().to_string(),
+                line: e.line(),
+                column: e.column(),
+                message: e.to_string(),
+            })?;
         let obj = match nested {
             Some(k) => v.get(k).cloned().unwrap_or_default(),
             None => v,
@@ -347,7 +371,7 @@ pub fn load_run_test(dir: &Path) -> Result<TestData, String> {
 /// least one of `stress_ratio` (or `sigma1` and `sigma3`) and `volumetric_strain`; strain
 /// monotone over the shear rows (decreases up to [`STRAIN_JITTER`] tolerated), no NaN in the
 /// columns used.
-pub fn load_curves(path: &Path) -> Result<Curves, String> {
+pub fn load_curves(path: &Path) -> Result<Curves, DatasetError> {
     let h = load_history(path)?;
     curves_from_history(&h, &path.display().to_string())
 }
@@ -357,11 +381,14 @@ fn line(r: usize) -> usize {
     r + 2
 }
 
-pub fn curves_from_history(h: &History, origin: &str) -> Result<Curves, String> {
+pub fn curves_from_history(h: &History, origin: &str) -> Result<Curves, DatasetError> {
     let Some(es) = h.col("deviatoric_strain") else {
-        return Err(format!(
-            "{origin}: missing column `deviatoric_strain` (εs = ε1 − ε3 as a fraction); columns present: {}",
-            h.columns.join(", ")
+        return Err(DatasetError::field(
+            origin,
+            format!(
+                "missing column `deviatoric_strain` (εs = ε1 − ε3 as a fraction); columns present: {}",
+                h.columns.join(", ")
+            ),
         ));
     };
     let ratio = h.stress_ratio();
@@ -369,24 +396,27 @@ pub fn curves_from_history(h: &History, origin: &str) -> Result<Curves, String> 
         h.col("stress_ratio").is_some() || (h.col("sigma1").is_some() && h.col("sigma3").is_some());
     let ev = h.col("volumetric_strain");
     if !has_ratio && ev.is_none() {
-        return Err(format!(
-            "{origin}: no curve column: need `stress_ratio` (or `sigma1` and `sigma3`) or `volumetric_strain`; columns present: {}",
-            h.columns.join(", ")
+        return Err(DatasetError::field(
+            origin,
+            format!(
+                "no curve column: need `stress_ratio` (or `sigma1` and `sigma3`) or `volumetric_strain`; columns present: {}",
+                h.columns.join(", ")
+            ),
         ));
     }
     let rows = h.shear_rows();
     if rows.len() < 3 {
-        return Err(format!(
-            "{origin}: {} shear rows; need at least 3",
-            rows.len()
+        return Err(DatasetError::field(
+            origin,
+            format!("{} shear rows; need at least 3", rows.len()),
         ));
     }
-    let check = |name: &str, col: &[f64]| -> Result<(), String> {
+    let check = |name: &str, col: &[f64]| -> Result<(), DatasetError> {
         for &r in &rows {
             if !col[r].is_finite() {
-                return Err(format!(
-                    "{origin}:{}: `{name}` is NaN or not a number",
-                    line(r)
+                return Err(DatasetError::field(
+                    format!("{origin}:{}", line(r)),
+                    format!("`{name}` is NaN or not a number"),
                 ));
             }
         }
@@ -414,11 +444,12 @@ pub fn curves_from_history(h: &History, origin: &str) -> Result<Curves, String> 
     let mut run_max = f64::NEG_INFINITY;
     for &r in &rows {
         if es[r] < run_max - STRAIN_JITTER {
-            return Err(format!(
-                "{origin}:{}: deviatoric_strain decreases from {:.6} to {:.6}; the shear rows must be ordered by increasing strain",
-                line(r),
-                run_max,
-                es[r]
+            return Err(DatasetError::field(
+                format!("{origin}:{}", line(r)),
+                format!(
+                    "deviatoric_strain decreases from {:.6} to {:.6}; the shear rows must be ordered by increasing strain",
+                    run_max, es[r]
+                ),
             ));
         }
         run_max = run_max.max(es[r]);

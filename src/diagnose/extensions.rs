@@ -21,6 +21,8 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
+use super::error::DiagnoseError;
+
 use crate::scene::{ParticleSource, Protocol, Scene, ShapeSpec, WallsSpec};
 use crate::shape::OverlapMeasure;
 
@@ -130,16 +132,18 @@ impl Extension {
         self
     }
     /// The scene with this extension at parameter values `p`.
-    pub fn apply(&self, scene: &Scene, p: &[f64]) -> Result<Scene, String> {
+    pub fn apply(&self, scene: &Scene, p: &[f64]) -> Result<Scene, DiagnoseError> {
         if p.len() != self.params.len() {
-            return Err(format!(
-                "extension `{}` takes {} parameters, got {}",
-                self.name,
-                self.params.len(),
-                p.len()
-            ));
+            return Err(DiagnoseError::ParameterCount {
+                name: self.name.clone(),
+                expected: self.params.len(),
+                got: p.len(),
+            });
         }
-        (self.apply)(scene, p).map_err(|e| format!("extension `{}`: {e}", self.name))
+        (self.apply)(scene, p).map_err(|message| DiagnoseError::Extension {
+            name: self.name.clone(),
+            message,
+        })
     }
 }
 
@@ -187,17 +191,17 @@ impl ExtensionRegistry {
         &self,
         names: Option<&[String]>,
         include_slow: bool,
-    ) -> Result<Vec<Extension>, String> {
+    ) -> Result<Vec<Extension>, DiagnoseError> {
         match names {
             Some(ns) => ns
                 .iter()
                 .map(|n| {
-                    self.get(n).cloned().ok_or_else(|| {
-                        format!(
-                            "unknown extension `{n}`; known extensions: {}",
-                            self.names().join(", ")
-                        )
-                    })
+                    self.get(n)
+                        .cloned()
+                        .ok_or_else(|| DiagnoseError::UnknownCandidate {
+                            name: n.clone(),
+                            known: self.names(),
+                        })
                 })
                 .collect(),
             None => Ok(self
@@ -409,45 +413,13 @@ pub fn builtins() -> Vec<Extension> {
             "rolling_resistance",
             "rolling resistance μr on the particle–particle laws (linear → rolling_linear; hertz_mindlin rolling_friction)",
             vec![Param::linear("rolling_friction", 0.0, 0.5)],
-            |s, p| {
-                let mut s = s.clone();
-                let (pp, _) = interaction_roles(&s);
-                if pp.is_empty() {
-                    return Err("no particle–particle interaction".into());
-                }
-                for i in pp {
-                    set_rolling(&mut s, i, p[0])?;
-                }
-                Ok(s)
-            },
+            with_rolling,
         ),
         Extension::new(
             "particle_shape",
             "regular polygons instead of disks (Disk(radius) → Regular(sides, inscribed_radius = radius)); slow: polygon packings cost several times more per step",
             vec![Param::integer("sides", 4.0, 8.0)],
-            |s, p| {
-                let mut s = s.clone();
-                let sides = p[0].round().max(3.0) as usize;
-                let ParticleSource::Generate(g) = &mut s.particles else {
-                    return Err("needs generated particles (Generate species)".into());
-                };
-                let mut changed = false;
-                for sp in &mut g.species {
-                    if let ShapeSpec::Disk { radius } = sp.shape {
-                        // Through serde so that optional fields of `Regular` keep their
-                        // scene defaults.
-                        sp.shape = serde_json::from_value(serde_json::json!({
-                            "Regular": {"sides": sides, "inscribed_radius": radius, "overlap": SHAPE_OVERLAP}
-                        }))
-                        .map_err(|e| format!("cannot build a Regular shape: {e}"))?;
-                        changed = true;
-                    }
-                }
-                if !changed {
-                    return Err("no Disk species to replace".into());
-                }
-                Ok(s)
-            },
+            with_polygons,
         )
         .slow(),
         Extension::new(
@@ -500,16 +472,57 @@ pub fn builtins() -> Vec<Extension> {
             "initial_density",
             "target porosity of the generated sample",
             vec![Param::linear("porosity", 0.11, 0.23)],
-            |s, p| {
-                let mut s = s.clone();
-                let ParticleSource::Generate(g) = &mut s.particles else {
-                    return Err("needs generated particles (Generate)".into());
-                };
-                g.porosity = p[0];
-                Ok(s)
-            },
+            with_porosity,
         ),
     ]
+}
+
+/// `rolling_resistance`: rolling friction `p[0]` on every particle–particle law.
+fn with_rolling(s: &Scene, p: &[f64]) -> Result<Scene, String> {
+    let mut s = s.clone();
+    let (pp, _) = interaction_roles(&s);
+    if pp.is_empty() {
+        return Err("no particle–particle interaction".into());
+    }
+    for i in pp {
+        set_rolling(&mut s, i, p[0])?;
+    }
+    Ok(s)
+}
+
+/// `particle_shape`: every generated disk species as a regular polygon of `p[0]` sides.
+fn with_polygons(s: &Scene, p: &[f64]) -> Result<Scene, String> {
+    let mut s = s.clone();
+    let sides = p[0].round().max(3.0) as usize;
+    let ParticleSource::Generate(g) = &mut s.particles else {
+        return Err("needs generated particles (Generate species)".into());
+    };
+    let mut changed = false;
+    for sp in &mut g.species {
+        if let ShapeSpec::Disk { radius } = sp.shape {
+            // Through serde so that optional fields of `Regular` keep their
+            // scene defaults.
+            sp.shape = serde_json::from_value(serde_json::json!({
+                "Regular": {"sides": sides, "inscribed_radius": radius, "overlap": SHAPE_OVERLAP}
+            }))
+            .map_err(|e| format!("cannot build a Regular shape: {e}"))?;
+            changed = true;
+        }
+    }
+    if !changed {
+        return Err("no Disk species to replace".into());
+    }
+    Ok(s)
+}
+
+/// `initial_density`: the generated sample's target porosity `p[0]`.
+fn with_porosity(s: &Scene, p: &[f64]) -> Result<Scene, String> {
+    let mut s = s.clone();
+    let ParticleSource::Generate(g) = &mut s.particles else {
+        return Err("needs generated particles (Generate)".into());
+    };
+    g.porosity = p[0];
+    Ok(s)
 }
 
 /// The scene with Coulomb friction `mu` on every particle–particle law

@@ -12,7 +12,9 @@
 //! Runs go to `OUT/runs/<candidate>/…` (each a full run directory), at most
 //! [`DiagnoseOptions::jobs`] at a time, with progress on stderr.
 pub mod calibrate;
+mod context;
 pub mod dataset;
+pub mod error;
 pub mod extensions;
 pub mod misfit;
 pub mod observables;
@@ -20,23 +22,25 @@ pub mod rank;
 pub mod report;
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use serde::Serialize;
 
 pub use calibrate::{Calibration, Evaluation, minimise};
+pub use context::par_map;
 pub use dataset::{Dataset, Scalar, TestData, load_dataset};
+pub use error::{DatasetError, DiagnoseError};
 pub use extensions::{Extension, ExtensionRegistry, Param, SHAPE_OVERLAP};
 pub use misfit::{Misfit, Mismatch, Uncertainties};
 pub use observables::{ObsMap, Spec, Value};
 pub use rank::{Ambiguity, Cause};
 
 use crate::registry::Registry;
-use crate::scene::{self, LoadedScene, Protocol, Scene};
-use crate::sim::Simulation;
+use crate::scene::{self, LoadedScene, Protocol};
+use context::{Ctx, Eval, gain_part, restrict, sanitize, scalars_of};
 
 /// Options of [`diagnose`].
 #[derive(Clone)]
@@ -183,248 +187,6 @@ pub struct Diagnosis {
     pub data: Dataset,
 }
 
-struct Ctx<'a> {
-    base: Scene,
-    base_dir: PathBuf,
-    out: &'a Path,
-    opts: &'a DiagnoseOptions,
-    data: &'a Dataset,
-    specs: Vec<Spec>,
-    data_obs: Vec<ObsMap>,
-    global_obs: ObsMap,
-    unc: Uncertainties,
-    runs: AtomicUsize,
-    log: Mutex<()>,
-}
-
-/// One model evaluation over some tests.
-struct Eval {
-    misfit: Misfit,
-    obs: Vec<ObsMap>,
-    dirs: Vec<String>,
-}
-
-impl Ctx<'_> {
-    fn say(&self, msg: &str) {
-        if !self.opts.quiet {
-            let _g = self.log.lock();
-            eprintln!("diagnose: {msg}");
-        }
-    }
-
-    fn scene_for(&self, scene: &Scene, test: usize) -> Scene {
-        let mut s = scene.clone();
-        if let (Some(p), Protocol::Biaxial(b)) =
-            (self.data.tests[test].confining_stress, &mut s.protocol)
-        {
-            b.confining_stress = p;
-        }
-        s
-    }
-
-    /// Run `scene` into `dir` and read it back as a test.
-    fn run(&self, scene: &Scene, dir: &Path) -> Result<TestData, String> {
-        let t = Instant::now();
-        let _ = std::fs::remove_dir_all(dir);
-        let loaded = LoadedScene {
-            scene: scene.clone(),
-            base_dir: self.base_dir.clone(),
-        };
-        let mut sim = Simulation::new(&loaded, &self.opts.registry)?;
-        sim.attach_output(dir)?;
-        let rep = sim.run(Some(self.opts.max_steps), |_| {});
-        self.runs.fetch_add(1, Ordering::Relaxed);
-        crate::sim::write_summary(dir, &rep.summary)?;
-        if rep.failed || sim.phase() != crate::protocol::Phase::Done {
-            return Err(format!(
-                "run {} did not finish: {}",
-                dir.display(),
-                rep.stop
-            ));
-        }
-        let td = dataset::load_run_test(dir)?;
-        self.say(&format!(
-            "  ran {} ({} steps, {:.1} s)",
-            dir.strip_prefix(self.out).unwrap_or(dir).display(),
-            rep.steps,
-            t.elapsed().as_secs_f64()
-        ));
-        Ok(td)
-    }
-
-    /// Run `scene` on `tests` (in parallel when `parallel`), runs under `dir`; observables
-    /// and run directories per test.
-    fn run_tests(
-        &self,
-        scene: &Scene,
-        tests: &[usize],
-        dir: &Path,
-        parallel: bool,
-    ) -> Result<(Vec<ObsMap>, Vec<String>), String> {
-        let job = |&t: &usize| -> Result<(ObsMap, String), String> {
-            let d = dir.join(sanitize(&self.data.tests[t].name));
-            let td = self.run(&self.scene_for(scene, t), &d)?;
-            Ok((
-                observables::compute(&td, &self.specs[t]),
-                d.display().to_string(),
-            ))
-        };
-        let res: Vec<Result<(ObsMap, String), String>> = if parallel {
-            par_map(tests, self.opts.jobs, job)
-        } else {
-            tests.iter().map(job).collect()
-        };
-        let (mut obs, mut dirs) = (Vec::new(), Vec::new());
-        for r in res {
-            let (o, d) = r?;
-            obs.push(o);
-            dirs.push(d);
-        }
-        Ok((obs, dirs))
-    }
-
-    /// Misfit of model observables `obs` of `tests`; dataset-level scalars against the mean
-    /// over these tests.
-    fn score(&self, tests: &[usize], obs: &[ObsMap]) -> Misfit {
-        let mut misfit = Misfit::default();
-        for (k, o) in obs.iter().enumerate() {
-            let t = tests[k];
-            misfit.merge(misfit::compare(
-                &self.data.tests[t].name,
-                &self.data_obs[t],
-                o,
-                &self.unc,
-                &scalar_unc(&self.data.tests[t].scalars),
-            ));
-        }
-        let mut mean = ObsMap::new();
-        for k in self.global_obs.keys() {
-            let v: Vec<f64> = obs
-                .iter()
-                .filter_map(|o| o.get(k).and_then(Value::scalar))
-                .collect();
-            if v.len() == obs.len() && !v.is_empty() {
-                mean.insert(
-                    k.clone(),
-                    Value::Scalar(v.iter().sum::<f64>() / v.len() as f64),
-                );
-            }
-        }
-        misfit.merge(misfit::compare(
-            "all tests",
-            &self.global_obs,
-            &mean,
-            &self.unc,
-            &scalar_unc(&self.data.scalars),
-        ));
-        misfit
-    }
-
-    fn evaluate(
-        &self,
-        scene: &Scene,
-        tests: &[usize],
-        dir: &Path,
-        parallel: bool,
-    ) -> Result<Eval, String> {
-        let (obs, dirs) = self.run_tests(scene, tests, dir, parallel)?;
-        Ok(Eval {
-            misfit: self.score(tests, &obs),
-            obs,
-            dirs,
-        })
-    }
-}
-
-fn scalar_unc(m: &BTreeMap<String, Scalar>) -> BTreeMap<String, f64> {
-    m.iter()
-        .filter_map(|(k, s)| s.uncertainty.map(|u| (k.clone(), u)))
-        .collect()
-}
-
-fn sanitize(s: &str) -> String {
-    s.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '.' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
-}
-
-/// Map `f` over `items` with at most `jobs` threads, keeping the order.
-pub fn par_map<T: Sync, R: Send>(items: &[T], jobs: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    let next = AtomicUsize::new(0);
-    let out: Mutex<Vec<Option<R>>> = Mutex::new((0..items.len()).map(|_| None).collect());
-    std::thread::scope(|s| {
-        for _ in 0..jobs.clamp(1, items.len().max(1)) {
-            s.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::SeqCst);
-                    if i >= items.len() {
-                        break;
-                    }
-                    let r = f(&items[i]);
-                    out.lock().unwrap()[i] = Some(r);
-                }
-            });
-        }
-    });
-    out.into_inner()
-        .unwrap()
-        .into_iter()
-        .map(|r| r.expect("every item mapped"))
-        .collect()
-}
-
-fn gain_part(tests: Vec<String>, before: &Misfit, after: &Misfit) -> GainPart {
-    let mut per = Vec::new();
-    for b in &before.items {
-        if let Some(a) = after
-            .items
-            .iter()
-            .find(|a| a.observable == b.observable && a.test == b.test)
-        {
-            per.push(ObservableGain {
-                observable: b.observable.clone(),
-                test: b.test.clone(),
-                data: b.data,
-                model: b.model,
-                extended: a.model,
-                z_before: b.z,
-                z_after: a.z,
-            });
-        }
-    }
-    GainPart {
-        tests,
-        before: before.total,
-        after: after.total,
-        reduction: if before.total > 0.0 {
-            1.0 - after.total / before.total
-        } else {
-            0.0
-        },
-        per_observable: per,
-    }
-}
-
-/// Keep the items of `m` belonging to `tests` (by name; plus `all tests` when `global`).
-fn restrict(m: &Misfit, tests: &[String], global: bool) -> Misfit {
-    let items: Vec<Mismatch> = m
-        .items
-        .iter()
-        .filter(|i| tests.contains(&i.test) || (global && i.test == "all tests"))
-        .cloned()
-        .collect();
-    Misfit {
-        total: items.iter().map(|i| i.z * i.z).sum(),
-        items,
-    }
-}
-
 /// Diagnose the model scene `model` against the dataset `measured`; write
 /// `out/diagnosis.json` and `out/report.html`.
 pub fn diagnose(
@@ -432,22 +194,129 @@ pub fn diagnose(
     model: &Path,
     out: &Path,
     opts: &DiagnoseOptions,
-) -> Result<Diagnosis, String> {
+) -> Result<Diagnosis, DiagnoseError> {
     let t0 = Instant::now();
     let data = load_dataset(measured)?;
-    let loaded = scene::load(model, &opts.sets)?;
-    scene::validate::validate(&loaded.scene, &opts.registry).map_err(|e| e.join("\n"))?;
+    let (loaded, model_max) = load_model(model, opts)?;
+    std::fs::create_dir_all(out).map_err(|e| DiagnoseError::CreateDir {
+        path: out.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let mut notes = Vec::new();
+    let (specs, data_obs, global_obs) = data_observables(&data, model_max, measured, &mut notes)?;
+    let split = split_tests(&data, opts)?;
+    let tests = tests_info(&data, &split.calib, &data_obs, &specs);
+    let ctx = Ctx::new(&loaded, &data, (specs, data_obs, global_obs), out, opts);
+    ctx.say(&format!(
+        "model {} against {} ({} test(s); calibrating on {})",
+        loaded.scene.name,
+        data.name,
+        data.tests.len(),
+        split.calib_names.join(", ")
+    ));
+    let base = baseline(&ctx, &split.calib)?;
+    let cands = select_candidates(opts, &mut notes)?;
+    let budgets = budgets(&ctx, &cands, &split, &mut notes);
+    let mut causes = par_map(&(0..cands.len()).collect::<Vec<_>>(), opts.jobs, |&ci| {
+        calibrate_candidate(
+            &ctx,
+            &cands[ci],
+            budgets[ci],
+            &split.calib,
+            base.calib.total,
+        )
+    });
+    let ambiguities = rank_causes(&ctx, &mut causes);
+    let chosen = causes
+        .iter()
+        .find(|c| c.rank == 1 && c.explained_fraction >= opts.min_explained)
+        .cloned();
+    let (gain, extended_runs) = match &chosen {
+        Some(c) => extend(&ctx, &cands, c, &split, &base, &mut notes)?,
+        None => {
+            notes.push(format!(
+                "no candidate explains at least {:.0} % of the misfit: no extension chosen",
+                100.0 * opts.min_explained
+            ));
+            (None, Vec::new())
+        }
+    };
+    let runs = ctx.runs.load(Ordering::Relaxed);
+    let d = Diagnosis {
+        dataset: data.name.clone(),
+        dataset_source: data.source.clone(),
+        model: loaded.scene.name.clone(),
+        tests,
+        misfit_before: base.calib.total,
+        mismatches: base.mismatches,
+        summary: base.summary,
+        causes,
+        chosen: chosen.map(|c| c.name),
+        ambiguities,
+        gain,
+        runs,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        notes,
+        baseline_runs: base.eval.dirs,
+        extended_runs,
+        data: data.clone(),
+    };
+    report::write(out, &d)?;
+    ctx.say(&format!(
+        "{} runs in {:.1} s → {}",
+        runs,
+        d.wall_seconds,
+        out.join("diagnosis.json").display()
+    ));
+    Ok(d)
+}
+
+/// The tests calibrated on and the tests held out (indices and names).
+struct Split {
+    calib: Vec<usize>,
+    held: Vec<usize>,
+    calib_names: Vec<String>,
+    held_names: Vec<String>,
+}
+
+/// The unmodified model on every test.
+struct Baseline {
+    /// Every test.
+    eval: Eval,
+    /// The misfit on the calibration tests.
+    calib: Misfit,
+    /// Its mismatches, worst first.
+    mismatches: Vec<Mismatch>,
+    /// Sentences on the worst of them.
+    summary: Vec<String>,
+}
+
+fn test_names(data: &Dataset, ix: &[usize]) -> Vec<String> {
+    ix.iter().map(|&i| data.tests[i].name.clone()).collect()
+}
+
+/// Load the model scene with the `--set` overrides, validate it and check that its
+/// protocol is biaxial; with the strain it shears to.
+fn load_model(model: &Path, opts: &DiagnoseOptions) -> Result<(LoadedScene, f64), DiagnoseError> {
+    let loaded = scene::load(model, &opts.sets).map_err(|e| DiagnoseError::Scene(e.to_string()))?;
+    scene::validate::validate(&loaded.scene, &opts.registry)
+        .map_err(|e| DiagnoseError::Scene(e.join("\n")))?;
     let Protocol::Biaxial(b) = &loaded.scene.protocol else {
-        return Err(format!(
-            "{}: diagnose needs a Biaxial protocol in the model scene",
-            model.display()
-        ));
+        return Err(DiagnoseError::NotBiaxial(model.to_path_buf()));
     };
     let model_max = b.target_deviatoric_strain;
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let mut notes = Vec::new();
+    Ok((loaded, model_max))
+}
 
-    // Observables of the data, and the specs the model is measured with.
+/// The observables of the data (per test and dataset-level) and the specs the model is
+/// measured with; notes on data beyond the model's strain and on scalars no run gives.
+#[allow(clippy::type_complexity)]
+fn data_observables(
+    data: &Dataset,
+    model_max: f64,
+    measured: &Path,
+    notes: &mut Vec<String>,
+) -> Result<(Vec<Spec>, Vec<ObsMap>, ObsMap), DiagnoseError> {
     let mut specs = Vec::new();
     let mut data_obs = Vec::new();
     for t in &data.tests {
@@ -476,10 +345,7 @@ pub fn diagnose(
         .map(|(k, s)| (k.clone(), Value::Scalar(s.value)))
         .collect();
     if data_obs.iter().all(|o| o.is_empty()) && global_obs.is_empty() {
-        return Err(format!(
-            "dataset {}: no observable to compare",
-            measured.display()
-        ));
+        return Err(DiagnoseError::NoObservable(measured.to_path_buf()));
     }
     for (k, _) in global_obs.iter().chain(data_obs.iter().flatten()) {
         if observables::OBSERVABLES.iter().all(|o| o.0 != k) {
@@ -488,13 +354,35 @@ pub fn diagnose(
             ));
         }
     }
+    Ok((specs, data_obs, global_obs))
+}
+
+/// The tests calibrated on ([`calibration_tests`]) and the others, held out.
+fn split_tests(data: &Dataset, opts: &DiagnoseOptions) -> Result<Split, DiagnoseError> {
+    let calib = calibration_tests(data, opts)?;
+    let held: Vec<usize> = (0..data.tests.len())
+        .filter(|i| !calib.contains(i))
+        .collect();
+    Ok(Split {
+        calib_names: test_names(data, &calib),
+        held_names: test_names(data, &held),
+        calib,
+        held,
+    })
+}
+
+/// The tests calibrated on: the ones asked for, or the one with the median confining stress.
+fn calibration_tests(data: &Dataset, opts: &DiagnoseOptions) -> Result<Vec<usize>, DiagnoseError> {
     let n = data.tests.len();
-    let calib: Vec<usize> = match &opts.calibration_tests {
+    match &opts.calibration_tests {
         Some(v) => {
             if let Some(bad) = v.iter().find(|i| **i >= n) {
-                return Err(format!("calibration test {bad} out of range ({n} tests)"));
+                return Err(DiagnoseError::CalibrationTest {
+                    index: *bad,
+                    tests: n,
+                });
             }
-            v.clone()
+            Ok(v.clone())
         }
         None => {
             let mut idx: Vec<usize> = (0..n).collect();
@@ -504,12 +392,19 @@ pub fn diagnose(
                     .unwrap_or(0.0)
                     .total_cmp(&data.tests[*b].confining_stress.unwrap_or(0.0))
             });
-            vec![idx[(n - 1) / 2]]
+            Ok(vec![idx[(n - 1) / 2]])
         }
-    };
-    let held: Vec<usize> = (0..n).filter(|i| !calib.contains(i)).collect();
-    let tests_info: Vec<TestInfo> = data
-        .tests
+    }
+}
+
+/// What the diagnosis reports of each test.
+fn tests_info(
+    data: &Dataset,
+    calib: &[usize],
+    data_obs: &[ObsMap],
+    specs: &[Spec],
+) -> Vec<TestInfo> {
+    data.tests
         .iter()
         .enumerate()
         .map(|(i, t)| TestInfo {
@@ -519,54 +414,45 @@ pub fn diagnose(
             observables: data_obs[i].keys().cloned().collect(),
             spec: specs[i].clone(),
         })
-        .collect();
-    let mut unc = Uncertainties {
-        overrides: data.uncertainties.clone(),
-    };
-    unc.overrides.retain(|_, v| *v > 0.0);
-    let base_dir = loaded.base_dir.clone();
-    let ctx = Ctx {
-        base: loaded.scene.clone(),
-        base_dir,
-        out,
-        opts,
-        data: &data,
-        specs,
-        data_obs,
-        global_obs,
-        unc,
-        runs: AtomicUsize::new(0),
-        log: Mutex::new(()),
-    };
-    let names =
-        |ix: &[usize]| -> Vec<String> { ix.iter().map(|&i| data.tests[i].name.clone()).collect() };
-    let (calib_names, held_names) = (names(&calib), names(&held));
+        .collect()
+}
 
-    // The model as it is, on every test.
-    ctx.say(&format!(
-        "model {} against {} ({} test(s); calibrating on {})",
-        loaded.scene.name,
-        data.name,
-        n,
-        calib_names.join(", ")
-    ));
-    let all: Vec<usize> = (0..n).collect();
-    let base_eval = ctx.evaluate(&ctx.base, &all, &out.join("runs").join("baseline"), true)?;
-    let calib_obs: Vec<ObsMap> = calib.iter().map(|&t| base_eval.obs[t].clone()).collect();
-    let before_cal = ctx.score(&calib, &calib_obs);
+/// The model as it is, on every test: its misfit on the calibration tests, the
+/// mismatches worst first and sentences on the worst five.
+fn baseline(ctx: &Ctx, calib: &[usize]) -> Result<Baseline, DiagnoseError> {
+    let all: Vec<usize> = (0..ctx.data.tests.len()).collect();
+    let eval = ctx.evaluate(
+        &ctx.base,
+        &all,
+        &ctx.out.join("runs").join("baseline"),
+        true,
+    )?;
+    let calib_obs: Vec<ObsMap> = calib.iter().map(|&t| eval.obs[t].clone()).collect();
+    let before = ctx.score(calib, &calib_obs);
     ctx.say(&format!(
         "model misfit χ² = {:.1} on the calibration test(s)",
-        before_cal.total
+        before.total
     ));
-    let mismatches = before_cal.ranked();
+    let mismatches = before.ranked();
     let summary: Vec<String> = mismatches
         .iter()
         .filter(|m| m.z.abs() >= 1.0)
         .take(5)
         .map(|m| format!("{} [{}]", m.sentence, m.test))
         .collect();
+    Ok(Baseline {
+        eval,
+        calib: before,
+        mismatches,
+        summary,
+    })
+}
 
-    // Candidates.
+/// The candidate extensions (named, or the default ones with a note on those left out as slow).
+fn select_candidates(
+    opts: &DiagnoseOptions,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Extension>, DiagnoseError> {
     let cands = opts
         .extensions
         .select(opts.candidates.as_deref(), opts.include_slow)?;
@@ -579,6 +465,13 @@ pub fn diagnose(
             e.name, e.description
         ));
     }
+    Ok(cands)
+}
+
+/// Calibration runs per candidate: `runs_per_parameter` per free parameter (one without),
+/// cut evenly to fit `max_runs` with the runs made and the held-out runs still to come.
+fn budgets(ctx: &Ctx, cands: &[Extension], split: &Split, notes: &mut Vec<String>) -> Vec<usize> {
+    let opts = ctx.opts;
     let mut budgets: Vec<usize> = cands
         .iter()
         .map(|c| {
@@ -590,8 +483,8 @@ pub fn diagnose(
         })
         .collect();
     if let Some(max) = opts.max_runs {
-        let used = ctx.runs.load(Ordering::Relaxed) + held.len();
-        let avail = max.saturating_sub(used) / calib.len().max(1);
+        let used = ctx.runs.load(Ordering::Relaxed) + split.held.len();
+        let avail = max.saturating_sub(used) / split.calib.len().max(1);
         let want: usize = budgets.iter().sum();
         if want > avail {
             let per = (avail / cands.len().max(1)).max(1);
@@ -603,96 +496,121 @@ pub fn diagnose(
             ));
         }
     }
-    let work: Vec<usize> = (0..cands.len()).collect();
-    let results: Vec<Cause> = par_map(&work, opts.jobs, |&ci| {
-        let ext = &cands[ci];
-        let root = out.join("runs").join(sanitize(&ext.name));
-        let mut k = 0usize;
-        let best: Mutex<Option<(f64, Eval)>> = Mutex::new(None);
-        let mut failures = Vec::new();
-        let cal = minimise(&ext.params, budgets[ci], |v| {
-            k += 1;
-            let pv: Vec<String> = ext
+    budgets
+}
+
+/// Calibrate `ext` on the calibration tests with at most `budget` runs (runs under
+/// `OUT/runs/<name>/eNN`); the cause with its best parameters, or its error.
+fn calibrate_candidate(
+    ctx: &Ctx,
+    ext: &Extension,
+    budget: usize,
+    calib: &[usize],
+    misfit_before: f64,
+) -> Cause {
+    let root = ctx.out.join("runs").join(sanitize(&ext.name));
+    let mut k = 0usize;
+    let best: Mutex<Option<(f64, Eval)>> = Mutex::new(None);
+    let mut failures = Vec::new();
+    let cal = minimise(&ext.params, budget, |v| {
+        k += 1;
+        let pv: Vec<String> = ext
+            .params
+            .iter()
+            .zip(v)
+            .map(|(p, x)| format!("{} = {x:.4}", p.name))
+            .collect();
+        let e = ext
+            .apply(&ctx.base, v)
+            .and_then(|scene| ctx.evaluate(&scene, calib, &root.join(format!("e{k:02}")), false));
+        let e = match e {
+            Ok(e) => e,
+            Err(err) => {
+                // Counted as an infinite misfit; said and kept, not swallowed.
+                let msg = format!("run {k} ({}): {err}", pv.join(", "));
+                ctx.say(&format!("[{}] {msg}", ext.name));
+                failures.push(msg);
+                return Err(err);
+            }
+        };
+        let m = e.misfit.total;
+        ctx.say(&format!(
+            "[{}] run {k}: {} → χ² = {m:.1}",
+            ext.name,
+            pv.join(", ")
+        ));
+        let mut b = best.lock().unwrap();
+        if b.as_ref().is_none_or(|x| m < x.0) {
+            *b = Some((m, e));
+        }
+        Ok(m)
+    });
+    let best = best.into_inner().unwrap();
+    cause_of(ext, cal, best.map(|b| b.1), k, failures, misfit_before)
+}
+
+/// The cause of a calibration: its best parameters and runs, or its error.
+fn cause_of(
+    ext: &Extension,
+    cal: Result<Calibration, DiagnoseError>,
+    best: Option<Eval>,
+    runs: usize,
+    failures: Vec<String>,
+    misfit_before: f64,
+) -> Cause {
+    let mut cause = Cause {
+        rank: 0,
+        name: ext.name.clone(),
+        description: ext.description.clone(),
+        params: BTreeMap::new(),
+        parameters: ext.params.len(),
+        misfit_before,
+        misfit_after: f64::INFINITY,
+        explained_fraction: f64::NAN,
+        score: f64::INFINITY,
+        runs,
+        evaluations: Vec::new(),
+        error: None,
+        failed_runs: failures,
+        model_scalars: BTreeMap::new(),
+        run_dirs: Vec::new(),
+        mismatches_after: Vec::new(),
+        obs: Vec::new(),
+    };
+    match (cal, best) {
+        (Ok(c), Some(e)) => {
+            cause.params = ext
                 .params
                 .iter()
-                .zip(v)
-                .map(|(p, x)| format!("{} = {x:.4}", p.name))
+                .map(|p| p.name.clone())
+                .zip(c.best.iter().copied())
                 .collect();
-            let e = ext.apply(&ctx.base, v).and_then(|scene| {
-                ctx.evaluate(&scene, &calib, &root.join(format!("e{k:02}")), false)
-            });
-            let e = match e {
-                Ok(e) => e,
-                Err(err) => {
-                    // Counted as an infinite misfit; said and kept, not swallowed.
-                    let msg = format!("run {k} ({}): {err}", pv.join(", "));
-                    ctx.say(&format!("[{}] {msg}", ext.name));
-                    failures.push(msg);
-                    return Err(err);
-                }
-            };
-            let m = e.misfit.total;
-            ctx.say(&format!(
-                "[{}] run {k}: {} → χ² = {m:.1}",
-                ext.name,
-                pv.join(", ")
-            ));
-            let mut b = best.lock().unwrap();
-            if b.as_ref().is_none_or(|x| m < x.0) {
-                *b = Some((m, e));
-            }
-            Ok(m)
-        });
-        let best = best.into_inner().unwrap();
-        match (cal, best) {
-            (Ok(c), Some((_, e))) => Cause {
-                rank: 0,
-                name: ext.name.clone(),
-                description: ext.description.clone(),
-                params: ext
-                    .params
-                    .iter()
-                    .map(|p| p.name.clone())
-                    .zip(c.best.iter().copied())
-                    .collect(),
-                parameters: ext.params.len(),
-                misfit_before: before_cal.total,
-                misfit_after: c.misfit,
-                explained_fraction: 0.0,
-                score: 0.0,
-                runs: c.evaluations.len(),
-                evaluations: c.evaluations,
-                error: None,
-                failed_runs: failures,
-                model_scalars: e.obs.first().map(scalars_of).unwrap_or_default(),
-                run_dirs: e.dirs,
-                mismatches_after: e.misfit.ranked(),
-                obs: e.obs,
-            },
-            (r, _) => Cause {
-                rank: 0,
-                name: ext.name.clone(),
-                description: ext.description.clone(),
-                params: BTreeMap::new(),
-                parameters: ext.params.len(),
-                misfit_before: before_cal.total,
-                misfit_after: f64::INFINITY,
-                explained_fraction: f64::NAN,
-                score: f64::INFINITY,
-                runs: k,
-                evaluations: Vec::new(),
-                error: Some(r.err().unwrap_or_else(|| "no successful run".into())),
-                failed_runs: failures,
-                model_scalars: BTreeMap::new(),
-                run_dirs: Vec::new(),
-                mismatches_after: Vec::new(),
-                obs: Vec::new(),
-            },
+            cause.misfit_after = c.misfit;
+            cause.explained_fraction = 0.0;
+            cause.score = 0.0;
+            cause.runs = c.evaluations.len();
+            cause.evaluations = c.evaluations;
+            cause.model_scalars = e.obs.first().map(scalars_of).unwrap_or_default();
+            cause.run_dirs = e.dirs;
+            cause.mismatches_after = e.misfit.ranked();
+            cause.obs = e.obs;
         }
-    });
-    let mut causes = results;
-    rank::rank(&mut causes, opts.penalty_per_parameter);
-    for c in &causes {
+        (r, _) => {
+            cause.error = Some(
+                r.err()
+                    .map(|e| e.to_string())
+                    .unwrap_or_else(|| "no successful run".into()),
+            );
+        }
+    }
+    cause
+}
+
+/// Rank the causes (said on stderr) and find the ambiguous pairs.
+fn rank_causes(ctx: &Ctx, causes: &mut [Cause]) -> Vec<Ambiguity> {
+    let opts = ctx.opts;
+    rank::rank(causes, opts.penalty_per_parameter);
+    for c in causes.iter() {
         match &c.error {
             None => ctx.say(&format!(
                 "#{} {}: explains {:.0} % (χ² {:.1} → {:.1})",
@@ -711,101 +629,70 @@ pub fn diagnose(
         .flat_map(|o| o.keys().cloned())
         .chain(ctx.global_obs.keys().cloned())
         .collect();
-    let ambiguities =
-        rank::ambiguities(&causes, opts.ambiguity, opts.ambiguity_sigmas, &data_names);
+    let ambiguities = rank::ambiguities(causes, opts.ambiguity, opts.ambiguity_sigmas, &data_names);
     for a in &ambiguities {
         ctx.say(&a.sentence);
     }
-
-    // The chosen extension and its gain.
-    let chosen = causes
-        .iter()
-        .find(|c| c.rank == 1 && c.explained_fraction >= opts.min_explained)
-        .cloned();
-    let mut gain = None;
-    let mut extended_runs = Vec::new();
-    if let Some(c) = &chosen {
-        let ext = cands.iter().find(|e| e.name == c.name).expect("candidate");
-        let values: Vec<f64> = ext.params.iter().map(|p| c.params[&p.name]).collect();
-        let scene = ext.apply(&ctx.base, &values)?;
-        // The calibration tests were run at these parameters already; run the others.
-        let root = out
-            .join("runs")
-            .join(format!("{}_chosen", sanitize(&c.name)));
-        let (held_obs, held_dirs) = ctx.run_tests(&scene, &held, &root, true)?;
-        let mut obs_all: Vec<ObsMap> = vec![ObsMap::new(); n];
-        let mut dirs_all: Vec<String> = vec![String::new(); n];
-        for (k, &t) in calib.iter().enumerate() {
-            obs_all[t] = c.obs[k].clone();
-            dirs_all[t] = c.run_dirs[k].clone();
-        }
-        for (k, &t) in held.iter().enumerate() {
-            obs_all[t] = held_obs[k].clone();
-            dirs_all[t] = held_dirs[k].clone();
-        }
-        let ext_eval = Eval {
-            misfit: ctx.score(&all, &obs_all),
-            obs: obs_all,
-            dirs: dirs_all,
-        };
-        let after_cal = ctx.score(&calib, &c.obs);
-        let held_out = if held.is_empty() {
-            None
-        } else {
-            let b = restrict(&base_eval.misfit, &held_names, false);
-            let a = restrict(&ext_eval.misfit, &held_names, false);
-            (!b.items.is_empty()).then(|| gain_part(held_names.clone(), &b, &a))
-        };
-        if held_out.is_none() && !held.is_empty() {
-            notes.push("the held-out tests have no data of their own: no held-out gain".into());
-        }
-        let all_names = names(&all);
-        gain = Some(Gain {
-            extension: c.name.clone(),
-            params: c.params.clone(),
-            calibration: gain_part(calib_names.clone(), &before_cal, &after_cal),
-            held_out,
-            all: gain_part(all_names, &base_eval.misfit, &ext_eval.misfit),
-        });
-        extended_runs = ext_eval.dirs;
-    } else {
-        notes.push(format!(
-            "no candidate explains at least {:.0} % of the misfit: no extension chosen",
-            100.0 * opts.min_explained
-        ));
-    }
-    let runs = ctx.runs.load(Ordering::Relaxed);
-    let d = Diagnosis {
-        dataset: data.name.clone(),
-        dataset_source: data.source.clone(),
-        model: loaded.scene.name.clone(),
-        tests: tests_info,
-        misfit_before: before_cal.total,
-        mismatches,
-        summary,
-        causes,
-        chosen: chosen.map(|c| c.name),
-        ambiguities,
-        gain,
-        runs,
-        wall_seconds: t0.elapsed().as_secs_f64(),
-        notes,
-        baseline_runs: base_eval.dirs,
-        extended_runs,
-        data: data.clone(),
-    };
-    report::write(out, &d)?;
-    ctx.say(&format!(
-        "{} runs in {:.1} s → {}",
-        runs,
-        d.wall_seconds,
-        out.join("diagnosis.json").display()
-    ));
-    Ok(d)
+    ambiguities
 }
 
-fn scalars_of(o: &ObsMap) -> BTreeMap<String, f64> {
-    o.iter()
-        .filter_map(|(k, v)| v.scalar().map(|x| (k.clone(), x)))
-        .collect()
+/// The chosen extension `c` at its calibrated parameters on the held-out tests (the
+/// calibration tests were run already): its gain and the run directories per test.
+fn extend(
+    ctx: &Ctx,
+    cands: &[Extension],
+    c: &Cause,
+    split: &Split,
+    base: &Baseline,
+    notes: &mut Vec<String>,
+) -> Result<(Option<Gain>, Vec<String>), DiagnoseError> {
+    let n = ctx.data.tests.len();
+    let (calib, held) = (&split.calib, &split.held);
+    let ext = cands.iter().find(|e| e.name == c.name).expect("candidate");
+    let values: Vec<f64> = ext.params.iter().map(|p| c.params[&p.name]).collect();
+    let scene = ext.apply(&ctx.base, &values)?;
+    let root = ctx
+        .out
+        .join("runs")
+        .join(format!("{}_chosen", sanitize(&c.name)));
+    let (held_obs, held_dirs) = ctx.run_tests(&scene, held, &root, true)?;
+    let mut obs_all: Vec<ObsMap> = vec![ObsMap::new(); n];
+    let mut dirs_all: Vec<String> = vec![String::new(); n];
+    for (k, &t) in calib.iter().enumerate() {
+        obs_all[t] = c.obs[k].clone();
+        dirs_all[t] = c.run_dirs[k].clone();
+    }
+    for (k, &t) in held.iter().enumerate() {
+        obs_all[t] = held_obs[k].clone();
+        dirs_all[t] = held_dirs[k].clone();
+    }
+    let all: Vec<usize> = (0..n).collect();
+    let ext_eval = Eval {
+        misfit: ctx.score(&all, &obs_all),
+        obs: obs_all,
+        dirs: dirs_all,
+    };
+    let after_cal = ctx.score(calib, &c.obs);
+    let held_out = if held.is_empty() {
+        None
+    } else {
+        let b = restrict(&base.eval.misfit, &split.held_names, false);
+        let a = restrict(&ext_eval.misfit, &split.held_names, false);
+        (!b.items.is_empty()).then(|| gain_part(split.held_names.clone(), &b, &a))
+    };
+    if held_out.is_none() && !held.is_empty() {
+        notes.push("the held-out tests have no data of their own: no held-out gain".into());
+    }
+    let gain = Gain {
+        extension: c.name.clone(),
+        params: c.params.clone(),
+        calibration: gain_part(split.calib_names.clone(), &base.calib, &after_cal),
+        held_out,
+        all: gain_part(
+            test_names(ctx.data, &all),
+            &base.eval.misfit,
+            &ext_eval.misfit,
+        ),
+    };
+    Ok((Some(gain), ext_eval.dirs))
 }

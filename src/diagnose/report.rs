@@ -3,9 +3,10 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::Diagnosis;
 use super::dataset::{Curves, load_curves};
 use super::observables::label;
+use super::{DiagnoseError, Diagnosis, Gain};
+use crate::post::ReportError;
 use crate::post::analysis::io::write_atomic;
 use crate::post::plot::{self, Curve};
 
@@ -31,11 +32,25 @@ fn curves_of(dir: &str) -> Option<Curves> {
 }
 
 /// Write `diagnosis.json` and `report.html` (with plots in `out/plots/`).
-pub fn write(out: &Path, d: &Diagnosis) -> Result<(), String> {
-    let json = serde_json::to_string_pretty(d).map_err(|e| format!("diagnosis.json: {e}"))?;
+pub fn write(out: &Path, d: &Diagnosis) -> Result<(), DiagnoseError> {
+    let json = serde_json::to_string_pretty(d).map_err(|e| DiagnoseError::Json(e.to_string()))?;
     write_atomic(&out.join("diagnosis.json"), json.as_bytes())?;
+    let figs = curve_plots(&out.join("plots"), d)?;
+    let mut h = String::new();
+    html_mismatches(&mut h, d);
+    html_causes(&mut h, d);
+    match (&d.chosen, &d.gain) {
+        (Some(c), Some(g)) => html_gain(&mut h, c, g),
+        _ => h.push_str("<h2>No extension chosen</h2>\n"),
+    }
+    html_notes_and_figures(&mut h, d, &figs);
+    write_atomic(&out.join("report.html"), h.as_bytes())?;
+    Ok(())
+}
 
-    let plots_dir = out.join("plots");
+/// Per test, σ1/σ3 and εv against εs: measured, model and extended, up to the
+/// compared strain; returns the figures (file stem, caption).
+fn curve_plots(plots_dir: &Path, d: &Diagnosis) -> Result<Vec<(String, String)>, ReportError> {
     let mut figs: Vec<(String, String)> = Vec::new();
     for (i, t) in d.data.tests.iter().enumerate() {
         let end = d.tests[i].spec.end();
@@ -84,7 +99,8 @@ pub fn write(out: &Path, d: &Diagnosis) -> Result<(), String> {
         }
         let stem = format!("test{i}");
         if !sr.is_empty() {
-            plot::stress_ratio_plot(&plots_dir, &format!("{stem}_stress_ratio"), &sr)?;
+            plot::stress_ratio_plot(plots_dir, &format!("{stem}_stress_ratio"), &sr)
+                .map_err(ReportError::Plot)?;
             figs.push((
                 format!("{stem}_stress_ratio"),
                 format!(
@@ -94,7 +110,8 @@ pub fn write(out: &Path, d: &Diagnosis) -> Result<(), String> {
             ));
         }
         if !ev.is_empty() {
-            plot::volumetric_plot(&plots_dir, &format!("{stem}_volumetric"), &ev)?;
+            plot::volumetric_plot(plots_dir, &format!("{stem}_volumetric"), &ev)
+                .map_err(ReportError::Plot)?;
             figs.push((
                 format!("{stem}_volumetric"),
                 format!(
@@ -104,8 +121,11 @@ pub fn write(out: &Path, d: &Diagnosis) -> Result<(), String> {
             ));
         }
     }
+    Ok(figs)
+}
 
-    let mut h = String::new();
+/// The head of the page, the summary sentences and the table of mismatches.
+fn html_mismatches(h: &mut String, d: &Diagnosis) {
     let _ = write!(
         h,
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>grainbox diagnosis: {m} vs {ds}</title>\n<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 10px;text-align:left}}th{{background:#f3f3f3}}img{{max-width:100%;border:1px solid #ddd}}.bad{{color:#b00}}</style></head><body>\n<h1>Diagnosis: model <code>{m}</code> against <code>{ds}</code></h1>\n<p>Data source: {src}. {runs} simulations in {secs:.1} s.</p>\n",
@@ -139,7 +159,12 @@ pub fn write(out: &Path, d: &Diagnosis) -> Result<(), String> {
             m.z
         );
     }
-    h.push_str("</table>\n<h2>Candidate causes</h2>\n<table><tr><th>rank</th><th>extension</th><th>calibrated parameters</th><th>runs</th><th>χ² after</th><th>explained</th><th>score</th></tr>\n");
+    h.push_str("</table>\n");
+}
+
+/// The table of candidate causes, their failed runs and the ambiguities.
+fn html_causes(h: &mut String, d: &Diagnosis) {
+    h.push_str("<h2>Candidate causes</h2>\n<table><tr><th>rank</th><th>extension</th><th>calibrated parameters</th><th>runs</th><th>χ² after</th><th>explained</th><th>score</th></tr>\n");
     for c in &d.causes {
         let params: Vec<String> = c
             .params
@@ -188,55 +213,61 @@ pub fn write(out: &Path, d: &Diagnosis) -> Result<(), String> {
             h.push_str("</ul>\n");
         }
     }
-    match (&d.chosen, &d.gain) {
-        (Some(c), Some(g)) => {
-            let params: Vec<String> = g
-                .params
-                .iter()
-                .map(|(k, v)| format!("{k} = {}", num(*v)))
-                .collect();
+}
+
+/// The chosen extension `c`: its parameters, the misfit before and after per set of
+/// tests, and per observable.
+fn html_gain(h: &mut String, c: &str, g: &Gain) {
+    let params: Vec<String> = g
+        .params
+        .iter()
+        .map(|(k, v)| format!("{k} = {}", num(*v)))
+        .collect();
+    let _ = writeln!(
+        h,
+        "<h2>Chosen extension: {} ({})</h2>",
+        esc(c),
+        esc(&params.join(", "))
+    );
+    h.push_str(
+        "<table><tr><th>tests</th><th>χ² before</th><th>χ² after</th><th>reduction</th></tr>\n",
+    );
+    let parts = [
+        ("calibration", Some(&g.calibration)),
+        ("held out", g.held_out.as_ref()),
+        ("all", Some(&g.all)),
+    ];
+    for (name, p) in parts {
+        if let Some(p) = p {
             let _ = writeln!(
                 h,
-                "<h2>Chosen extension: {} ({})</h2>",
-                esc(c),
-                esc(&params.join(", "))
+                "<tr><td>{name}: {}</td><td>{}</td><td>{}</td><td>{:.0} %</td></tr>",
+                esc(&p.tests.join(", ")),
+                num(p.before),
+                num(p.after),
+                100.0 * p.reduction
             );
-            h.push_str("<table><tr><th>tests</th><th>χ² before</th><th>χ² after</th><th>reduction</th></tr>\n");
-            let parts = [
-                ("calibration", Some(&g.calibration)),
-                ("held out", g.held_out.as_ref()),
-                ("all", Some(&g.all)),
-            ];
-            for (name, p) in parts {
-                if let Some(p) = p {
-                    let _ = writeln!(
-                        h,
-                        "<tr><td>{name}: {}</td><td>{}</td><td>{}</td><td>{:.0} %</td></tr>",
-                        esc(&p.tests.join(", ")),
-                        num(p.before),
-                        num(p.after),
-                        100.0 * p.reduction
-                    );
-                }
-            }
-            h.push_str("</table>\n<table><tr><th>observable</th><th>test</th><th>data</th><th>model</th><th>extended</th><th>z before</th><th>z after</th></tr>\n");
-            for o in &g.all.per_observable {
-                let _ = writeln!(
-                    h,
-                    "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:+.2}</td><td>{:+.2}</td></tr>",
-                    esc(label(&o.observable)),
-                    esc(&o.test),
-                    num(o.data),
-                    num(o.model),
-                    num(o.extended),
-                    o.z_before,
-                    o.z_after
-                );
-            }
-            h.push_str("</table>\n");
         }
-        _ => h.push_str("<h2>No extension chosen</h2>\n"),
     }
+    h.push_str("</table>\n<table><tr><th>observable</th><th>test</th><th>data</th><th>model</th><th>extended</th><th>z before</th><th>z after</th></tr>\n");
+    for o in &g.all.per_observable {
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:+.2}</td><td>{:+.2}</td></tr>",
+            esc(label(&o.observable)),
+            esc(&o.test),
+            num(o.data),
+            num(o.model),
+            num(o.extended),
+            o.z_before,
+            o.z_after
+        );
+    }
+    h.push_str("</table>\n");
+}
+
+/// The notes and the figures.
+fn html_notes_and_figures(h: &mut String, d: &Diagnosis, figs: &[(String, String)]) {
     if !d.notes.is_empty() {
         h.push_str("<h2>Notes</h2>\n<ul>");
         for n in &d.notes {
@@ -247,7 +278,7 @@ pub fn write(out: &Path, d: &Diagnosis) -> Result<(), String> {
     if !figs.is_empty() {
         h.push_str("<h2>Curves</h2>\n");
     }
-    for (stem, cap) in &figs {
+    for (stem, cap) in figs {
         let _ = writeln!(
             h,
             "<figure><img src=\"plots/{s}.png\" alt=\"{s}\"><figcaption>{c} (<a href=\"plots/{s}.svg\">SVG</a>)</figcaption></figure>",
@@ -256,5 +287,4 @@ pub fn write(out: &Path, d: &Diagnosis) -> Result<(), String> {
         );
     }
     h.push_str("</body></html>\n");
-    write_atomic(&out.join("report.html"), h.as_bytes())
 }

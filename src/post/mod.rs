@@ -3,6 +3,9 @@
 //! files ([`vtk`]). It reads files and knows nothing of the world.
 
 pub mod analysis;
+pub mod error;
 pub mod plot;
 pub mod report;
 pub mod vtk;
+
+pub use error::{AnalysisError, ReportError};

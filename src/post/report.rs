@@ -12,6 +12,7 @@ use crate::post::analysis::{
     shear_band_from_frames,
 };
 use crate::post::plot::{self, Curve};
+use crate::post::{AnalysisError, ReportError};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -85,9 +86,9 @@ fn ratio(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     }
 }
 
-fn analyse_frames(frames: &[Frame], opts: &BandOptions) -> Result<RunAnalysis, String> {
+fn analyse_frames(frames: &[Frame], opts: &BandOptions) -> Result<RunAnalysis, AnalysisError> {
     if frames.is_empty() {
-        return Err("analysis: no frame".into());
+        return Err(AnalysisError::NoFrame);
     }
     let band = if frames.len() >= 2 {
         Some(shear_band_from_frames(frames, opts)?)
@@ -128,7 +129,7 @@ fn analyse_frames(frames: &[Frame], opts: &BandOptions) -> Result<RunAnalysis, S
 
 /// Band fraction and rotation statistics of a run directory (needs `DIR/tracks.csv`), with the
 /// default [`BandOptions`] (frames nearest εs = 16 % and 20 %, threshold 0.05).
-pub fn analyse_run(dir: &Path) -> Result<AnalysisSummary, String> {
+pub fn analyse_run(dir: &Path) -> Result<AnalysisSummary, AnalysisError> {
     let frames = load_tracks(&dir.join("tracks.csv"))?;
     Ok(analyse_frames(&frames, &BandOptions::default())?.summary)
 }
@@ -193,7 +194,7 @@ fn history_curves(
     dir: &Path,
     label: &str,
     measured: bool,
-) -> Result<(Option<Curve>, Option<Curve>), String> {
+) -> Result<(Option<Curve>, Option<Curve>), AnalysisError> {
     let p = dir.join("history.csv");
     if !p.is_file() {
         return Ok((None, None));
@@ -221,55 +222,49 @@ fn label_of(dir: &Path) -> String {
 }
 
 /// Write the report of `dir` with default options; returns the path of `report.html`.
-pub fn write_report(dir: &Path) -> Result<PathBuf, String> {
+pub fn write_report(dir: &Path) -> Result<PathBuf, ReportError> {
     write_report_with(dir, &ReportOptions::default())
 }
 
-/// Write the report of `dir` with `opts` (see the module doc for what is written).
-pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, String> {
-    if !dir.is_dir() {
-        return Err(format!("{}: not a directory", dir.display()));
-    }
-    let plots_dir = dir.join("plots");
-    let mut plots: Vec<(String, String)> = Vec::new(); // (file stem, caption)
-    let mut add = |paths: Vec<PathBuf>, caption: &str| {
+/// The figures a report has drawn (file stem, caption) and its notes, in order.
+struct Figures {
+    /// `DIR/plots`.
+    dir: PathBuf,
+    list: Vec<(String, String)>,
+    notes: Vec<String>,
+}
+
+impl Figures {
+    /// Keep the figure of a drawn plot (its files' stem) with `caption`.
+    fn add(
+        &mut self,
+        paths: Result<Vec<PathBuf>, String>,
+        caption: &str,
+    ) -> Result<(), ReportError> {
+        let paths = paths.map_err(ReportError::Plot)?;
         if let Some(stem) = paths
             .first()
             .and_then(|p| p.file_stem())
             .map(|s| s.to_string_lossy().into_owned())
         {
-            plots.push((stem, caption.to_string()));
+            self.list.push((stem, caption.to_string()));
         }
-    };
-    let mut notes: Vec<String> = Vec::new();
+        Ok(())
+    }
+}
 
-    // Macroscopic curves, this run first, then the comparisons.
+/// Write the report of `dir` with `opts` (see the module doc for what is written).
+pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, ReportError> {
+    if !dir.is_dir() {
+        return Err(ReportError::NotADirectory(dir.to_path_buf()));
+    }
+    let mut fig = Figures {
+        dir: dir.join("plots"),
+        list: Vec::new(),
+        notes: Vec::new(),
+    };
     let me = label_of(dir);
-    let mut sr = Vec::new();
-    let mut ev = Vec::new();
-    let (a, b) = history_curves(dir, &me, dir.join("dataset.ron").is_file())?;
-    sr.extend(a);
-    ev.extend(b);
-    for other in &opts.compare {
-        let (a, b) = history_curves(other, &label_of(other), other.join("dataset.ron").is_file())?;
-        sr.extend(a);
-        ev.extend(b);
-    }
-    if !sr.is_empty() {
-        add(
-            plot::stress_ratio_plot(&plots_dir, "stress_ratio", &sr)?,
-            "Stress ratio σ1/σ3 versus deviatoric strain εs.",
-        );
-    }
-    if !ev.is_empty() {
-        add(
-            plot::volumetric_plot(&plots_dir, "volumetric_strain", &ev)?,
-            "Volumetric strain εv versus εs (compression positive).",
-        );
-    }
-    if dir.join("history.csv").is_file() && sr.is_empty() && ev.is_empty() {
-        notes.push("history.csv has no deviatoric_strain with stress_ratio/sigma1,sigma3/volumetric_strain columns: no curve plotted.".into());
-    }
+    history_plots(&mut fig, dir, opts, &me)?;
 
     // Particle-scale analysis.
     let mut json = AnalysisJson::default();
@@ -285,283 +280,354 @@ pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, St
     };
     let mut hists: Vec<(String, Histogram)> = Vec::new();
     if let (Some(frames), Some(run)) = (&frames, &run) {
-        let f = &frames[run.final_index];
-        let eps = f.deviatoric_strain * 100.0;
-        let membership = run.band.as_ref().map(ShearBand::membership);
-        if frames.len() >= 2 {
-            add(
-                plot::rm_history_plot(
-                    &plots_dir,
-                    "rm_history",
-                    "Mean absolute cumulative rotation rm",
-                    &run.history,
-                )?,
-                "rm = Σ|θ|/N versus εs for all particles and inside/outside the shear band (membership from the final pair of frames).",
-            );
-            add(
-                plot::rm_size_plot(
-                    &plots_dir,
-                    "rm_history_size",
-                    "rm by particle size",
-                    &run.history,
-                )?,
-                "rm versus εs for small and big particles.",
-            );
-        }
-        let (lo, hi, bw) = (
-            -opts.histogram_range_deg,
-            opts.histogram_range_deg,
-            opts.histogram_bin_deg,
-        );
-        let sel = |pred: &dyn Fn(usize) -> bool| -> Vec<f64> {
-            (0..f.len())
-                .filter(|&i| pred(i))
-                .map(|i| f.rotation[i])
-                .collect()
-        };
-        hists.push(("all".into(), rotation_histogram(&f.rotation, lo, hi, bw)));
-        let small = sel(&|i| f.size_class[i] == 0);
-        let big = sel(&|i| f.size_class[i] == 1);
-        add(
-            plot::histogram_plot(
-                &plots_dir,
-                "rotation_hist",
-                &format!("Cumulative rotation at εs = {eps:.1} %"),
-                "cumulative rotation θ (°)",
-                &[("all".into(), &hists[0].1)],
-            )?,
-            "Density histogram of cumulative particle rotation since the start of shear.",
-        );
-        // One histogram per compared run (e.g. the three confining pressures).
-        let mut others: Vec<(String, Histogram)> = Vec::new();
-        for other in &opts.compare {
-            let p = other.join("tracks.csv");
-            if p.is_file() {
-                let fr = load_tracks(&p)?;
-                if let Some(last) = fr.last() {
-                    others.push((
-                        label_of(other),
-                        rotation_histogram(&last.rotation, lo, hi, bw),
-                    ));
-                }
-            }
-        }
-        if !others.is_empty() {
-            let mut series: Vec<(String, &Histogram)> = vec![(me.clone(), &hists[0].1)];
-            series.extend(others.iter().map(|(n, h)| (n.clone(), h)));
-            add(
-                plot::histogram_plot(
-                    &plots_dir,
-                    "rotation_hist_runs",
-                    "Cumulative rotation at the end of shear, by run",
-                    "cumulative rotation θ (°)",
-                    &series,
-                )?,
-                "Density histograms of cumulative rotation of this run and the compared runs (e.g. per confining pressure).",
-            );
-        }
-        if !small.is_empty() && !big.is_empty() {
-            hists.push(("small".into(), rotation_histogram(&small, lo, hi, bw)));
-            hists.push(("big".into(), rotation_histogram(&big, lo, hi, bw)));
-            add(
-                plot::histogram_plot(
-                    &plots_dir,
-                    "rotation_hist_size",
-                    &format!("Cumulative rotation by size at εs = {eps:.1} %"),
-                    "cumulative rotation θ (°)",
-                    &[("small".into(), &hists[1].1), ("big".into(), &hists[2].1)],
-                )?,
-                "Size-wise density histograms of cumulative rotation.",
-            );
-        }
-        add(
-            plot::rotation_map(
-                &plots_dir,
-                "rotation_map",
-                &format!("Cumulative rotation at εs = {eps:.1} %"),
-                f,
-            )?,
-            "Particles coloured by cumulative rotation (blue clockwise, red counter-clockwise).",
-        );
-        if let (Some(b), Some(m)) = (&run.band, &membership) {
-            add(
-                plot::band_map(
-                    &plots_dir,
-                    "band_map",
-                    &format!(
-                        "Shear band (local εd > {} between εs = {:.1} % and {:.1} %)",
-                        b.threshold,
-                        b.strains[0] * 100.0,
-                        b.strains[1] * 100.0
-                    ),
-                    f,
-                    m,
-                )?,
-                "Black particles are in the shear band (Delaunay micro-strain above the threshold).",
-            );
-            json.band = Some(BandJson {
-                fraction: b.fraction,
-                threshold: b.threshold,
-                convention: format!("{:?}", b.convention),
-                frames: b.frames,
-                strains: b.strains,
-                triangles: b.triangles[0],
-                triangles_kept: b.triangles[1],
-                particles: b.id.len(),
-            });
-        } else {
-            notes.push("tracks.csv has fewer than 2 frames: no shear band.".into());
-        }
-        crate::post::vtk::write_frame_vtp(
-            &dir.join("snapshots").join("analysis_band.vtp"),
-            f,
-            membership.as_ref(),
-        )?;
+        hists = particle_plots(&mut fig, dir, opts, &me, frames, run, &mut json)?;
     }
-
-    // Fabric.
     let contacts_path = dir.join("contacts.csv");
     if contacts_path.is_file() {
-        let cf = load_contacts(&contacts_path)?;
-        let mut picks = vec![0usize, cf.len() - 1];
-        if let Some(fr) = &frames
-            && let Some(i) = run
-                .as_ref()
-                .map(|r| fr[r.final_index].deviatoric_strain)
-                .and_then(|e| nearest_frame_contacts(&cf, e))
-        {
-            picks[1] = i;
-        }
-        picks.dedup();
-        for (k, &i) in picks.iter().enumerate() {
-            let c = &cf[i];
-            if let Some(fab) = fabric_tensor(&c.normal) {
-                let name = if k == 0 { "rose_initial" } else { "rose_final" };
-                let eps = if c.deviatoric_strain.is_finite() {
-                    format!(" at εs = {:.1} %", c.deviatoric_strain * 100.0)
-                } else {
-                    String::new()
-                };
-                let r = rose(&c.normal, Some(&c.force), opts.rose_bins);
-                add(
-                    plot::rose_plot(
-                        &plots_dir,
-                        name,
-                        &format!("Contact normals, frame {}{eps}", c.frame),
-                        &r,
-                        Some(&fab),
-                    )?,
-                    "Rose diagram of contact normals (axial, drawn at θ and θ+π); red dashed: principal direction of the fabric tensor.",
-                );
-                json.fabric.push(FabricEntry {
-                    frame: c.frame,
-                    deviatoric_strain: c.deviatoric_strain,
-                    fabric: fab,
-                });
-            }
-        }
-
-        // Anisotropy through the test: every contact frame.
-        let (mut xs, mut ys) = (Vec::new(), Vec::new());
-        for c in &cf {
-            if let Some(fab) = fabric_tensor(&c.normal)
-                && c.deviatoric_strain.is_finite()
-            {
-                xs.push(100.0 * c.deviatoric_strain);
-                ys.push(fab.anisotropy);
-                json.fabric_history
-                    .push((c.deviatoric_strain, fab.anisotropy, fab.direction));
-            }
-        }
-        if xs.len() >= 2 {
-            add(
-                plot::line_plot(
-                    &plots_dir,
-                    "fabric_anisotropy",
-                    "Contact-normal fabric anisotropy during shear",
-                    "deviatoric strain εs (%)",
-                    "anisotropy 2(λ1−λ2) (−)",
-                    &[plot::Curve::line("particle contacts", xs, ys)],
-                )?,
-                "Anisotropy of the contact-normal fabric tensor at every tracks frame.",
-            );
-        }
+        let final_strain = frames
+            .as_ref()
+            .zip(run.as_ref())
+            .map(|(fr, r)| fr[r.final_index].deviatoric_strain);
+        fabric_plots(&mut fig, &contacts_path, opts, final_strain, &mut json)?;
     }
 
     // analysis.json
     json.summary = run.as_ref().map(|r| r.summary.clone());
     json.rm_history = run.as_ref().map(|r| &r.history);
     json.rotation_histograms = hists.iter().map(|(n, h)| (n.clone(), h)).collect();
-    json.plots = plots.iter().map(|p| format!("plots/{}.png", p.0)).collect();
-    let text = serde_json::to_string_pretty(&json).map_err(|e| format!("analysis.json: {e}"))?;
+    json.plots = fig
+        .list
+        .iter()
+        .map(|p| format!("plots/{}.png", p.0))
+        .collect();
+    let text = serde_json::to_string_pretty(&json).map_err(|e| AnalysisError::Encode {
+        name: "analysis.json".into(),
+        message: e.to_string(),
+    })?;
     write_atomic(&dir.join("analysis.json"), text.as_bytes())?;
 
-    // report.html
+    let h = report_html(dir, &me, run.as_ref(), &json, &fig)?;
+    let out = dir.join("report.html");
+    write_atomic(&out, h.as_bytes())?;
+    Ok(out)
+}
+
+/// Macroscopic curves (σ1/σ3 and εv against εs), this run first, then the comparisons.
+fn history_plots(
+    fig: &mut Figures,
+    dir: &Path,
+    opts: &ReportOptions,
+    me: &str,
+) -> Result<(), ReportError> {
+    let mut sr = Vec::new();
+    let mut ev = Vec::new();
+    let (a, b) = history_curves(dir, me, dir.join("dataset.ron").is_file())?;
+    sr.extend(a);
+    ev.extend(b);
+    for other in &opts.compare {
+        let (a, b) = history_curves(other, &label_of(other), other.join("dataset.ron").is_file())?;
+        sr.extend(a);
+        ev.extend(b);
+    }
+    if !sr.is_empty() {
+        fig.add(
+            plot::stress_ratio_plot(&fig.dir, "stress_ratio", &sr),
+            "Stress ratio σ1/σ3 versus deviatoric strain εs.",
+        )?;
+    }
+    if !ev.is_empty() {
+        fig.add(
+            plot::volumetric_plot(&fig.dir, "volumetric_strain", &ev),
+            "Volumetric strain εv versus εs (compression positive).",
+        )?;
+    }
+    if dir.join("history.csv").is_file() && sr.is_empty() && ev.is_empty() {
+        fig.notes.push("history.csv has no deviatoric_strain with stress_ratio/sigma1,sigma3/volumetric_strain columns: no curve plotted.".into());
+    }
+    Ok(())
+}
+
+/// The plots of `tracks.csv` (r_m histories, rotation histograms, rotation and band maps),
+/// the band in `analysis.json` and the band snapshot; returns the rotation histograms.
+fn particle_plots(
+    fig: &mut Figures,
+    dir: &Path,
+    opts: &ReportOptions,
+    me: &str,
+    frames: &[Frame],
+    run: &RunAnalysis,
+    json: &mut AnalysisJson,
+) -> Result<Vec<(String, Histogram)>, ReportError> {
+    let f = &frames[run.final_index];
+    let eps = f.deviatoric_strain * 100.0;
+    let membership = run.band.as_ref().map(ShearBand::membership);
+    if frames.len() >= 2 {
+        rm_plots(fig, &run.history)?;
+    }
+    let hists = rotation_histograms(fig, opts, me, f, eps)?;
+    fig.add(
+        plot::rotation_map(
+            &fig.dir,
+            "rotation_map",
+            &format!("Cumulative rotation at εs = {eps:.1} %"),
+            f,
+        ),
+        "Particles coloured by cumulative rotation (blue clockwise, red counter-clockwise).",
+    )?;
+    if let (Some(b), Some(m)) = (&run.band, &membership) {
+        band_plot(fig, b, f, m)?;
+        json.band = Some(BandJson {
+            fraction: b.fraction,
+            threshold: b.threshold,
+            convention: format!("{:?}", b.convention),
+            frames: b.frames,
+            strains: b.strains,
+            triangles: b.triangles[0],
+            triangles_kept: b.triangles[1],
+            particles: b.id.len(),
+        });
+    } else {
+        fig.notes
+            .push("tracks.csv has fewer than 2 frames: no shear band.".into());
+    }
+    crate::post::vtk::write_frame_vtp(
+        &dir.join("snapshots").join("analysis_band.vtp"),
+        f,
+        membership.as_ref(),
+    )?;
+    Ok(hists)
+}
+
+/// r_m against εs: all, inside and outside the band; small and big particles.
+fn rm_plots(fig: &mut Figures, history: &RmHistory) -> Result<(), ReportError> {
+    fig.add(
+        plot::rm_history_plot(
+            &fig.dir,
+            "rm_history",
+            "Mean absolute cumulative rotation rm",
+            history,
+        ),
+        "rm = Σ|θ|/N versus εs for all particles and inside/outside the shear band (membership from the final pair of frames).",
+    )?;
+    fig.add(
+        plot::rm_size_plot(&fig.dir, "rm_history_size", "rm by particle size", history),
+        "rm versus εs for small and big particles.",
+    )
+}
+
+/// Rotation histograms of frame `f` (all; small and big when both exist) and of the last
+/// frame of each compared run; returns this run's histograms (all, small, big).
+fn rotation_histograms(
+    fig: &mut Figures,
+    opts: &ReportOptions,
+    me: &str,
+    f: &Frame,
+    eps: f64,
+) -> Result<Vec<(String, Histogram)>, ReportError> {
+    let (lo, hi, bw) = (
+        -opts.histogram_range_deg,
+        opts.histogram_range_deg,
+        opts.histogram_bin_deg,
+    );
+    let sel = |pred: &dyn Fn(usize) -> bool| -> Vec<f64> {
+        (0..f.len())
+            .filter(|&i| pred(i))
+            .map(|i| f.rotation[i])
+            .collect()
+    };
+    let mut hists: Vec<(String, Histogram)> = Vec::new();
+    hists.push(("all".into(), rotation_histogram(&f.rotation, lo, hi, bw)));
+    let small = sel(&|i| f.size_class[i] == 0);
+    let big = sel(&|i| f.size_class[i] == 1);
+    fig.add(
+        plot::histogram_plot(
+            &fig.dir,
+            "rotation_hist",
+            &format!("Cumulative rotation at εs = {eps:.1} %"),
+            "cumulative rotation θ (°)",
+            &[("all".into(), &hists[0].1)],
+        ),
+        "Density histogram of cumulative particle rotation since the start of shear.",
+    )?;
+    compared_histograms(fig, opts, me, &hists[0].1)?;
+    if !small.is_empty() && !big.is_empty() {
+        hists.push(("small".into(), rotation_histogram(&small, lo, hi, bw)));
+        hists.push(("big".into(), rotation_histogram(&big, lo, hi, bw)));
+        fig.add(
+            plot::histogram_plot(
+                &fig.dir,
+                "rotation_hist_size",
+                &format!("Cumulative rotation by size at εs = {eps:.1} %"),
+                "cumulative rotation θ (°)",
+                &[("small".into(), &hists[1].1), ("big".into(), &hists[2].1)],
+            ),
+            "Size-wise density histograms of cumulative rotation.",
+        )?;
+    }
+    Ok(hists)
+}
+
+/// One histogram per compared run (e.g. the three confining pressures) beside `mine`.
+fn compared_histograms(
+    fig: &mut Figures,
+    opts: &ReportOptions,
+    me: &str,
+    mine: &Histogram,
+) -> Result<(), ReportError> {
+    let (lo, hi, bw) = (
+        -opts.histogram_range_deg,
+        opts.histogram_range_deg,
+        opts.histogram_bin_deg,
+    );
+    let mut others: Vec<(String, Histogram)> = Vec::new();
+    for other in &opts.compare {
+        let p = other.join("tracks.csv");
+        if p.is_file() {
+            let fr = load_tracks(&p)?;
+            if let Some(last) = fr.last() {
+                others.push((
+                    label_of(other),
+                    rotation_histogram(&last.rotation, lo, hi, bw),
+                ));
+            }
+        }
+    }
+    if others.is_empty() {
+        return Ok(());
+    }
+    let mut series: Vec<(String, &Histogram)> = vec![(me.to_string(), mine)];
+    series.extend(others.iter().map(|(n, h)| (n.clone(), h)));
+    fig.add(
+        plot::histogram_plot(
+            &fig.dir,
+            "rotation_hist_runs",
+            "Cumulative rotation at the end of shear, by run",
+            "cumulative rotation θ (°)",
+            &series,
+        ),
+        "Density histograms of cumulative rotation of this run and the compared runs (e.g. per confining pressure).",
+    )
+}
+
+/// The particles of frame `f` in (black) and out of the shear band `b`.
+fn band_plot(
+    fig: &mut Figures,
+    b: &ShearBand,
+    f: &Frame,
+    m: &std::collections::HashMap<u64, bool>,
+) -> Result<(), ReportError> {
+    fig.add(
+        plot::band_map(
+            &fig.dir,
+            "band_map",
+            &format!(
+                "Shear band (local εd > {} between εs = {:.1} % and {:.1} %)",
+                b.threshold,
+                b.strains[0] * 100.0,
+                b.strains[1] * 100.0
+            ),
+            f,
+            m,
+        ),
+        "Black particles are in the shear band (Delaunay micro-strain above the threshold).",
+    )
+}
+
+/// Rose diagrams of the first contact frame and of the one nearest `final_strain` (else
+/// the last), and the fabric anisotropy through the test; fabric into `analysis.json`.
+fn fabric_plots(
+    fig: &mut Figures,
+    contacts_path: &Path,
+    opts: &ReportOptions,
+    final_strain: Option<f64>,
+    json: &mut AnalysisJson,
+) -> Result<(), ReportError> {
+    let cf = load_contacts(contacts_path)?;
+    let mut picks = vec![0usize, cf.len() - 1];
+    if let Some(i) = final_strain.and_then(|e| nearest_frame_contacts(&cf, e)) {
+        picks[1] = i;
+    }
+    picks.dedup();
+    for (k, &i) in picks.iter().enumerate() {
+        let c = &cf[i];
+        if let Some(fab) = fabric_tensor(&c.normal) {
+            let name = if k == 0 { "rose_initial" } else { "rose_final" };
+            let eps = if c.deviatoric_strain.is_finite() {
+                format!(" at εs = {:.1} %", c.deviatoric_strain * 100.0)
+            } else {
+                String::new()
+            };
+            let r = rose(&c.normal, Some(&c.force), opts.rose_bins);
+            fig.add(
+                plot::rose_plot(
+                    &fig.dir,
+                    name,
+                    &format!("Contact normals, frame {}{eps}", c.frame),
+                    &r,
+                    Some(&fab),
+                ),
+                "Rose diagram of contact normals (axial, drawn at θ and θ+π); red dashed: principal direction of the fabric tensor.",
+            )?;
+            json.fabric.push(FabricEntry {
+                frame: c.frame,
+                deviatoric_strain: c.deviatoric_strain,
+                fabric: fab,
+            });
+        }
+    }
+    anisotropy_plot(fig, &cf, json)
+}
+
+/// Anisotropy through the test: every contact frame with a known εs.
+fn anisotropy_plot(
+    fig: &mut Figures,
+    cf: &[crate::post::analysis::ContactFrame],
+    json: &mut AnalysisJson,
+) -> Result<(), ReportError> {
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    for c in cf {
+        if let Some(fab) = fabric_tensor(&c.normal)
+            && c.deviatoric_strain.is_finite()
+        {
+            xs.push(100.0 * c.deviatoric_strain);
+            ys.push(fab.anisotropy);
+            json.fabric_history
+                .push((c.deviatoric_strain, fab.anisotropy, fab.direction));
+        }
+    }
+    if xs.len() < 2 {
+        return Ok(());
+    }
+    fig.add(
+        plot::line_plot(
+            &fig.dir,
+            "fabric_anisotropy",
+            "Contact-normal fabric anisotropy during shear",
+            "deviatoric strain εs (%)",
+            "anisotropy 2(λ1−λ2) (−)",
+            &[plot::Curve::line("particle contacts", xs, ys)],
+        ),
+        "Anisotropy of the contact-normal fabric tensor at every tracks frame.",
+    )
+}
+
+/// `report.html`: the summary and analysis tables, fabric lines, notes and figures.
+fn report_html(
+    dir: &Path,
+    me: &str,
+    run: Option<&RunAnalysis>,
+    json: &AnalysisJson,
+    fig: &Figures,
+) -> Result<String, ReportError> {
     let mut h = String::new();
     let _ = write!(
         h,
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>grainbox report: {t}</title>\n<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 10px;text-align:left}}th{{background:#f3f3f3}}img{{max-width:100%;border:1px solid #ddd}}figure{{margin:2em 0}}</style></head><body>\n<h1>Run report: {t}</h1>\n",
-        t = esc(&me)
+        t = esc(me)
     );
-    let summary_path = dir.join("summary.json");
-    if summary_path.is_file() {
-        let s = std::fs::read_to_string(&summary_path)
-            .map_err(|e| format!("{}: {e}", summary_path.display()))?;
-        let v: serde_json::Value = serde_json::from_str(&s).map_err(|e| {
-            format!(
-                "{}:{}:{}: {e}",
-                summary_path.display(),
-                e.line(),
-                e.column()
-            )
-        })?;
-        h.push_str(
-            "<h2>Summary (summary.json)</h2>\n<table><tr><th>quantity</th><th>value</th></tr>\n",
-        );
-        match v.as_object() {
-            Some(o) => {
-                for (k, v) in o {
-                    let _ = writeln!(
-                        h,
-                        "<tr><td>{}</td><td>{}</td></tr>",
-                        esc(k),
-                        esc(&fmt_json(v))
-                    );
-                }
-            }
-            None => {
-                let _ = writeln!(
-                    h,
-                    "<tr><td>(not an object)</td><td>{}</td></tr>",
-                    esc(&fmt_json(&v))
-                );
-            }
-        }
-        h.push_str("</table>\n");
-    }
-    if let Some(r) = &run {
-        let v = serde_json::to_value(&r.summary).unwrap_or_default();
-        h.push_str("<h2>Particle-scale analysis (analysis.json)</h2>\n<table><tr><th>quantity</th><th>value</th></tr>\n");
-        if let Some(o) = v.as_object() {
-            for (k, v) in o {
-                let _ = writeln!(
-                    h,
-                    "<tr><td>{}</td><td>{}</td></tr>",
-                    esc(k),
-                    esc(&fmt_json(v))
-                );
-            }
-        }
-        if let Some(b) = &json.band {
-            let _ = writeln!(
-                h,
-                "<tr><td>band convention</td><td>{} (local ε1−ε2 by default)</td></tr><tr><td>triangles kept</td><td>{} of {}</td></tr>",
-                esc(&b.convention),
-                b.triangles_kept,
-                b.triangles
-            );
-        }
-        h.push_str("</table>\n");
+    html_summary(&mut h, &dir.join("summary.json"))?;
+    if let Some(r) = run {
+        html_analysis(&mut h, r, json);
     }
     for f in &json.fabric {
         let _ = writeln!(
@@ -573,14 +639,14 @@ pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, St
             f.fabric.contacts
         );
     }
-    for n in &notes {
+    for n in &fig.notes {
         let _ = writeln!(h, "<p><em>{}</em></p>", esc(n));
     }
-    if plots.is_empty() {
+    if fig.list.is_empty() {
         h.push_str("<p>No plot: the directory has no history.csv, tracks.csv or contacts.csv with usable columns.</p>\n");
     }
     h.push_str("<h2>Plots</h2>\n");
-    for (stem, caption) in &plots {
+    for (stem, caption) in &fig.list {
         let _ = writeln!(
             h,
             "<figure><img src=\"plots/{s}.png\" alt=\"{s}\"><figcaption>{c} (<a href=\"plots/{s}.svg\">SVG</a>)</figcaption></figure>",
@@ -589,9 +655,72 @@ pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, St
         );
     }
     h.push_str("</body></html>\n");
-    let out = dir.join("report.html");
-    write_atomic(&out, h.as_bytes())?;
-    Ok(out)
+    Ok(h)
+}
+
+/// The table of `summary.json`, when the file exists.
+fn html_summary(h: &mut String, summary_path: &Path) -> Result<(), ReportError> {
+    if !summary_path.is_file() {
+        return Ok(());
+    }
+    let s =
+        std::fs::read_to_string(summary_path).map_err(|e| AnalysisError::io(summary_path, e))?;
+    let v: serde_json::Value = serde_json::from_str(&s).map_err(|e| ReportError::Json {
+        path: summary_path.to_path_buf(),
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string(),
+    })?;
+    h.push_str(
+        "<h2>Summary (summary.json)</h2>\n<table><tr><th>quantity</th><th>value</th></tr>\n",
+    );
+    match v.as_object() {
+        Some(o) => {
+            for (k, v) in o {
+                let _ = writeln!(
+                    h,
+                    "<tr><td>{}</td><td>{}</td></tr>",
+                    esc(k),
+                    esc(&fmt_json(v))
+                );
+            }
+        }
+        None => {
+            let _ = writeln!(
+                h,
+                "<tr><td>(not an object)</td><td>{}</td></tr>",
+                esc(&fmt_json(&v))
+            );
+        }
+    }
+    h.push_str("</table>\n");
+    Ok(())
+}
+
+/// The table of the particle-scale analysis (with the band's convention and triangles).
+fn html_analysis(h: &mut String, r: &RunAnalysis, json: &AnalysisJson) {
+    let v = serde_json::to_value(&r.summary).unwrap_or_default();
+    h.push_str("<h2>Particle-scale analysis (analysis.json)</h2>\n<table><tr><th>quantity</th><th>value</th></tr>\n");
+    if let Some(o) = v.as_object() {
+        for (k, v) in o {
+            let _ = writeln!(
+                h,
+                "<tr><td>{}</td><td>{}</td></tr>",
+                esc(k),
+                esc(&fmt_json(v))
+            );
+        }
+    }
+    if let Some(b) = &json.band {
+        let _ = writeln!(
+            h,
+            "<tr><td>band convention</td><td>{} (local ε1−ε2 by default)</td></tr><tr><td>triangles kept</td><td>{} of {}</td></tr>",
+            esc(&b.convention),
+            b.triangles_kept,
+            b.triangles
+        );
+    }
+    h.push_str("</table>\n");
 }
 
 fn nearest_frame_contacts(cf: &[crate::post::analysis::ContactFrame], eps: f64) -> Option<usize> {

@@ -5,6 +5,7 @@
 //! `size_class`, `sides`, `angle` (if known), `velocity` (3 components, if given), `band`
 //! (0/1, if given). Cell data: `force` (0 for the vertex cells, the contact normal force for
 //! lines). The file is written to a temporary sibling and renamed into place.
+use crate::post::AnalysisError;
 use crate::post::analysis::io::write_atomic;
 use crate::post::analysis::tracks::Frame;
 use std::collections::HashMap;
@@ -47,9 +48,11 @@ pub struct VtkContact {
     pub force: f64,
 }
 
-fn check_len(name: &str, len: usize, n: usize) -> Result<(), String> {
+fn check_len(name: &str, len: usize, n: usize) -> Result<(), AnalysisError> {
     if len != n {
-        return Err(format!("vtk: '{name}' has {len} values for {n} particles"));
+        return Err(AnalysisError::Vtk(format!(
+            "'{name}' has {len} values for {n} particles"
+        )));
     }
     Ok(())
 }
@@ -85,7 +88,25 @@ fn array<T>(
 }
 
 /// Build the `.vtp` document as a string (no file I/O).
-pub fn vtp_string(p: &VtkParticles, contacts: &[VtkContact]) -> Result<String, String> {
+pub fn vtp_string(p: &VtkParticles, contacts: &[VtkContact]) -> Result<String, AnalysisError> {
+    check_arrays(p, contacts)?;
+    let n = p.x.len();
+    let nl = contacts.len();
+    let mut s = String::with_capacity(200 * n + 64 * nl + 1024);
+    s.push_str("<?xml version=\"1.0\"?>\n");
+    s.push_str("<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n  <PolyData>\n");
+    let _ = writeln!(
+        s,
+        "    <Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"{nl}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">"
+    );
+    point_data(&mut s, p);
+    cells(&mut s, p, contacts);
+    s.push_str("    </Piece>\n  </PolyData>\n</VTKFile>\n");
+    Ok(s)
+}
+
+/// Every array has one value per particle and every contact joins two of them.
+fn check_arrays(p: &VtkParticles, contacts: &[VtkContact]) -> Result<(), AnalysisError> {
     let n = p.x.len();
     check_len("y", p.y.len(), n)?;
     check_len("radius", p.radius.len(), n)?;
@@ -107,41 +128,32 @@ pub fn vtp_string(p: &VtkParticles, contacts: &[VtkContact]) -> Result<String, S
         check_len("band", v.len(), n)?;
     }
     if let Some(c) = contacts.iter().find(|c| c.i >= n || c.j >= n) {
-        return Err(format!(
-            "vtk: contact ({}, {}) refers past the {n} particles",
+        return Err(AnalysisError::Vtk(format!(
+            "contact ({}, {}) refers past the {n} particles",
             c.i, c.j
-        ));
+        )));
     }
-    let nl = contacts.len();
-    let mut s = String::with_capacity(200 * n + 64 * nl + 1024);
-    s.push_str("<?xml version=\"1.0\"?>\n");
-    s.push_str("<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n  <PolyData>\n");
-    let _ = writeln!(
-        s,
-        "    <Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"{nl}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">"
-    );
+    Ok(())
+}
+
+/// The `<PointData>` block: one array per particle field given.
+fn point_data(s: &mut String, p: &VtkParticles) {
+    let n = p.x.len();
     s.push_str("      <PointData Scalars=\"radius\">\n");
     if let Some(id) = p.id {
-        array(&mut s, "Int64", "id", 1, id.iter(), |v| v.to_string());
+        array(s, "Int64", "id", 1, id.iter(), |v| v.to_string());
     }
-    array(&mut s, "Float64", "radius", 1, p.radius.iter(), |v| num(*v));
-    array(&mut s, "Float64", "rotation", 1, p.rotation.iter(), |v| {
-        num(*v)
+    array(s, "Float64", "radius", 1, p.radius.iter(), |v| num(*v));
+    array(s, "Float64", "rotation", 1, p.rotation.iter(), |v| num(*v));
+    array(s, "Float64", "rotation_deg", 1, p.rotation.iter(), |v| {
+        num(v.to_degrees())
     });
-    array(
-        &mut s,
-        "Float64",
-        "rotation_deg",
-        1,
-        p.rotation.iter(),
-        |v| num(v.to_degrees()),
-    );
-    array(&mut s, "UInt8", "size_class", 1, p.size_class.iter(), |v| {
+    array(s, "UInt8", "size_class", 1, p.size_class.iter(), |v| {
         v.to_string()
     });
     let zeros = vec![0u32; n];
     array(
-        &mut s,
+        s,
         "Int32",
         "sides",
         1,
@@ -149,21 +161,28 @@ pub fn vtp_string(p: &VtkParticles, contacts: &[VtkContact]) -> Result<String, S
         |v| v.to_string(),
     );
     if let Some(a) = p.angle {
-        array(&mut s, "Float64", "angle", 1, a.iter(), |v| num(*v));
+        array(s, "Float64", "angle", 1, a.iter(), |v| num(*v));
     }
     if let Some(v) = p.velocity {
-        array(&mut s, "Float64", "velocity", 3, v.iter(), |v| {
+        array(s, "Float64", "velocity", 3, v.iter(), |v| {
             format!("{} {} 0", num(v[0]), num(v[1]))
         });
     }
     if let Some(b) = p.band {
-        array(&mut s, "UInt8", "band", 1, b.iter(), |v| {
+        array(s, "UInt8", "band", 1, b.iter(), |v| {
             if *v { "1".into() } else { "0".into() }
         });
     }
-    s.push_str("      </PointData>\n      <CellData Scalars=\"force\">\n");
+    s.push_str("      </PointData>\n");
+}
+
+/// The `<CellData>`, `<Points>`, `<Verts>` and `<Lines>` blocks: a vertex per particle,
+/// a line per contact, with the contact force as cell data.
+fn cells(s: &mut String, p: &VtkParticles, contacts: &[VtkContact]) {
+    let (n, nl) = (p.x.len(), contacts.len());
+    s.push_str("      <CellData Scalars=\"force\">\n");
     array(
-        &mut s,
+        s,
         "Float64",
         "force",
         1,
@@ -171,37 +190,40 @@ pub fn vtp_string(p: &VtkParticles, contacts: &[VtkContact]) -> Result<String, S
         num,
     );
     s.push_str("      </CellData>\n      <Points>\n");
-    array(&mut s, "Float64", "Points", 3, 0..n, |i| {
+    array(s, "Float64", "Points", 3, 0..n, |i| {
         format!("{} {} 0", num(p.x[i]), num(p.y[i]))
     });
     s.push_str("      </Points>\n      <Verts>\n");
-    array(&mut s, "Int64", "connectivity", 1, 0..n, |i| i.to_string());
-    array(&mut s, "Int64", "offsets", 1, 1..=n, |i| i.to_string());
+    array(s, "Int64", "connectivity", 1, 0..n, |i| i.to_string());
+    array(s, "Int64", "offsets", 1, 1..=n, |i| i.to_string());
     s.push_str("      </Verts>\n      <Lines>\n");
     array(
-        &mut s,
+        s,
         "Int64",
         "connectivity",
         1,
         contacts.iter().flat_map(|c| [c.i, c.j]),
         |i| i.to_string(),
     );
-    array(
-        &mut s,
-        "Int64",
-        "offsets",
-        1,
-        (1..=nl).map(|k| 2 * k),
-        |i| i.to_string(),
-    );
-    s.push_str("      </Lines>\n    </Piece>\n  </PolyData>\n</VTKFile>\n");
-    Ok(s)
+    array(s, "Int64", "offsets", 1, (1..=nl).map(|k| 2 * k), |i| {
+        i.to_string()
+    });
+    s.push_str("      </Lines>\n");
 }
 
-/// Write a `.vtp` snapshot (temp file + rename).
-pub fn write_vtp(path: &Path, p: &VtkParticles, contacts: &[VtkContact]) -> Result<(), String> {
-    let s = vtp_string(p, contacts).map_err(|e| format!("{}: {e}", path.display()))?;
+/// Write a `.vtp` snapshot (temp file + rename); the message of a failure names the file.
+pub fn write_polydata(
+    path: &Path,
+    p: &VtkParticles,
+    contacts: &[VtkContact],
+) -> Result<(), AnalysisError> {
+    let s = vtp_string(p, contacts).map_err(|e| AnalysisError::io(path, e))?;
     write_atomic(path, s.as_bytes())
+}
+
+/// [`write_polydata`] for callers whose errors are strings.
+pub fn write_vtp(path: &Path, p: &VtkParticles, contacts: &[VtkContact]) -> Result<(), String> {
+    Ok(write_polydata(path, p, contacts)?)
 }
 
 /// Write a `.vtp` snapshot of a tracks frame, with band flags when `band` (id → inside) is given.
@@ -209,7 +231,7 @@ pub fn write_frame_vtp(
     path: &Path,
     frame: &Frame,
     band: Option<&HashMap<u64, bool>>,
-) -> Result<(), String> {
+) -> Result<(), AnalysisError> {
     let flags: Option<Vec<bool>> = band.map(|b| {
         frame
             .id
@@ -229,5 +251,5 @@ pub fn write_frame_vtp(
         velocity: None,
         band: flags.as_deref(),
     };
-    write_vtp(path, &p, &[])
+    write_polydata(path, &p, &[])
 }

@@ -3,6 +3,8 @@ use super::table::Table;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use crate::post::AnalysisError;
+
 /// The contacts of one frame.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ContactFrame {
@@ -18,7 +20,7 @@ pub struct ContactFrame {
 
 /// Load `contacts.csv` into frames sorted by frame number. `fn` is optional. Normals are
 /// normalised; a zero normal is an error naming its line.
-pub fn load_contacts(path: &Path) -> Result<Vec<ContactFrame>, String> {
+pub fn load_contacts(path: &Path) -> Result<Vec<ContactFrame>, AnalysisError> {
     let t = Table::read(path)?;
     let c_frame = t.require("frame")?;
     let c_eps = t.col("deviatoric_strain");
@@ -35,11 +37,10 @@ pub fn load_contacts(path: &Path) -> Result<Vec<ContactFrame>, String> {
         let (nx, ny) = (t.finite(r, c_nx)?, t.finite(r, c_ny)?);
         let len = nx.hypot(ny);
         if len < 1e-12 {
-            return Err(format!(
-                "{}:{}: zero contact normal",
-                path.display(),
-                t.rows[r].0
-            ));
+            return Err(AnalysisError::ZeroNormal {
+                path: path.to_path_buf(),
+                line: t.rows[r].0,
+            });
         }
         let force = match c_fn {
             Some(c) => t.f64(r, c)?,
@@ -54,7 +55,9 @@ pub fn load_contacts(path: &Path) -> Result<Vec<ContactFrame>, String> {
         fr.force.push(force);
     }
     if frames.is_empty() {
-        return Err(format!("{}: no data rows", path.display()));
+        return Err(AnalysisError::NoData {
+            path: path.to_path_buf(),
+        });
     }
     Ok(frames.into_values().collect())
 }

@@ -3,6 +3,8 @@ use super::table::Table;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use crate::post::AnalysisError;
+
 /// The numeric columns of a history file (non-numeric cells read as NaN) and the `phase` column.
 #[derive(Clone, Debug, Default)]
 pub struct History {
@@ -18,7 +20,7 @@ pub struct History {
 
 /// Load `history.csv`. Never fails on missing columns; fails only when the file cannot be read
 /// or is not CSV (message names file and line).
-pub fn load_history(path: &Path) -> Result<History, String> {
+pub fn load_history(path: &Path) -> Result<History, AnalysisError> {
     let t = Table::read(path)?;
     let mut h = History {
         columns: t.headers.clone(),

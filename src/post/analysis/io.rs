@@ -3,6 +3,8 @@ use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use crate::post::AnalysisError;
+
 /// A temporary sibling path for `path` (same folder, so that `rename` is atomic).
 /// The extension is kept last (`name.tmp-PID.ext`) because some writers pick the format from it.
 pub fn temp_sibling(path: &Path) -> PathBuf {
@@ -23,22 +25,20 @@ pub fn temp_sibling(path: &Path) -> PathBuf {
 
 /// Write `bytes` to `path` via a temporary file in the same folder and a rename, so a reader
 /// never sees a half-written file. Creates the parent folder if needed.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), AnalysisError> {
     if let Some(parent) = path.parent()
         && !parent.as_os_str().is_empty()
     {
         fs::create_dir_all(parent)
-            .map_err(|e| format!("{}: cannot create folder: {e}", parent.display()))?;
+            .map_err(|e| AnalysisError::io(parent, format!("cannot create folder: {e}")))?;
     }
     let tmp = temp_sibling(path);
     let result = (|| {
-        let mut f = fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
-        f.write_all(bytes)
-            .map_err(|e| format!("{}: {e}", tmp.display()))?;
-        f.sync_all()
-            .map_err(|e| format!("{}: {e}", tmp.display()))?;
+        let mut f = fs::File::create(&tmp).map_err(|e| AnalysisError::io(&tmp, e))?;
+        f.write_all(bytes).map_err(|e| AnalysisError::io(&tmp, e))?;
+        f.sync_all().map_err(|e| AnalysisError::io(&tmp, e))?;
         fs::rename(&tmp, path)
-            .map_err(|e| format!("{}: cannot rename into place: {e}", path.display()))
+            .map_err(|e| AnalysisError::io(path, format!("cannot rename into place: {e}")))
     })();
     if result.is_err() {
         let _ = fs::remove_file(&tmp);
@@ -47,9 +47,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
 }
 
 /// Rename a finished temporary file into place (removing the temporary on failure).
-pub fn commit_temp(tmp: &Path, path: &Path) -> Result<(), String> {
+pub fn commit_temp(tmp: &Path, path: &Path) -> Result<(), AnalysisError> {
     fs::rename(tmp, path).map_err(|e| {
         let _ = fs::remove_file(tmp);
-        format!("{}: cannot rename into place: {e}", path.display())
+        AnalysisError::io(path, format!("cannot rename into place: {e}"))
     })
 }

@@ -6,6 +6,7 @@
 //! reported **compression positive** like `history.csv`: ε = −(G + Gᵀ)/2. Each particle gets the
 //! area-weighted mean of the strains of its kept triangles. Sliver rule: see [`SliverRule`].
 use super::tracks::Frame;
+use crate::post::AnalysisError;
 use serde::Serialize;
 use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
 
@@ -110,72 +111,11 @@ pub fn microstrain(
     earlier: &[[f64; 2]],
     later: &[[f64; 2]],
     opts: &MicrostrainOptions,
-) -> Result<Microstrain, String> {
+) -> Result<Microstrain, AnalysisError> {
+    check_points(earlier, later)?;
     let n = earlier.len();
-    if later.len() != n {
-        return Err(format!(
-            "microstrain: {n} earlier positions but {} later",
-            later.len()
-        ));
-    }
-    if n < 3 {
-        return Err(format!("microstrain: need at least 3 particles, got {n}"));
-    }
-    if let Some(i) = (0..n).find(|&i| {
-        !(earlier[i][0].is_finite()
-            && earlier[i][1].is_finite()
-            && later[i][0].is_finite()
-            && later[i][1].is_finite())
-    }) {
-        return Err(format!(
-            "microstrain: particle {i} has a non-finite position"
-        ));
-    }
-    let mut tri: DelaunayTriangulation<Vtx> = DelaunayTriangulation::new();
-    for (idx, p) in earlier.iter().enumerate() {
-        tri.insert(Vtx {
-            p: Point2::new(p[0], p[1]),
-            idx,
-        })
-        .map_err(|e| format!("microstrain: cannot triangulate particle {idx}: {e:?}"))?;
-    }
-    // Collect triangles with their geometry.
-    struct T {
-        v: [usize; 3],
-        hull: bool,
-        area: f64,
-        quality: f64,
-        longest: f64,
-    }
-    let mut tris = Vec::new();
-    let mut edges = Vec::new();
-    for f in tri.inner_faces() {
-        let vs = f.vertices();
-        let v = [vs[0].data().idx, vs[1].data().idx, vs[2].data().idx];
-        let hull = f.adjacent_edges().iter().any(|e| e.rev().face().is_outer());
-        let p = v.map(|i| earlier[i]);
-        let l2 = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
-        let (a2, b2, c2) = (l2(p[0], p[1]), l2(p[1], p[2]), l2(p[2], p[0]));
-        let area = 0.5
-            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
-                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]))
-                .abs();
-        let s = a2 + b2 + c2;
-        let quality = if s > 0.0 {
-            4.0 * 3f64.sqrt() * area / s
-        } else {
-            0.0
-        };
-        let longest = a2.max(b2).max(c2).sqrt();
-        edges.extend([a2.sqrt(), b2.sqrt(), c2.sqrt()]);
-        tris.push(T {
-            v,
-            hull,
-            area,
-            quality,
-            longest,
-        });
-    }
+    let tris = triangles(earlier)?;
+    let edges: Vec<f64> = tris.iter().flat_map(|t| t.edges).collect();
     let med_edge = median(edges);
     let med_area = median(tris.iter().map(|t| t.area).collect());
     let rule = &opts.sliver;
@@ -191,23 +131,9 @@ pub fn microstrain(
         {
             continue;
         }
-        let [i0, i1, i2] = t.v;
-        let (x0, x1, x2) = (earlier[i0], earlier[i1], earlier[i2]);
-        let u = |i: usize| [later[i][0] - earlier[i][0], later[i][1] - earlier[i][1]];
-        let (u0, u1, u2) = (u(i0), u(i1), u(i2));
-        // D = [X1−X0, X2−X0] (columns), Du = [u1−u0, u2−u0]; G = Du·D⁻¹.
-        let (d11, d21, d12, d22) = (x1[0] - x0[0], x1[1] - x0[1], x2[0] - x0[0], x2[1] - x0[1]);
-        let det = d11 * d22 - d12 * d21;
-        if det.abs() < 1e-300 {
+        let Some(e) = triangle_strain(t, earlier, later) else {
             continue;
-        }
-        let inv = [[d22 / det, -d12 / det], [-d21 / det, d11 / det]];
-        let du = [
-            [u1[0] - u0[0], u2[0] - u0[0]],
-            [u1[1] - u0[1], u2[1] - u0[1]],
-        ];
-        let g = |r: usize, c: usize| du[r][0] * inv[0][c] + du[r][1] * inv[1][c];
-        let e = [-g(0, 0), -g(1, 1), -0.5 * (g(0, 1) + g(1, 0))];
+        };
         kept += 1;
         for &i in &t.v {
             for k in 0..3 {
@@ -229,6 +155,114 @@ pub fn microstrain(
         triangles: tris.len(),
         triangles_kept: kept,
     })
+}
+
+/// The two position sets have the same length, at least 3 points, all finite.
+fn check_points(earlier: &[[f64; 2]], later: &[[f64; 2]]) -> Result<(), AnalysisError> {
+    let n = earlier.len();
+    if later.len() != n {
+        return Err(AnalysisError::Frames(format!(
+            "microstrain: {n} earlier positions but {} later",
+            later.len()
+        )));
+    }
+    if n < 3 {
+        return Err(AnalysisError::Frames(format!(
+            "microstrain: need at least 3 particles, got {n}"
+        )));
+    }
+    if let Some(i) = (0..n).find(|&i| {
+        !(earlier[i][0].is_finite()
+            && earlier[i][1].is_finite()
+            && later[i][0].is_finite()
+            && later[i][1].is_finite())
+    }) {
+        return Err(AnalysisError::Frames(format!(
+            "microstrain: particle {i} has a non-finite position"
+        )));
+    }
+    Ok(())
+}
+
+/// A Delaunay triangle of the earlier positions with the geometry the sliver rule needs.
+struct Triangle {
+    /// Particle indices of the corners.
+    v: [usize; 3],
+    /// On the convex hull.
+    hull: bool,
+    area: f64,
+    /// 4√3·area / Σ edge² (1 for an equilateral triangle).
+    quality: f64,
+    longest: f64,
+    /// The three edge lengths.
+    edges: [f64; 3],
+}
+
+/// The Delaunay triangles of `earlier`, in the triangulation's face order.
+fn triangles(earlier: &[[f64; 2]]) -> Result<Vec<Triangle>, AnalysisError> {
+    let mut tri: DelaunayTriangulation<Vtx> = DelaunayTriangulation::new();
+    for (idx, p) in earlier.iter().enumerate() {
+        tri.insert(Vtx {
+            p: Point2::new(p[0], p[1]),
+            idx,
+        })
+        .map_err(|e| {
+            AnalysisError::Frames(format!(
+                "microstrain: cannot triangulate particle {idx}: {e:?}"
+            ))
+        })?;
+    }
+    let mut tris = Vec::new();
+    for f in tri.inner_faces() {
+        let vs = f.vertices();
+        let v = [vs[0].data().idx, vs[1].data().idx, vs[2].data().idx];
+        let hull = f.adjacent_edges().iter().any(|e| e.rev().face().is_outer());
+        let p = v.map(|i| earlier[i]);
+        let l2 = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
+        let (a2, b2, c2) = (l2(p[0], p[1]), l2(p[1], p[2]), l2(p[2], p[0]));
+        let area = 0.5
+            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
+                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]))
+                .abs();
+        let s = a2 + b2 + c2;
+        let quality = if s > 0.0 {
+            4.0 * 3f64.sqrt() * area / s
+        } else {
+            0.0
+        };
+        let longest = a2.max(b2).max(c2).sqrt();
+        tris.push(Triangle {
+            v,
+            hull,
+            area,
+            quality,
+            longest,
+            edges: [a2.sqrt(), b2.sqrt(), c2.sqrt()],
+        });
+    }
+    Ok(tris)
+}
+
+/// The uniform strain (εxx, εyy, εxy; compression positive) of triangle `t` from
+/// `earlier` to `later`; None for a degenerate triangle.
+fn triangle_strain(t: &Triangle, earlier: &[[f64; 2]], later: &[[f64; 2]]) -> Option<[f64; 3]> {
+    let [i0, i1, i2] = t.v;
+    let (x0, x1, x2) = (earlier[i0], earlier[i1], earlier[i2]);
+    let u = |i: usize| [later[i][0] - earlier[i][0], later[i][1] - earlier[i][1]];
+    let (u0, u1, u2) = (u(i0), u(i1), u(i2));
+    // D = [X1−X0, X2−X0] (columns), Du = [u1−u0, u2−u0]; G = Du·D⁻¹.
+    let (d11, d21, d12, d22) = (x1[0] - x0[0], x1[1] - x0[1], x2[0] - x0[0], x2[1] - x0[1]);
+    let det = d11 * d22 - d12 * d21;
+    if det.abs() < 1e-300 {
+        return None;
+    }
+    let inv = [[d22 / det, -d12 / det], [-d21 / det, d11 / det]];
+    let du = [
+        [u1[0] - u0[0], u2[0] - u0[0]],
+        [u1[1] - u0[1], u2[1] - u0[1]],
+    ];
+    let g = |r: usize, c: usize| du[r][0] * inv[0][c] + du[r][1] * inv[1][c];
+    Some([-g(0, 0), -g(1, 1), -0.5 * (g(0, 1) + g(1, 0))])
 }
 
 /// Options of the shear band identification.
@@ -295,7 +329,7 @@ pub fn shear_band(
     later: &Frame,
     threshold: f64,
     opts: &MicrostrainOptions,
-) -> Result<ShearBand, String> {
+) -> Result<ShearBand, AnalysisError> {
     let idx = earlier.index_by_id();
     let mut ids = Vec::new();
     let (mut a, mut b) = (Vec::new(), Vec::new());
@@ -307,12 +341,12 @@ pub fn shear_band(
         }
     }
     if ids.len() < 3 {
-        return Err(format!(
+        return Err(AnalysisError::Frames(format!(
             "shear band: frames {} and {} share only {} particle ids",
             earlier.frame,
             later.frame,
             ids.len()
-        ));
+        )));
     }
     let m = microstrain(&a, &b, opts)?;
     let in_band: Vec<bool> = m
@@ -337,12 +371,16 @@ pub fn shear_band(
 /// Pick the (earlier, later) frame indices for the band: the frames nearest `from` and `to`.
 /// If both are the same frame (a short run), the later is the last frame and the earlier the
 /// frame nearest `last εs − (to − from)` among the frames before it.
-pub fn select_band_frames(frames: &[Frame], from: f64, to: f64) -> Result<(usize, usize), String> {
+pub fn select_band_frames(
+    frames: &[Frame],
+    from: f64,
+    to: f64,
+) -> Result<(usize, usize), AnalysisError> {
     if frames.len() < 2 {
-        return Err(format!(
+        return Err(AnalysisError::Frames(format!(
             "shear band: need at least 2 frames, got {}",
             frames.len()
-        ));
+        )));
     }
     let (i, j) = (
         super::tracks::nearest_frame(frames, from).unwrap_or(0),
@@ -358,7 +396,10 @@ pub fn select_band_frames(frames: &[Frame], from: f64, to: f64) -> Result<(usize
 }
 
 /// Shear band from a run's frames with [`BandOptions`].
-pub fn shear_band_from_frames(frames: &[Frame], opts: &BandOptions) -> Result<ShearBand, String> {
+pub fn shear_band_from_frames(
+    frames: &[Frame],
+    opts: &BandOptions,
+) -> Result<ShearBand, AnalysisError> {
     let (i, j) = select_band_frames(frames, opts.from_strain, opts.to_strain)?;
     shear_band(&frames[i], &frames[j], opts.threshold, &opts.micro)
 }

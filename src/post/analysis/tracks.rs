@@ -3,6 +3,8 @@ use super::table::Table;
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
+use crate::post::AnalysisError;
+
 /// One snapshot of all tracked particles (structure of arrays, one entry per particle).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Frame {
@@ -54,7 +56,7 @@ impl Frame {
 /// Load `tracks.csv` into frames sorted by frame number. Required columns:
 /// `frame,deviatoric_strain,id,size_class,x,y,radius,rotation`; optional `sides,angle`.
 /// Errors name the file, line and column (field number).
-pub fn load_tracks(path: &Path) -> Result<Vec<Frame>, String> {
+pub fn load_tracks(path: &Path) -> Result<Vec<Frame>, AnalysisError> {
     let t = Table::read(path)?;
     let c_frame = t.require("frame")?;
     let c_eps = t.require("deviatoric_strain")?;
@@ -72,12 +74,12 @@ pub fn load_tracks(path: &Path) -> Result<Vec<Frame>, String> {
         let eps = t.finite(r, c_eps)?;
         let id = t.int(r, c_id)?;
         if id < 0 {
-            return Err(format!(
-                "{}:{}:{}: negative particle id {id}",
-                path.display(),
-                t.rows[r].0,
-                c_id + 1
-            ));
+            return Err(AnalysisError::NegativeId {
+                path: path.to_path_buf(),
+                line: t.rows[r].0,
+                field: c_id + 1,
+                id,
+            });
         }
         let size = t.int(r, c_size)?.clamp(0, 255) as u8;
         let frame = frames.entry(f).or_insert_with(|| Frame {
@@ -107,7 +109,9 @@ pub fn load_tracks(path: &Path) -> Result<Vec<Frame>, String> {
         }
     }
     if frames.is_empty() {
-        return Err(format!("{}: no data rows", path.display()));
+        return Err(AnalysisError::NoData {
+            path: path.to_path_buf(),
+        });
     }
     Ok(frames.into_values().collect())
 }

@@ -4,6 +4,7 @@
 use super::{FONT, Figure, diverging, outline, pe, render};
 use crate::post::analysis::tracks::Frame;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -94,19 +95,8 @@ impl Figure for MapFig<'_> {
         match &self.colouring {
             Colouring::Rotation { vmax_deg } => {
                 for i in 0..f.len() {
-                    let pts = outline(f.x[i], f.y[i], f.radius[i], f.sides_of(i), f.angle_of(i));
                     let col = diverging(f.rotation[i].to_degrees() / vmax_deg);
-                    chart
-                        .draw_series(std::iter::once(Polygon::new(pts.clone(), col.filled())))
-                        .map_err(pe)?;
-                    let mut closed = pts;
-                    closed.push(closed[0]);
-                    chart
-                        .draw_series(std::iter::once(PathElement::new(
-                            closed,
-                            edge.stroke_width(1),
-                        )))
-                        .map_err(pe)?;
+                    draw_particle(&mut chart, f, i, col, edge)?;
                 }
                 draw_colour_bar(&bar_area, *vmax_deg)?;
             }
@@ -120,60 +110,84 @@ impl Figure for MapFig<'_> {
                     } else {
                         nout += 1
                     }
-                    let pts = outline(f.x[i], f.y[i], f.radius[i], f.sides_of(i), f.angle_of(i));
                     let col = if inside { BLACK } else { light };
-                    chart
-                        .draw_series(std::iter::once(Polygon::new(pts.clone(), col.filled())))
-                        .map_err(pe)?;
-                    let mut closed = pts;
-                    closed.push(closed[0]);
-                    chart
-                        .draw_series(std::iter::once(PathElement::new(
-                            closed,
-                            RGBColor(130, 130, 130).stroke_width(1),
-                        )))
-                        .map_err(pe)?;
+                    draw_particle(&mut chart, f, i, col, RGBColor(130, 130, 130))?;
                 }
-                let n = (nin + nout).max(1) as f64;
-                let style = (FONT, 18).into_font();
-                bar_area
-                    .draw(&Rectangle::new([(10, 60), (34, 84)], BLACK.filled()))
-                    .map_err(pe)?;
-                bar_area
-                    .draw(&Text::new("band", (40, 62), style.clone()))
-                    .map_err(pe)?;
-                bar_area
-                    .draw(&Text::new(
-                        format!("{:.1} %", 100.0 * nin as f64 / n),
-                        (40, 86),
-                        (FONT, 15).into_font(),
-                    ))
-                    .map_err(pe)?;
-                bar_area
-                    .draw(&Rectangle::new([(10, 120), (34, 144)], light.filled()))
-                    .map_err(pe)?;
-                bar_area
-                    .draw(&Rectangle::new(
-                        [(10, 120), (34, 144)],
-                        RGBColor(130, 130, 130).stroke_width(1),
-                    ))
-                    .map_err(pe)?;
-                bar_area
-                    .draw(&Text::new("outside", (40, 122), style))
-                    .map_err(pe)?;
-                bar_area
-                    .draw(&Text::new(
-                        format!("{:.1} %", 100.0 * nout as f64 / n),
-                        (40, 146),
-                        (FONT, 15).into_font(),
-                    ))
-                    .map_err(pe)?;
+                draw_band_legend(&bar_area, nin, nout, light)?;
             }
         }
         Ok(())
     }
 }
 
+/// Particle `i` of `f` filled with `fill`, outlined with `edge`.
+fn draw_particle<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    f: &Frame,
+    i: usize,
+    fill: RGBColor,
+    edge: RGBColor,
+) -> Result<(), String> {
+    let pts = outline(f.x[i], f.y[i], f.radius[i], f.sides_of(i), f.angle_of(i));
+    chart
+        .draw_series(std::iter::once(Polygon::new(pts.clone(), fill.filled())))
+        .map_err(pe)?;
+    let mut closed = pts;
+    closed.push(closed[0]);
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            closed,
+            edge.stroke_width(1),
+        )))
+        .map_err(pe)?;
+    Ok(())
+}
+
+/// The band map's legend: black = band, `light` = outside, with their shares of particles.
+fn draw_band_legend<DB: DrawingBackend>(
+    bar_area: &DrawingArea<DB, Shift>,
+    nin: usize,
+    nout: usize,
+    light: RGBColor,
+) -> Result<(), String> {
+    let n = (nin + nout).max(1) as f64;
+    let style = (FONT, 18).into_font();
+    bar_area
+        .draw(&Rectangle::new([(10, 60), (34, 84)], BLACK.filled()))
+        .map_err(pe)?;
+    bar_area
+        .draw(&Text::new("band", (40, 62), style.clone()))
+        .map_err(pe)?;
+    bar_area
+        .draw(&Text::new(
+            format!("{:.1} %", 100.0 * nin as f64 / n),
+            (40, 86),
+            (FONT, 15).into_font(),
+        ))
+        .map_err(pe)?;
+    bar_area
+        .draw(&Rectangle::new([(10, 120), (34, 144)], light.filled()))
+        .map_err(pe)?;
+    bar_area
+        .draw(&Rectangle::new(
+            [(10, 120), (34, 144)],
+            RGBColor(130, 130, 130).stroke_width(1),
+        ))
+        .map_err(pe)?;
+    bar_area
+        .draw(&Text::new("outside", (40, 122), style))
+        .map_err(pe)?;
+    bar_area
+        .draw(&Text::new(
+            format!("{:.1} %", 100.0 * nout as f64 / n),
+            (40, 146),
+            (FONT, 15).into_font(),
+        ))
+        .map_err(pe)?;
+    Ok(())
+}
+
+/// The colour bar of the rotation map, −`vmax` to `vmax` degrees.
 fn draw_colour_bar<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     vmax: f64,
