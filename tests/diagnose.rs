@@ -497,7 +497,9 @@ fn bad_datasets_get_specific_errors() {
         e.contains("nope.csv") && e.contains("does not exist"),
         "{e}"
     );
-    let e = diagnose::load_dataset(&d.join("missing")).unwrap_err().to_string();
+    let e = diagnose::load_dataset(&d.join("missing"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("not a directory"), "{e}");
     // A good one.
     write(&d, "dataset.ron", ron);

@@ -133,8 +133,9 @@ pub fn main() -> ExitCode {
 }
 
 /// The whole command line with a caller's registry (their own contact laws
-/// and systems): a downstream crate's `main` is one call. Every subcommand
-/// (`run`, `check`, `list`, `diagnose`, `report`) sees this registry.
+/// and systems): a downstream crate's `main` is one call (see
+/// `examples/custom_cli.rs`). `run`, `check`, `list` and `diagnose` build and
+/// name with this registry; `report` reads files only and needs none.
 pub fn main_with(registry: Registry) -> ExitCode {
     if let Err(code) = check_cpu() {
         return code;

@@ -186,6 +186,7 @@ fn check_scalars(origin: &str, m: &BTreeMap<String, Scalar>) -> Result<(), Datas
     Ok(())
 }
 
+/// The dataset `spec` of folder `dir`: its scalars and uncertainties checked, each test loaded.
 fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, DatasetError> {
     let origin = dir.join("dataset.ron").display().to_string();
     if spec.tests.is_empty() {
@@ -206,65 +207,7 @@ fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, DatasetError> {
     let single = spec.tests.len() == 1;
     let mut tests = Vec::new();
     for t in &spec.tests {
-        if !(t.confining_stress > 0.0 && t.confining_stress.is_finite()) {
-            return Err(DatasetError::field(
-                &origin,
-                format!(
-                    "test `{}` has confining_stress {}; it must be > 0 (Pa)",
-                    t.name, t.confining_stress
-                ),
-            ));
-        }
-        check_scalars(&format!("{origin}: test `{}`", t.name), &t.scalars)?;
-        let pick =
-            |given: &Option<String>, default: &str| -> Result<Option<PathBuf>, DatasetError> {
-                match given {
-                    Some(f) => {
-                        let p = dir.join(f);
-                        if p.is_file() {
-                            Ok(Some(p))
-                        } else {
-                            Err(DatasetError::field(
-                                &origin,
-                                format!(
-                                    "test `{}` names {} which does not exist",
-                                    t.name,
-                                    p.display()
-                                ),
-                            ))
-                        }
-                    }
-                    None if single && dir.join(default).is_file() => Ok(Some(dir.join(default))),
-                    None => Ok(None),
-                }
-            };
-        let hp = pick(&t.history, "history.csv")?;
-        let tp = pick(&t.tracks, "tracks.csv")?;
-        let curves = match &hp {
-            Some(p) => Some(load_curves(p)?),
-            None => None,
-        };
-        let frames = match &tp {
-            Some(p) => Some(load_tracks(p)?),
-            None => None,
-        };
-        if curves.is_none() && frames.is_none() && t.scalars.is_empty() && spec.scalars.is_empty() {
-            return Err(DatasetError::field(
-                &origin,
-                format!(
-                    "test `{}` has no history, no tracks and no scalars: nothing to compare",
-                    t.name
-                ),
-            ));
-        }
-        tests.push(TestData {
-            name: t.name.clone(),
-            confining_stress: Some(t.confining_stress),
-            curves,
-            frames,
-            scalars: t.scalars.clone(),
-            history_path: hp,
-        });
+        tests.push(load_test(dir, &origin, t, single, spec.scalars.is_empty())?);
     }
     Ok(Dataset {
         name: spec.name,
@@ -277,6 +220,77 @@ fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, DatasetError> {
     })
 }
 
+/// One test of `dataset.ron` (`origin`): its confining stress and scalars checked, its
+/// history (curves) and tracks loaded (by default the folder's own when it is the
+/// `single` test); an error when it has nothing to compare.
+fn load_test(
+    dir: &Path,
+    origin: &str,
+    t: &TestSpec,
+    single: bool,
+    no_dataset_scalars: bool,
+) -> Result<TestData, DatasetError> {
+    if !(t.confining_stress > 0.0 && t.confining_stress.is_finite()) {
+        return Err(DatasetError::field(
+            origin,
+            format!(
+                "test `{}` has confining_stress {}; it must be > 0 (Pa)",
+                t.name, t.confining_stress
+            ),
+        ));
+    }
+    check_scalars(&format!("{origin}: test `{}`", t.name), &t.scalars)?;
+    let pick = |given: &Option<String>, default: &str| -> Result<Option<PathBuf>, DatasetError> {
+        match given {
+            Some(f) => {
+                let p = dir.join(f);
+                if p.is_file() {
+                    Ok(Some(p))
+                } else {
+                    Err(DatasetError::field(
+                        origin,
+                        format!(
+                            "test `{}` names {} which does not exist",
+                            t.name,
+                            p.display()
+                        ),
+                    ))
+                }
+            }
+            None if single && dir.join(default).is_file() => Ok(Some(dir.join(default))),
+            None => Ok(None),
+        }
+    };
+    let hp = pick(&t.history, "history.csv")?;
+    let tp = pick(&t.tracks, "tracks.csv")?;
+    let curves = match &hp {
+        Some(p) => Some(load_curves(p)?),
+        None => None,
+    };
+    let frames = match &tp {
+        Some(p) => Some(load_tracks(p)?),
+        None => None,
+    };
+    if curves.is_none() && frames.is_none() && t.scalars.is_empty() && no_dataset_scalars {
+        return Err(DatasetError::field(
+            origin,
+            format!(
+                "test `{}` has no history, no tracks and no scalars: nothing to compare",
+                t.name
+            ),
+        ));
+    }
+    Ok(TestData {
+        name: t.name.clone(),
+        confining_stress: Some(t.confining_stress),
+        curves,
+        frames,
+        scalars: t.scalars.clone(),
+        history_path: hp,
+    })
+}
+
+/// A run directory read as a dataset of one test.
 fn from_run_dir(dir: &Path) -> Result<Dataset, DatasetError> {
     let test = load_run_test(dir)?;
     let name = dir

@@ -99,8 +99,7 @@ fn curve_plots(plots_dir: &Path, d: &Diagnosis) -> Result<Vec<(String, String)>,
         }
         let stem = format!("test{i}");
         if !sr.is_empty() {
-            plot::stress_ratio_plot(plots_dir, &format!("{stem}_stress_ratio"), &sr)
-                .map_err(ReportError::Plot)?;
+            plot::stress_ratio_plot(plots_dir, &format!("{stem}_stress_ratio"), &sr)?;
             figs.push((
                 format!("{stem}_stress_ratio"),
                 format!(
@@ -110,8 +109,7 @@ fn curve_plots(plots_dir: &Path, d: &Diagnosis) -> Result<Vec<(String, String)>,
             ));
         }
         if !ev.is_empty() {
-            plot::volumetric_plot(plots_dir, &format!("{stem}_volumetric"), &ev)
-                .map_err(ReportError::Plot)?;
+            plot::volumetric_plot(plots_dir, &format!("{stem}_volumetric"), &ev)?;
             figs.push((
                 format!("{stem}_volumetric"),
                 format!(

@@ -93,9 +93,9 @@ pub enum ReportError {
         column: usize,
         message: String,
     },
-    /// A plot that cannot be drawn or written (the plotting layer's message).
-    #[error("{0}")]
-    Plot(String),
+    /// A plot that cannot be drawn or written.
+    #[error(transparent)]
+    Plot(#[from] crate::post::plot::PlotError),
 }
 
 impl From<AnalysisError> for String {

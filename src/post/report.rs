@@ -238,10 +238,10 @@ impl Figures {
     /// Keep the figure of a drawn plot (its files' stem) with `caption`.
     fn add(
         &mut self,
-        paths: Result<Vec<PathBuf>, String>,
+        paths: Result<Vec<PathBuf>, plot::PlotError>,
         caption: &str,
     ) -> Result<(), ReportError> {
-        let paths = paths.map_err(ReportError::Plot)?;
+        let paths = paths?;
         if let Some(stem) = paths
             .first()
             .and_then(|p| p.file_stem())

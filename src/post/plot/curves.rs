@@ -1,5 +1,5 @@
 //! Line charts: stress ratio and volumetric strain versus εs, r_m histories.
-use super::{FONT, Figure, finite_range, padded, pe, render, series_color};
+use super::{FONT, Figure, PlotError, finite_range, padded, pe, render, series_color};
 use crate::post::analysis::rotation::RmHistory;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -61,7 +61,7 @@ impl Figure for LineFig<'_> {
     fn size(&self) -> (u32, u32) {
         (1000, 700)
     }
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
         let xr = finite_range(self.curves.iter().flat_map(|c| c.x.iter())).unwrap_or((0.0, 1.0));
         let mut yr =
             finite_range(self.curves.iter().flat_map(|c| c.y.iter())).unwrap_or((0.0, 1.0));
@@ -186,7 +186,7 @@ pub fn line_plot(
     x_label: &str,
     y_label: &str,
     curves: &[Curve],
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, PlotError> {
     render(
         &LineFig {
             title,
@@ -201,7 +201,11 @@ pub fn line_plot(
 }
 
 /// σ1/σ3 versus εs. Curves hold εs as a fraction and the ratio; the axis shows εs in %.
-pub fn stress_ratio_plot(dir: &Path, name: &str, curves: &[Curve]) -> Result<Vec<PathBuf>, String> {
+pub fn stress_ratio_plot(
+    dir: &Path,
+    name: &str,
+    curves: &[Curve],
+) -> Result<Vec<PathBuf>, PlotError> {
     let c: Vec<Curve> = curves.iter().map(|c| c.scaled(100.0, 1.0)).collect();
     line_plot(
         dir,
@@ -214,7 +218,11 @@ pub fn stress_ratio_plot(dir: &Path, name: &str, curves: &[Curve]) -> Result<Vec
 }
 
 /// εv versus εs (both fractions in, % on the axes; compression positive).
-pub fn volumetric_plot(dir: &Path, name: &str, curves: &[Curve]) -> Result<Vec<PathBuf>, String> {
+pub fn volumetric_plot(
+    dir: &Path,
+    name: &str,
+    curves: &[Curve],
+) -> Result<Vec<PathBuf>, PlotError> {
     let c: Vec<Curve> = curves.iter().map(|c| c.scaled(100.0, 100.0)).collect();
     line_plot(
         dir,
@@ -247,7 +255,7 @@ pub fn rm_history_plot(
     name: &str,
     title: &str,
     h: &RmHistory,
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, PlotError> {
     let c = rm_curves(
         h,
         &[
@@ -275,7 +283,7 @@ pub fn rm_size_plot(
     name: &str,
     title: &str,
     h: &RmHistory,
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, PlotError> {
     let c = rm_curves(
         h,
         &[

@@ -1,5 +1,5 @@
 //! Density histograms (outlined bars), several series overlaid.
-use super::{FONT, Figure, pe, render, series_color};
+use super::{FONT, Figure, PlotError, pe, render, series_color};
 use crate::post::analysis::rotation::Histogram;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -15,7 +15,7 @@ impl Figure for HistFig<'_> {
     fn size(&self) -> (u32, u32) {
         (1000, 700)
     }
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
         let x0 = self
             .series
             .iter()
@@ -97,7 +97,7 @@ pub fn histogram_plot(
     title: &str,
     x_label: &str,
     series: &[(String, &Histogram)],
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, PlotError> {
     render(
         &HistFig {
             title,

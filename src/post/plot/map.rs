@@ -1,7 +1,7 @@
 //! Particle maps: colour by cumulative rotation (diverging scale with colour bar) or by shear
 //! band membership (black = band, as in Fig. 9 of the seed study). Polygons (`sides > 0`) are
 //! drawn as regular polygons at their orientation, disks as 24-gons, all to scale.
-use super::{FONT, Figure, diverging, outline, pe, render};
+use super::{FONT, Figure, PlotError, diverging, outline, pe, render};
 use crate::post::analysis::tracks::Frame;
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
@@ -55,7 +55,7 @@ impl Figure for MapFig<'_> {
             (ph + 40.0 + 60.0 + 50.0).clamp(300.0, 2400.0) as u32,
         )
     }
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
         let area = root.titled(self.title, (FONT, 26)).map_err(pe)?;
         let (map_area, bar_area) = area.split_horizontally(MAP_W);
         let (x0, x1, y0, y1) = self.bounds;
@@ -127,7 +127,7 @@ fn draw_particle<DB: DrawingBackend>(
     i: usize,
     fill: RGBColor,
     edge: RGBColor,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let pts = outline(f.x[i], f.y[i], f.radius[i], f.sides_of(i), f.angle_of(i));
     chart
         .draw_series(std::iter::once(Polygon::new(pts.clone(), fill.filled())))
@@ -149,7 +149,7 @@ fn draw_band_legend<DB: DrawingBackend>(
     nin: usize,
     nout: usize,
     light: RGBColor,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let n = (nin + nout).max(1) as f64;
     let style = (FONT, 18).into_font();
     bar_area
@@ -191,7 +191,7 @@ fn draw_band_legend<DB: DrawingBackend>(
 fn draw_colour_bar<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     vmax: f64,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let mut bar = ChartBuilder::on(area)
         .margin_top(40)
         .margin_bottom(90)
@@ -261,12 +261,12 @@ pub fn rotation_map(
     name: &str,
     title: &str,
     frame: &Frame,
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, PlotError> {
     if frame.is_empty() {
-        return Err(format!(
+        return Err(PlotError::Data(format!(
             "rotation map '{name}': frame {} has no particle",
             frame.frame
-        ));
+        )));
     }
     let vmax_deg = rotation_scale(frame);
     render(
@@ -288,12 +288,12 @@ pub fn band_map(
     title: &str,
     frame: &Frame,
     band: &HashMap<u64, bool>,
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, PlotError> {
     if frame.is_empty() {
-        return Err(format!(
+        return Err(PlotError::Data(format!(
             "band map '{name}': frame {} has no particle",
             frame.frame
-        ));
+        )));
     }
     render(
         &MapFig {

@@ -21,6 +21,7 @@ pub use histogram::histogram_plot;
 pub use map::{band_map, rotation_map};
 pub use rose::rose_plot;
 
+use crate::post::AnalysisError;
 use crate::post::analysis::io::{commit_temp, temp_sibling};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -30,19 +31,42 @@ use std::sync::OnceLock;
 /// Font family used for all text.
 pub const FONT: &str = "sans-serif";
 
+/// Why a plot was not drawn or written.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// An embedded font plotters does not accept (the font's name).
+    #[error("plot: embedded {0} is not a valid font")]
+    Font(&'static str),
+    /// A drawing operation of plotters that failed.
+    #[error("plot: {0}")]
+    Draw(String),
+    /// Data a figure cannot show (what and why in the message).
+    #[error("{0}")]
+    Data(String),
+    /// The plot folder or a plot file that cannot be created or written.
+    #[error(transparent)]
+    File(#[from] AnalysisError),
+}
+
+impl From<PlotError> for String {
+    fn from(e: PlotError) -> Self {
+        e.to_string()
+    }
+}
+
 /// Register the embedded DejaVu fonts with plotters (idempotent).
-pub fn ensure_fonts() -> Result<(), String> {
-    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
+pub fn ensure_fonts() -> Result<(), PlotError> {
+    static DONE: OnceLock<Result<(), &'static str>> = OnceLock::new();
     DONE.get_or_init(|| {
         for name in ["sans-serif", "serif", "monospace"] {
             plotters::style::register_font(name, FontStyle::Normal, dejavu::sans::regular())
-                .map_err(|_| "plot: embedded DejaVu Sans is not a valid font".to_string())?;
+                .map_err(|_| "DejaVu Sans")?;
             plotters::style::register_font(name, FontStyle::Bold, dejavu::sans::bold())
-                .map_err(|_| "plot: embedded DejaVu Sans Bold is not a valid font".to_string())?;
+                .map_err(|_| "DejaVu Sans Bold")?;
         }
         Ok(())
     })
-    .clone()
+    .map_err(PlotError::Font)
 }
 
 /// A figure that can be drawn on any plotters backend.
@@ -50,19 +74,19 @@ pub trait Figure {
     /// Size in pixels (width, height).
     fn size(&self) -> (u32, u32);
     /// Draw onto `root` (already filled white).
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError>;
 }
 
 /// Convert any plotters error into a message.
-pub(crate) fn pe<E: std::fmt::Display>(e: E) -> String {
-    format!("plot: {e}")
+pub(crate) fn pe<E: std::fmt::Display>(e: E) -> PlotError {
+    PlotError::Draw(e.to_string())
 }
 
 /// Render `fig` to `dir/name.svg` and `dir/name.png` (each via temp file + rename) and return
 /// both paths.
-pub fn render<F: Figure>(fig: &F, dir: &Path, name: &str) -> Result<Vec<PathBuf>, String> {
+pub fn render<F: Figure>(fig: &F, dir: &Path, name: &str) -> Result<Vec<PathBuf>, PlotError> {
     ensure_fonts()?;
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|e| AnalysisError::io(dir, e))?;
     let size = fig.size();
     let svg = dir.join(format!("{name}.svg"));
     let png = dir.join(format!("{name}.png"));
@@ -71,8 +95,7 @@ pub fn render<F: Figure>(fig: &F, dir: &Path, name: &str) -> Result<Vec<PathBuf>
         let root = SVGBackend::new(&tmp, size).into_drawing_area();
         root.fill(&WHITE).map_err(pe)?;
         fig.draw(&root)?;
-        root.present()
-            .map_err(|e| format!("{}: {e}", svg.display()))?;
+        root.present().map_err(|e| AnalysisError::io(&svg, e))?;
     }
     commit_temp(&tmp, &svg)?;
     let tmp = temp_sibling(&png);
@@ -80,8 +103,7 @@ pub fn render<F: Figure>(fig: &F, dir: &Path, name: &str) -> Result<Vec<PathBuf>
         let root = BitMapBackend::new(&tmp, size).into_drawing_area();
         root.fill(&WHITE).map_err(pe)?;
         fig.draw(&root)?;
-        root.present()
-            .map_err(|e| format!("{}: {e}", png.display()))?;
+        root.present().map_err(|e| AnalysisError::io(&png, e))?;
     }
     commit_temp(&tmp, &png)?;
     Ok(vec![svg, png])

@@ -1,5 +1,5 @@
 //! Rose diagram of contact normals (axial data: each bin is drawn at θ and θ + π).
-use super::{FONT, Figure, pe, render, series_color};
+use super::{FONT, Figure, PlotError, pe, render, series_color};
 use crate::post::analysis::fabric::{Fabric, Rose};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -27,7 +27,7 @@ impl Figure for RoseFig<'_> {
     fn size(&self) -> (u32, u32) {
         (800, 860)
     }
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
         let fmax = self.rose.fraction.iter().fold(0.0f64, |a, &b| a.max(b));
         let fmax = if fmax > 0.0 { fmax } else { 1.0 };
         let step = nice_step(fmax);
@@ -137,7 +137,7 @@ pub fn rose_plot(
     title: &str,
     rose: &Rose,
     fabric: Option<&Fabric>,
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, PlotError> {
     render(
         &RoseFig {
             title,
