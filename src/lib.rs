@@ -26,6 +26,7 @@
 //! | [`setup`] | building a world from a scene |
 //! | [`post`] | analysis, plots, report and VTK of run directories |
 //! | [`sim`] | the simulation, its checkpoints and timers |
+//! | [`sweep`] | many runs of scenes: sweep files, points, the local executor, `sweep.csv` |
 //! | [`diagnose`] | model against measured data: misfit, causes, calibration |
 //! | [`cli`] | the command line |
 
@@ -42,6 +43,7 @@ pub mod setup;
 pub mod shape;
 pub mod sim;
 pub mod stages;
+pub mod sweep;
 
 pub use registry::Registry;
 pub use sim::Simulation;

@@ -8,6 +8,8 @@ use crate::sim::{Simulation, write_summary};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
+mod sweep;
+
 #[derive(Parser)]
 #[command(
     name = "grainbox",
@@ -95,6 +97,8 @@ enum Command {
     },
     /// List the registered contact laws, shapes, systems and stages.
     List,
+    /// Run every point of a sweep file (scenes × overrides × seeds) and write DIR/sweep.csv.
+    Sweep(sweep::SweepArgs),
 }
 
 /// A build for x86-64-v3 (`.cargo/config.toml`) on a CPU without AVX2 or FMA would stop at
@@ -140,6 +144,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
     }
     let cli = Cli::parse();
     match cli.command {
+        Command::Sweep(args) => sweep::run_sweep(args),
         Command::List => {
             println!("contact laws: {}", registry.laws.names().join(", "));
             println!("shapes:       {}", registry.shapes().join(", "));
