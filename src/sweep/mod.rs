@@ -97,9 +97,7 @@ pub fn run(
         &runs,
     )?;
     #[cfg(target_os = "linux")]
-    let lock_fd = lock
-        .as_ref()
-        .map(|f| std::os::unix::io::AsRawFd::as_raw_fd(f));
+    let lock_fd = lock.as_ref().map(std::os::unix::io::AsRawFd::as_raw_fd);
     #[cfg(not(target_os = "linux"))]
     let lock_fd = None;
     let exec_opts = ExecOptions {
