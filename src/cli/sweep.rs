@@ -110,9 +110,9 @@ pub fn run_sweep(args: SweepArgs) -> ExitCode {
                 bar.inc(1);
                 if !show && !args.quiet {
                     let done = all.iter().filter(|o| o.status != Status::Pending).count();
-                    let err = match &o.status {
-                        Status::Failed(e) => format!(": {e}"),
-                        _ => String::new(),
+                    let err = match o.status.error() {
+                        e if e.is_empty() => e,
+                        e => format!(": {e}"),
                     };
                     eprintln!(
                         "  [{done}/{}] {} {}{err}",
@@ -140,8 +140,8 @@ pub fn run_sweep(args: SweepArgs) -> ExitCode {
         report.points.len()
     );
     for (p, o) in report.points.iter().zip(&report.outcomes) {
-        if let Status::Failed(e) = &o.status {
-            println!("  failed {}: {e}", p.name);
+        if o.status.word() == "failed" {
+            println!("  failed {}: {}", p.name, o.status.error());
         }
     }
     println!("  table in {}", report.table.display());

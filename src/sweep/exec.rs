@@ -6,8 +6,9 @@
 //! driver on the same folder waits for it (`sweep.lock`) before resuming.
 //!
 //! What a run directory says about its point:
-//! - `sweep_point.json` with status `failed`: failed before; not retried
-//!   (remove the folder to try again);
+//! - `sweep_point.json` with status `failed`: failed before (bad input, a
+//!   guard stopped it); not retried (remove the folder to try again); a
+//!   run whose process died of a signal is retried;
 //! - `summary.json` and no `checkpoint.bin`: finished; never redone;
 //! - `checkpoint.bin`: unfinished; continued with `grainbox run --resume`;
 //! - neither: started afresh in an emptied folder.
@@ -38,6 +39,9 @@ pub enum Status {
     Failed(String),
     /// Stopped by a signal with a checkpoint: the next sweep resumes it.
     Interrupted,
+    /// The run's process died of this signal (a crash, the OOM killer):
+    /// a failure in the table, retried by the next sweep.
+    Killed(i32),
 }
 
 impl Status {
@@ -45,8 +49,25 @@ impl Status {
         match self {
             Status::Pending => "pending",
             Status::Done => "done",
-            Status::Failed(_) => "failed",
+            Status::Failed(_) | Status::Killed(_) => "failed",
             Status::Interrupted => "interrupted",
+        }
+    }
+
+    /// The first line of the failure (empty unless failed).
+    pub fn error(&self) -> String {
+        match self {
+            Status::Failed(e) => e.clone(),
+            Status::Killed(s) => format!("killed by signal {s}"),
+            _ => String::new(),
+        }
+    }
+
+    /// The status as `sweep_point.json` records it: only `failed` is final.
+    fn record_word(&self) -> &'static str {
+        match self {
+            Status::Killed(_) => "killed",
+            other => other.word(),
         }
     }
 }
@@ -124,11 +145,11 @@ fn found(dir: &Path) -> Found {
 }
 
 fn write_record(dir: &Path, o: &Outcome) -> Result<(), String> {
-    let error = match &o.status {
-        Status::Failed(e) => e.as_str(),
-        _ => "",
-    };
-    let v = json!({"status": o.status.word(), "error": error, "cpu_seconds": o.cpu_seconds});
+    let v = json!({
+        "status": o.status.record_word(),
+        "error": o.status.error(),
+        "cpu_seconds": o.cpu_seconds,
+    });
     let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
     crate::core::output::write_atomic(&dir.join(RECORD), text.as_bytes())
 }
@@ -213,7 +234,7 @@ fn run_point(p: &Point, dir: &Path, prior_cpu: Option<f64>, resume: bool, ctx: &
         platform::Exit::Code(c) => {
             Status::Failed(first_error(&log_path, from).unwrap_or_else(|| format!("exit code {c}")))
         }
-        platform::Exit::Signal(s) => Status::Failed(format!("killed by signal {s}")),
+        platform::Exit::Signal(s) => Status::Killed(s),
     };
     Outcome {
         status,
@@ -446,5 +467,53 @@ mod platform {
 
     pub fn lock_dir(_dir: &Path) -> Result<Option<File>, String> {
         Ok(None)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir_with(name: &str, files: &[(&str, &str)]) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("grainbox-exec-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        for (f, text) in files {
+            std::fs::write(d.join(f), text).unwrap();
+        }
+        d
+    }
+
+    fn kind(f: Found) -> String {
+        match f {
+            Found::Final(o) => o.status.word().to_string(),
+            Found::Resume(_) => "resume".into(),
+            Found::Fresh => "fresh".into(),
+        }
+    }
+
+    #[test]
+    fn a_run_directory_tells_what_to_do() {
+        let ck = crate::sim::checkpoint::FILE_NAME;
+        let failed = r#"{"status": "failed", "error": "bad", "cpu_seconds": 1.0}"#;
+        let killed = r#"{"status": "killed", "error": "", "cpu_seconds": 1.0}"#;
+        type Case<'a> = (&'a str, Vec<(&'a str, &'a str)>, &'a str);
+        let cases: [Case; 6] = [
+            ("empty", vec![], "fresh"),
+            ("finished", vec![("summary.json", "{}")], "done"),
+            (
+                "checkpoint",
+                vec![("summary.json", "{}"), (ck, "")],
+                "resume",
+            ),
+            ("failed", vec![(RECORD, failed), (ck, "")], "failed"),
+            ("killed", vec![(RECORD, killed)], "fresh"),
+            ("killed_ck", vec![(RECORD, killed), (ck, "")], "resume"),
+        ];
+        for (name, files, want) in cases {
+            let d = dir_with(name, &files);
+            assert_eq!(kind(found(&d)), want, "{name}");
+            let _ = std::fs::remove_dir_all(&d);
+        }
     }
 }

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use serde_json::Value;
 
-use super::exec::{Outcome, Status};
+use super::exec::Outcome;
 use super::points::Point;
 
 /// The numbers of a JSON value with dotted names, in document order.
@@ -118,10 +118,7 @@ pub fn render(points: &[Point], outcomes: &[Outcome], runs_dir: &Path) -> Result
         }));
         row.push(o.cpu_seconds.map_or(String::new(), |x| format!("{x:.3}")));
         row.push(o.status.word().to_string());
-        row.push(match &o.status {
-            Status::Failed(e) => e.clone(),
-            _ => String::new(),
-        });
+        row.push(o.status.error());
         w.write_record(&row).map_err(|e| e.to_string())?;
     }
     let bytes = w.into_inner().map_err(|e| e.to_string())?;
