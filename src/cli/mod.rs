@@ -8,6 +8,8 @@ use clap::{Parser, Subcommand};
 
 mod run;
 
+mod sweep;
+
 #[derive(Parser)]
 #[command(
     name = "grainbox",
@@ -95,6 +97,8 @@ enum Command {
     },
     /// List the registered contact laws, shapes, systems and stages.
     List,
+    /// Run every point of a sweep file (scenes × overrides × seeds) and write DIR/sweep.csv.
+    Sweep(sweep::SweepArgs),
 }
 
 /// A build for x86-64-v3 (`.cargo/config.toml`) on a CPU without AVX2 or FMA would stop at
@@ -142,6 +146,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
     }
     let cli = Cli::parse();
     match cli.command {
+        Command::Sweep(args) => sweep::run_sweep(args),
         Command::List => list(&registry),
         Command::Check { scene, sets } => check(&registry, &scene, &sets),
         Command::Diagnose {
