@@ -24,16 +24,22 @@
 //! The checks use the clip's arithmetic for "inside" (`n·p − c ≤ 0`), so the
 //! clip of b by a's faces gives the same region (up to a corner lying on a
 //! line to round-off), and [`winkler::triangle_potential`],
-//! [`winkler::quad_potential`] and [`winkler::trapezoid_potential`] give
+//! [`winkler::quad_delta`] and [`winkler::trapezoid_potential`] give
 //! the contact [`winkler::potential`] gives for it. [`winkler_corner`]
 //! tries the corner of b deepest towards a and the corner of a deepest
 //! towards b, then (when one of them is outside) its deeper neighbour.
 //! Those corners also give cheap separating axes: the line of centres, and
 //! the faces they are farthest beyond when both are outside.
 //! [`winkler_wall`] does the same for a polygon against a wall segment.
+//!
+//! The tests (a corner inside, an edge leaving through a face), the moves
+//! between the frames and the closed forms of the triangle and the
+//! quadrilateral are written once over [`Real`]: the scalar path runs them
+//! on `f64`, `super::noted4` on four contacts at once in vector lanes.
 use glam::DVec2;
 
-use super::winkler::{self, Potential};
+use super::num::{Mask, Real, V2, into_a, into_b};
+use super::winkler::{self, Delta, Potential};
 
 /// Largest number of vertices of either polygon [`winkler_corner`] is used
 /// for.
@@ -63,7 +69,7 @@ impl Pair<'_> {
     /// a noted configuration reads three or four of b's vertices, not all.
     #[inline(always)]
     pub fn wb(&self, k: usize) -> DVec2 {
-        self.off + self.rel.rotate(self.bv[k])
+        into_a(self.off.into(), self.rel.into(), self.bv[k].into()).into()
     }
 
     /// All of b's vertices in a's frame (the search), in the first
@@ -80,7 +86,7 @@ impl Pair<'_> {
     /// A point of a's frame in b's frame.
     #[inline(always)]
     fn to_b(&self, x: DVec2) -> DVec2 {
-        DVec2::new(self.rel.x, -self.rel.y).rotate(x - self.off)
+        into_b(self.off.into(), self.rel.into(), x.into()).into()
     }
 }
 
@@ -101,8 +107,43 @@ pub(super) enum Corner {
 /// The signed distance of `p` beyond the face line (n, c), with the clip's
 /// arithmetic (positive outside).
 #[inline(always)]
-fn beyond((nrm, c): (DVec2, f64), p: DVec2) -> f64 {
+pub(super) fn beyond<T: Real>((nrm, c): (V2<T>, T), p: V2<T>) -> T {
     nrm.dot(p) - c
+}
+
+/// A face line as [`V2`].
+#[inline(always)]
+fn v2((nrm, c): (DVec2, f64)) -> (V2<f64>, f64) {
+    (nrm.into(), c)
+}
+
+/// [`beyond`] of `DVec2`s.
+#[inline(always)]
+fn beyond_f((nrm, c): (DVec2, f64), p: DVec2) -> f64 {
+    beyond((nrm.into(), c), p.into())
+}
+
+/// The distances of `p` beyond the `n` face lines `line(f)` of a convex
+/// polygon (in the first `n` entries), whether it is beyond none (inside,
+/// as the clip decides), and the face whose line it is nearest to when
+/// inside, farthest beyond when not (the first of the largest distances).
+#[inline(always)]
+pub(super) fn inside_of<T: Real, const K: usize>(
+    n: usize,
+    line: impl Fn(usize) -> (V2<T>, T),
+    p: V2<T>,
+) -> ([T; K], T::Mask, T::Index) {
+    let mut d = [T::splat(0.0); K];
+    for (f, x) in d.iter_mut().enumerate().take(n) {
+        *x = beyond(line(f), p);
+    }
+    let (mut face, mut best) = (T::index(0), d[0]);
+    for (f, x) in d[..n].iter().enumerate().skip(1) {
+        let gt = x.gt(best);
+        best = T::select(gt, *x, best);
+        face = T::select_index(gt, T::index(f), face);
+    }
+    (d, best.le(T::splat(0.0)), face)
 }
 
 /// The distances of `p` beyond each face line of the convex polygon of
@@ -111,21 +152,9 @@ fn beyond((nrm, c): (DVec2, f64), p: DVec2) -> f64 {
 /// beyond.
 #[inline(always)]
 fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Result<([f64; MAX_VERTICES], usize), usize> {
-    let mut d = [0.0; MAX_VERTICES];
-    for (x, line) in d.iter_mut().zip(lines) {
-        *x = beyond(*line, p);
-    }
-    let (mut face, mut best) = (0, d[0]);
-    for (f, x) in d[..lines.len()].iter().enumerate().skip(1) {
-        if *x > best {
-            (face, best) = (f, *x);
-        }
-    }
-    if best <= 0.0 {
-        Ok((d, face))
-    } else {
-        Err(face)
-    }
+    let (d, held, face) =
+        inside_of::<f64, MAX_VERTICES>(lines.len(), |f| v2(lines[f]), p.into());
+    if held { Ok((d, face)) } else { Err(face) }
 }
 
 /// How far the nearest point of `pts` is beyond the face line `line` when
@@ -134,7 +163,7 @@ fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Result<([f64; MAX_VERTICES], usiz
 #[inline(always)]
 fn least_beyond(line: (DVec2, f64), pts: &[DVec2]) -> f64 {
     pts.iter().fold(f64::INFINITY, |gap, x| {
-        let d = beyond(line, *x);
+        let d = beyond_f(line, *x);
         if d > 0.0 {
             gap.min(d)
         } else {
@@ -143,11 +172,30 @@ fn least_beyond(line: (DVec2, f64), pts: &[DVec2]) -> f64 {
     })
 }
 
-/// Whether the segment from `p_in` (inside the convex polygon of `lines`;
-/// `d_in` its distances beyond the lines) to `p_out` leaves the polygon
-/// through face `f`: `p_out` is beyond f's line and the crossing is beyond
-/// neither neighbouring face's line g (with d the distances beyond the
-/// lines, the crossing is beyond g when d_in,f·d_out,g < d_in,g·d_out,f).
+/// Whether the segment from `p_in` (inside a convex polygon; `d_in(g)` its
+/// distance beyond face line `line(g)`) to `p_out` leaves the polygon
+/// through face `f`, with `g0`, `g1` the faces before and after f:
+/// `p_out` is beyond f's line and the crossing is beyond neither
+/// neighbouring face's line g (with d the distances beyond the lines, the
+/// crossing is beyond g when d_in,f·d_out,g < d_in,g·d_out,f). `G` names a
+/// face (one index, or one per lane).
+#[inline(always)]
+pub(super) fn leaves_through_of<T: Real, G: Copy>(
+    line: impl Fn(G) -> (V2<T>, T),
+    d_in: impl Fn(G) -> T,
+    [f, g0, g1]: [G; 3],
+    p_out: V2<T>,
+) -> T::Mask {
+    let zero = T::splat(0.0);
+    let out_f = beyond(line(f), p_out);
+    out_f
+        .gt(zero)
+        .and_then(|| (d_in(f) * beyond(line(g0), p_out) - d_in(g0) * out_f).ge(zero))
+        .and_then(|| (d_in(f) * beyond(line(g1), p_out) - d_in(g1) * out_f).ge(zero))
+}
+
+/// [`leaves_through_of`] of the convex polygon of `lines`, `d_in` the
+/// inside point's distances beyond them.
 #[inline(always)]
 fn leaves_through(
     lines: &[(DVec2, f64)],
@@ -156,11 +204,12 @@ fn leaves_through(
     p_out: DVec2,
 ) -> bool {
     let n = lines.len();
-    let (g0, g1) = (before(f, n), after(f, n));
-    let out_f = beyond(lines[f], p_out);
-    out_f > 0.0
-        && d_in[f] * beyond(lines[g0], p_out) - d_in[g0] * out_f >= 0.0
-        && d_in[f] * beyond(lines[g1], p_out) - d_in[g1] * out_f >= 0.0
+    leaves_through_of(
+        |g| v2(lines[g]),
+        |g| d_in[g],
+        [f, before(f, n), after(f, n)],
+        p_out.into(),
+    )
 }
 
 /// The index before `j` among `k` (cyclically).
@@ -307,9 +356,10 @@ pub(super) fn winkler_corner(p: &Pair, note: &mut u8) -> Corner {
 
 /// The contact by the configuration `h` ([`hint`]) alone, if it still
 /// holds: the same tests and closed forms as [`winkler_corner`]'s search.
-/// `super::noted4` repeats the triangle and quadrilateral cases in vector
-/// lanes, operation for operation: change both (the lane test compares
-/// their bits).
+/// `super::noted4` runs the triangle and quadrilateral cases on four
+/// contacts at once, through the same generic tests ([`inside_of`],
+/// [`leaves_through_of`]) and closed forms ([`b_corner_delta`],
+/// [`a_corner_delta`], [`across_delta`]).
 #[inline(always)]
 fn noted(p: &Pair, h: u8) -> Option<Potential> {
     let (n, m) = (p.av.len(), p.bv.len());
@@ -372,13 +422,70 @@ fn across(p: &Pair, i: usize, u: usize, d: &[f64; MAX_VERTICES]) -> Option<Corne
     if !(leaves_through(p.a_lines, ub, d, next_b) && leaves_through(p.a_lines, u, d, prev_b)) {
         return None;
     }
-    let (x1, x2) = (
-        winkler::edge_crossing(here, next_b, p.a_lines[ub]),
-        winkler::edge_crossing(prev_b, here, p.a_lines[u]),
-    );
-    Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
-        winkler::quad_potential(&x1, &x2, p.av[u], here, p.off, p.ell)
-    })))
+    let lines = (v2(p.a_lines[ub]), v2(p.a_lines[u]));
+    let (here, next_b, prev_b, a_u) = (here.into(), next_b.into(), prev_b.into(), p.av[u].into());
+    Some(scalar(across_delta(
+        here,
+        next_b,
+        prev_b,
+        lines,
+        a_u,
+        (p.off.into(), p.ell),
+        &mut true,
+    )))
+}
+
+/// The quadrilateral of a face across a face ([`across`]): b's corner
+/// `here` (its neighbours `next_b`, `prev_b`) and a's corner `a_u`, b's
+/// edges at `here` leaving a through a's faces `lines` = (u − 1, u); the
+/// subject b's centroid and ℓ in `(off, ell)`. `None` (or the lanes
+/// cleared in `held`) when the closed form does not hold.
+#[inline(always)]
+pub(super) fn across_delta<T: Real>(
+    here: V2<T>,
+    next_b: V2<T>,
+    prev_b: V2<T>,
+    (line_ub, line_u): ((V2<T>, T), (V2<T>, T)),
+    a_u: V2<T>,
+    (off, ell): (V2<T>, T),
+    held: &mut T::Mask,
+) -> Option<Delta<T>> {
+    let x1 = winkler::crossing(here, next_b, line_ub, held)?;
+    let x2 = winkler::crossing(prev_b, here, line_u, held)?;
+    winkler::quad_delta(&x1, &x2, a_u, here, off, ell, held)
+}
+
+/// b's corner `w_i` (its neighbours `w_ia` after, `w_ib` before) in a's
+/// face `line`: b leaves a along its edge i and enters it along its edge
+/// i − 1 (the triangle of [`b_in_face`]). `None` (or the lanes cleared in
+/// `held`) when the closed form does not hold.
+#[inline(always)]
+pub(super) fn b_corner_delta<T: Real>(
+    [w_ib, w_i, w_ia]: [V2<T>; 3],
+    line: (V2<T>, T),
+    (off, ell): (V2<T>, T),
+    held: &mut T::Mask,
+) -> Option<Delta<T>> {
+    let x1 = winkler::crossing(w_i, w_ia, line, held)?;
+    let x2 = winkler::crossing(w_ib, w_i, line, held)?;
+    winkler::triangle_delta(&x1, &x2, w_i, true, off, ell, held)
+}
+
+/// a's corner `a_u` in b's face from `g0` to `g1` (a's frame): b leaves a
+/// on a's face u − 1 and enters it on a's face u, `lines` = (u − 1, u),
+/// both along its edge g (the triangle of [`a_in_face`]). `None` (or the
+/// lanes cleared in `held`) when the closed form does not hold.
+#[inline(always)]
+pub(super) fn a_corner_delta<T: Real>(
+    (g0, g1): (V2<T>, V2<T>),
+    (line_ub, line_u): ((V2<T>, T), (V2<T>, T)),
+    a_u: V2<T>,
+    (off, ell): (V2<T>, T),
+    held: &mut T::Mask,
+) -> Option<Delta<T>> {
+    let x1 = winkler::crossing(g0, g1, line_ub, held)?;
+    let x2 = winkler::crossing(g0, g1, line_u, held)?;
+    winkler::triangle_delta(&x1, &x2, a_u, false, off, ell, held)
 }
 
 /// Of the two neighbours of corner `i` of `pts`, the one with the larger
@@ -406,15 +513,10 @@ fn b_in_face(p: &Pair, i: usize, d: &[f64; MAX_VERTICES], f: usize) -> Option<Co
     let line = p.a_lines[f];
     let leaves_next = leaves_through(p.a_lines, f, d, w_ia);
     if leaves_next && leaves_through(p.a_lines, f, d, w_ib) {
-        // b's corner i in a's face f: b leaves a along its edge i and
-        // enters it along its edge i − 1.
-        let (x1, x2) = (
-            winkler::edge_crossing(w_i, w_ia, line),
-            winkler::edge_crossing(w_ib, w_i, line),
-        );
-        return Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
-            winkler::triangle_potential(&x1, &x2, w_i, true, p.off, p.ell)
-        })));
+        // b's corner i in a's face f.
+        let corners = [w_ib.into(), w_i.into(), w_ia.into()];
+        let frame = (p.off.into(), p.ell);
+        return Some(scalar(b_corner_delta(corners, v2(line), frame, &mut true)));
     }
     // b's face (lo, lo + 1) in a's face f: the neighbour on the side b
     // does not leave through f is inside a too, and the edges beyond the
@@ -462,16 +564,12 @@ fn a_in_face(p: &Pair, u: usize, d: &[f64; MAX_VERTICES], g: usize) -> Option<Co
     // b's edge g in a's frame.
     let edge = || (p.wb(g), p.wb(after(g, p.bv.len())));
     if leaves_next && leaves_through(p.b_lines, g, d, prev_a) {
-        // a's corner u in b's face g: b leaves a on a's face u − 1 and
-        // enters it on a's face u, both along its edge g.
+        // a's corner u in b's face g.
         let (g0, g1) = edge();
-        let (x1, x2) = (
-            winkler::edge_crossing(g0, g1, p.a_lines[ub]),
-            winkler::edge_crossing(g0, g1, p.a_lines[u]),
-        );
-        return Some(contact(x1.zip(x2).and_then(|(x1, x2)| {
-            winkler::triangle_potential(&x1, &x2, p.av[u], false, p.off, p.ell)
-        })));
+        let lines = (v2(p.a_lines[ub]), v2(p.a_lines[u]));
+        let frame = (p.off.into(), p.ell);
+        let found = a_corner_delta((g0.into(), g1.into()), lines, p.av[u].into(), frame, &mut true);
+        return Some(scalar(found));
     }
     // a's face (lo, lo + 1) in b's face g (as in `b_in_face`): b leaves a
     // on a's face lo − 1 and enters it on a's face lo + 1, both along its
@@ -524,7 +622,7 @@ pub(super) fn winkler_wall(
     debug_assert!(n <= MAX_VERTICES);
     let mut d = [0.0; MAX_VERTICES];
     for (x, v) in d.iter_mut().zip(subject) {
-        *x = beyond(line, *v);
+        *x = beyond_f(line, *v);
     }
     // The deepest corner: the least distance beyond the line (the first on
     // ties).
@@ -568,6 +666,12 @@ pub(super) fn winkler_wall(
         return None;
     }
     winkler::trapezoid_potential(&x1, &x2, subject[lo], subject[hi], true, centre, ell)
+}
+
+/// [`contact`] of a closed form over `f64`.
+#[inline(always)]
+fn scalar(d: Option<Delta<f64>>) -> Corner {
+    contact(d.map(Potential::from))
 }
 
 /// [`Corner::Contact`] of a potential, [`Corner::Unknown`] without one

@@ -1,5 +1,6 @@
 //! Four f64 lanes, for evaluating four contacts' closed forms side by side
-//! ([`super::noted4`]).
+//! ([`super::noted4`]): the four-lane [`Real`] and [`Mask`] the closed
+//! forms are written over.
 //!
 //! Every operation is the scalar one lane by lane (IEEE add, subtract,
 //! multiply, divide and square root, ordered comparisons that are false
@@ -10,6 +11,8 @@
 use std::ops::{Add, BitAnd, Div, Mul, Neg, Not, Sub};
 
 use glam::DVec2;
+
+use super::num::{Mask, Real, V2};
 
 pub use imp::{F4, M4};
 
@@ -298,17 +301,13 @@ impl Not for M4 {
 }
 
 /// Four 2-vectors, by component.
-#[derive(Clone, Copy, Debug)]
-pub struct V4 {
-    pub x: F4,
-    pub y: F4,
-}
+pub type V4 = V2<F4>;
 
 impl V4 {
     /// The four vectors `v`.
     #[inline(always)]
-    pub fn new(v: [DVec2; 4]) -> Self {
-        Self {
+    pub fn from_array(v: [DVec2; 4]) -> Self {
+        V2 {
             x: F4::new(v.map(|v| v.x)),
             y: F4::new(v.map(|v| v.y)),
         }
@@ -320,82 +319,68 @@ impl V4 {
         let (x, y) = (self.x.to_array(), self.y.to_array());
         std::array::from_fn(|l| DVec2::new(x[l], y[l]))
     }
+}
 
-    /// `DVec2::dot`, lane by lane.
+impl Mask for M4 {
     #[inline(always)]
-    pub fn dot(self, o: V4) -> F4 {
-        self.x * o.x + self.y * o.y
+    fn and_then(self, f: impl FnOnce() -> Self) -> Self {
+        self & f()
     }
 
-    /// `DVec2::perp_dot`.
     #[inline(always)]
-    pub fn perp_dot(self, o: V4) -> F4 {
-        self.x * o.y - self.y * o.x
-    }
-
-    /// `DVec2::perp`.
-    #[inline(always)]
-    pub fn perp(self) -> V4 {
-        V4 {
-            x: -self.y,
-            y: self.x,
-        }
-    }
-
-    /// `DVec2::rotate`: `o` turned by (cos, sin) = self.
-    #[inline(always)]
-    pub fn rotate(self, o: V4) -> V4 {
-        V4 {
-            x: self.x * o.x - self.y * o.y,
-            y: self.y * o.x + self.x * o.y,
-        }
-    }
-
-    /// Both components times `s` (`DVec2 * f64`).
-    #[inline(always)]
-    pub fn scale(self, s: F4) -> V4 {
-        V4 {
-            x: self.x * s,
-            y: self.y * s,
-        }
-    }
-
-    /// `DVec2::is_finite`.
-    #[inline(always)]
-    pub fn is_finite(self) -> M4 {
-        self.x.is_finite() & self.y.is_finite()
+    fn require(self, held: &mut Self) -> Option<()> {
+        *held = *held & self;
+        Some(())
     }
 }
 
-impl Add for V4 {
-    type Output = V4;
-    #[inline(always)]
-    fn add(self, o: V4) -> V4 {
-        V4 {
-            x: self.x + o.x,
-            y: self.y + o.y,
-        }
-    }
-}
+impl Real for F4 {
+    type Mask = M4;
+    /// Face numbers as lane values (chosen by [`M4::select`]).
+    type Index = F4;
 
-impl Sub for V4 {
-    type Output = V4;
     #[inline(always)]
-    fn sub(self, o: V4) -> V4 {
-        V4 {
-            x: self.x - o.x,
-            y: self.y - o.y,
-        }
+    fn splat(x: f64) -> Self {
+        F4::splat(x)
     }
-}
-
-impl Neg for V4 {
-    type Output = V4;
     #[inline(always)]
-    fn neg(self) -> V4 {
-        V4 {
-            x: -self.x,
-            y: -self.y,
-        }
+    fn sqrt(self) -> Self {
+        F4::sqrt(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        F4::abs(self)
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> M4 {
+        F4::gt(self, o)
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> M4 {
+        F4::ge(self, o)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> M4 {
+        F4::lt(self, o)
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> M4 {
+        F4::le(self, o)
+    }
+    #[inline(always)]
+    fn select(m: M4, a: Self, b: Self) -> Self {
+        m.select(a, b)
+    }
+    #[inline(always)]
+    fn is_finite(self) -> M4 {
+        F4::is_finite(self)
+    }
+    #[inline(always)]
+    fn index(k: usize) -> F4 {
+        F4::splat(k as f64)
+    }
+    #[inline(always)]
+    fn select_index(m: M4, a: F4, b: F4) -> F4 {
+        m.select(a, b)
     }
 }

@@ -10,6 +10,7 @@ pub mod dual;
 mod fixed;
 mod lanes;
 pub mod noted4;
+mod num;
 pub mod polygon;
 pub mod winkler;
 

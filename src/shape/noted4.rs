@@ -5,26 +5,29 @@
 //! whose overlap is still that quadrilateral: 95 % of the contacts of the
 //! full hexagon sample (systems_docs/shapes.md).
 //!
-//! Every lane repeats the scalar path's arithmetic operation for operation
-//! (the bounding circles, the moves between the frames, the inside test,
-//! the two exits through the face, the two crossings, the chord frame, the
-//! triangle's closed form, `winkler::finish` and the world-frame contact),
-//! so a lane gives the scalar path's bits; four pairs' chains of roots and
-//! divisions share each instruction. The scalar path's branches are lane
-//! conditions here: a lane whose configuration no longer holds (or that
-//! would take any other branch) is reported, and the caller runs the
-//! scalar narrow phase for it.
-//!
-//! This is a second copy of the arithmetic of `corner::noted`,
-//! `winkler::edge_crossing`, `ChordFrame::new`, `triangle`, `quad`,
-//! `pose_gradient` and `finish`: a change there must be made here too, and
-//! the test `lanes_give_the_scalar_bits_of_noted_configurations`
-//! (polygon.rs) fails until it is.
+//! The lanes run the scalar path's own code: the tests of `super::corner`
+//! (`inside_of`, `leaves_through_of`), the moves between the frames
+//! (`num::into_a`, `into_b`) and the closed forms (`corner::b_corner_delta`,
+//! `a_corner_delta`, `across_delta`, and through them the crossings, the
+//! chord frame, the triangle, the quadrilateral and `finish` of
+//! `super::winkler`) are written once over [`super::num::Real`] and run
+//! here on [`F4`], so a lane gives the scalar path's bits; four pairs'
+//! chains of roots and divisions share each instruction. What is this
+//! module's own is the gathering of the four rows' vertices and face lines
+//! by their per-lane indices, and the polygon path's frame (the bounding
+//! circles, b in a's frame) and world-frame contact. The scalar path's
+//! branches are lane conditions here: a lane whose configuration no longer
+//! holds (or that would take any other branch) is reported, and the caller
+//! runs the scalar narrow phase for it. The test
+//! `lanes_give_the_scalar_bits_of_noted_configurations` (polygon.rs)
+//! compares the bits.
 use glam::DVec2;
 
-use super::corner::{after, before};
+use super::corner::{self, after, before};
 use super::lanes::{F4, M4, V4};
+use super::num::{into_a, into_b};
 use super::polygon::{ConvexPolygon, INLINE_VERTICES};
+use super::winkler::Delta;
 use super::{ContactPoint, OverlapMeasure, Shape};
 
 /// The vertex count of the lane path: hexagons.
@@ -100,14 +103,14 @@ fn each<'a, T>(rows: &[Lane<'a>; 4], f: impl Fn(&Lane<'a>) -> T) -> [T; 4] {
 /// The four vertices `idx[l]` of lane l's polygon (its own frame).
 #[inline(always)]
 fn vertex_at(v: &[&[DVec2; INLINE_VERTICES]; 4], idx: [usize; 4]) -> V4 {
-    V4::new(std::array::from_fn(|l| v[l][idx[l] % INLINE_VERTICES]))
+    V4::from_array(std::array::from_fn(|l| v[l][idx[l] % INLINE_VERTICES]))
 }
 
 /// Line `idx[l]` (outward normal, offset) of lane l's polygon.
 #[inline(always)]
 fn line_at(lines: &[&[(DVec2, f64); INLINE_VERTICES]; 4], idx: [usize; 4]) -> (V4, F4) {
     let at: [(DVec2, f64); 4] = std::array::from_fn(|l| lines[l][idx[l] % INLINE_VERTICES]);
-    (V4::new(at.map(|x| x.0)), F4::new(at.map(|x| x.1)))
+    (V4::from_array(at.map(|x| x.0)), F4::new(at.map(|x| x.1)))
 }
 
 /// Lane l of `v[idx[l]]`.
@@ -116,39 +119,23 @@ fn pick<const K: usize>(v: &[[f64; 4]; K], idx: [usize; 4]) -> F4 {
     F4::new(std::array::from_fn(|l| v[idx[l] % K][l]))
 }
 
-/// `corner::beyond`.
-#[inline(always)]
-fn beyond((n, c): (V4, F4), p: V4) -> F4 {
-    n.dot(p) - c
-}
-
-/// `corner::inside`: the distances of `p` beyond the K face `lines` (by
-/// face), whether it is inside (beyond none), and the face it is nearest
-/// to (the first of the largest distances).
+/// `corner::inside_of` of the K face `lines`: the distances of `p` beyond
+/// them (by face), whether it is inside (beyond none), and the face it is
+/// nearest to (the first of the largest distances).
 #[inline(always)]
 fn inside<const K: usize>(
     lines: &[&[(DVec2, f64); INLINE_VERTICES]; 4],
     p: V4,
 ) -> ([[f64; 4]; K], M4, [usize; 4]) {
-    let mut dist = [[0.0; 4]; K];
-    let first = beyond(line_at(lines, [0; 4]), p);
-    dist[0] = first.to_array();
-    let (mut face, mut best) = (F4::splat(0.0), first);
-    for (k, d) in dist.iter_mut().enumerate().skip(1) {
-        let x = beyond(line_at(lines, [k; 4]), p);
-        *d = x.to_array();
-        let gt = x.gt(best);
-        best = gt.select(x, best);
-        face = gt.select(F4::splat(k as f64), face);
-    }
+    let (dist, inside, face) = corner::inside_of::<F4, K>(K, |k| line_at(lines, [k; 4]), p);
     (
-        dist,
-        best.le(F4::splat(0.0)),
+        dist.map(F4::to_array),
+        inside,
         face.to_array().map(|f| f as usize),
     )
 }
 
-/// `corner::leaves_through`: whether the segment from the inside point
+/// `corner::leaves_through_of`: whether the segment from the inside point
 /// (`dist` its distances beyond the K face `lines`) to `p_out` leaves
 /// through face `f`.
 #[inline(always)]
@@ -158,18 +145,14 @@ fn leaves_through<const K: usize>(
     dist: &[[f64; 4]; K],
     p_out: V4,
 ) -> M4 {
-    let zero = F4::splat(0.0);
     let (g0, g1) = (f.map(|f| before(f, K)), f.map(|f| after(f, K)));
-    let out_f = beyond(line_at(lines, f), p_out);
-    out_f.gt(zero)
-        & (pick(dist, f) * beyond(line_at(lines, g0), p_out) - pick(dist, g0) * out_f).ge(zero)
-        & (pick(dist, f) * beyond(line_at(lines, g1), p_out) - pick(dist, g1) * out_f).ge(zero)
+    corner::leaves_through_of(|g| line_at(lines, g), |g| pick(dist, g), [f, g0, g1], p_out)
 }
 
-/// `corner::inside` and both `corner::leaves_through` tests of the
-/// corner-in-face triangle: `p` inside the polygon of `lines` (K faces),
-/// and the segments from it to `p_next` and to `p_prev` leave through its
-/// nearest face f (returned per lane).
+/// The inside test and both exits of the corner-in-face triangle: `p`
+/// inside the polygon of `lines` (K faces), and the segments from it to
+/// `p_next` and to `p_prev` leave through its nearest face f (returned per
+/// lane).
 #[inline(always)]
 fn corner_in_face<const K: usize>(
     lines: &[&[(DVec2, f64); INLINE_VERTICES]; 4],
@@ -184,37 +167,6 @@ fn corner_in_face<const K: usize>(
             & leaves_through::<K>(lines, f, &dist, p_prev),
         f,
     )
-}
-
-/// A crossing (`winkler::edge_crossing`): point, edge vector, line normal,
-/// 1/(e·n), and whether the edge is not parallel to the line.
-struct Crossing4 {
-    q: V4,
-    e: V4,
-    n: V4,
-    inv_den: F4,
-    ok: M4,
-}
-
-/// `winkler::edge_crossing` of four edges p0 → p1 with four lines.
-#[inline(always)]
-fn edge_crossing(p0: V4, p1: V4, (n, c): (V4, F4)) -> Crossing4 {
-    let e = p1 - p0;
-    let den = e.x * n.x + e.y * n.y;
-    let ok = !den.abs().lt(F4::splat(1e-300));
-    let num = c - (p0.x * n.x + p0.y * n.y);
-    let inv_den = F4::splat(1.0) / den;
-    let s = num * inv_den;
-    Crossing4 {
-        q: V4 {
-            x: p0.x + e.x * s,
-            y: p0.y + e.y * s,
-        },
-        e,
-        n,
-        inv_den,
-        ok,
-    }
 }
 
 /// The polygon path's frame of four pairs: a's pose, b's centroid and
@@ -235,19 +187,16 @@ struct Frame4 {
 fn frame(rows: &[Lane; 4]) -> Frame4 {
     let ra = F4::new(each(rows, |r| r.a.bounding_radius()));
     let rb = F4::new(each(rows, |r| r.b.bounding_radius()));
-    let pa = V4::new(each(rows, |r| r.pa));
-    let d = V4::new(each(rows, |r| r.pb)) - pa;
+    let pa = V4::from_array(each(rows, |r| r.pa));
+    let d = V4::from_array(each(rows, |r| r.pb)) - pa;
     let rr = ra + rb;
-    let rot_a = V4::new(each(rows, |r| r.rot_a));
-    let inv_a = V4 {
-        x: rot_a.x,
-        y: -rot_a.y,
-    };
+    let rot_a = V4::from_array(each(rows, |r| r.rot_a));
+    let inv_a = rot_a.conj();
     Frame4 {
         pa,
         rot_a,
         off: inv_a.rotate(d),
-        rel: inv_a.rotate(V4::new(each(rows, |r| r.rot_b))),
+        rel: inv_a.rotate(V4::from_array(each(rows, |r| r.rot_b))),
         ell: F4::new(each(rows, |r| r.a.mean_side().min(r.b.mean_side()))),
         ra,
         rb,
@@ -255,93 +204,16 @@ fn frame(rows: &[Lane; 4]) -> Frame4 {
     }
 }
 
-/// `winkler::ChordFrame::new` of the chord q1 → q2: the chord, its length
-/// and inverse length, its unit direction, and whether it is long enough.
-struct Chord4 {
-    chord: V4,
-    len: F4,
-    inv: F4,
-    t: V4,
-    ok: M4,
-}
-
+/// The polygon path's world-frame contact of b's δ `d`, in `out`.
 #[inline(always)]
-fn chord_frame(x1: &Crossing4, x2: &Crossing4) -> Chord4 {
-    let chord = x2.q - x1.q;
-    let ll = chord.x * chord.x + chord.y * chord.y;
-    let len = ll.sqrt();
-    let inv = len * (F4::splat(1.0) / ll);
-    Chord4 {
-        chord,
-        len,
-        inv,
-        t: chord.scale(inv),
-        ok: ll.ge(F4::splat(f64::MIN_POSITIVE)) & x1.ok & x2.ok,
-    }
-}
-
-/// `winkler::pose_gradient` about b's centroid `off` of the variation
-/// g1·dq1 + g2·dq2 (+ gp·dP for b's point P of `point`).
-#[inline(always)]
-fn pose_gradient(
-    x1: &Crossing4,
-    x2: &Crossing4,
-    off: V4,
-    g1: V4,
-    g2: V4,
-    point: Option<(V4, V4)>,
-) -> [F4; 3] {
-    let along = |x: &Crossing4, g: V4| {
-        let a = (x.n.x * g.y - x.n.y * g.x) * x.inv_den;
-        [-x.e.y * a, x.e.x * a, x.e.dot(x.q - off) * a]
-    };
-    let (b1, b2) = (along(x1, g1), along(x2, g2));
-    let mut gw = [b1[0] + b2[0], b1[1] + b2[1], b1[2] + b2[2]];
-    if let Some((p, gp)) = point {
-        gw[0] = gw[0] + gp.x;
-        gw[1] = gw[1] + gp.y;
-        gw[2] = gw[2] + (p - off).perp_dot(gp);
-    }
-    gw
-}
-
-/// `winkler::finish` of W = `w` and ∂W/∂pose `gw` (chord q1 → q2), then
-/// the polygon path's world-frame contact, in `out`; the lanes where it is
-/// defined.
-#[inline(always)]
-fn finish(fr: &Frame4, w: F4, gw: [F4; 3], (q1, q2): (V4, V4), out: &mut [ContactPoint; 4]) -> M4 {
-    let zero = F4::splat(0.0);
-    let off = fr.off;
-    let w_ok = w.gt(zero);
-    let y = w * fr.ell;
-    let gg = gw[0] * gw[0] + gw[1] * gw[1];
-    let (root_y, root_gg) = (y.sqrt(), gg.sqrt());
-    let (inv_y, inv_gg) = (F4::splat(1.0) / y, F4::splat(1.0) / gg);
-    let k = F4::splat(0.5) * root_y * inv_y;
-    let overlap = w * root_y * inv_y;
-    let grad = V4 {
-        x: gw[0] * k,
-        y: gw[1] * k,
-    };
-    let grad_turn = gw[2] * k;
-    let gl = root_gg * k;
-    let inv_g = F4::splat(2.0) * root_y * root_gg * inv_gg;
-    let finite = gl.gt(zero)
-        & grad.is_finite()
-        & grad_turn.is_finite()
-        & overlap.is_finite()
-        & inv_g.is_finite();
-    let mid = (q1 + q2).scale(F4::splat(0.5));
-    let mu = ((mid - off).perp_dot(grad) - grad_turn) * inv_g;
-    let point = mid + grad.perp().scale(mu * inv_g);
-    // The polygon path's `contact`: back to the world frame.
-    let normal = fr.rot_a.rotate(grad.scale(-inv_g)).to_array();
-    let at = (fr.pa + fr.rot_a.rotate(point)).to_array();
+fn world_contact(fr: &Frame4, d: &Delta<F4>, out: &mut [ContactPoint; 4]) {
+    let normal = fr.rot_a.rotate(d.grad.scale(-d.inv_grad_len)).to_array();
+    let at = (fr.pa + fr.rot_a.rotate(d.point)).to_array();
     let (overlap, ra, rb, gl) = (
-        overlap.to_array(),
+        d.overlap.to_array(),
         fr.ra.to_array(),
         fr.rb.to_array(),
-        gl.to_array(),
+        d.grad_len.to_array(),
     );
     for (l, o) in out.iter_mut().enumerate() {
         *o = ContactPoint {
@@ -353,91 +225,6 @@ fn finish(fr: &Frame4, w: F4, gw: [F4; 3], (q1, q2): (V4, V4), out: &mut [Contac
             force_scale: gl[l],
         };
     }
-    w_ok & finite
-}
-
-/// The triangle's contact (`winkler::triangle_potential`) of the corner
-/// `p` (the subject b's when `MOVING`) between the crossings `x1` and
-/// `x2`, in `out`; the lanes where every step is defined.
-#[inline(always)]
-fn triangle_contact<const MOVING: bool>(
-    fr: &Frame4,
-    x1: &Crossing4,
-    x2: &Crossing4,
-    p: V4,
-    out: &mut [ContactPoint; 4],
-) -> M4 {
-    let zero = F4::splat(0.0);
-    let ch = chord_frame(x1, x2);
-    let (chord, t, inv) = (ch.chord, ch.t, ch.inv);
-    // winkler::triangle.
-    let rp = p - x1.q;
-    let xp = rp.x * t.x + rp.y * t.y;
-    let within = xp.gt(zero) & xp.lt(ch.len);
-    let cr = chord.perp_dot(rp);
-    let (f, g) = (cr * (inv * F4::splat(1.0 / 3.0)), cr * inv);
-    let w = cr * f;
-    let r = -rp.perp();
-    let pc = chord.perp();
-    let g2 = (r.scale(F4::splat(2.0)) - t.scale(g)).scale(f);
-    let gp = pc.scale(F4::splat(2.0) * f);
-    let g1 = -g2 - gp;
-    let gw = pose_gradient(x1, x2, fr.off, g1, g2, MOVING.then_some((p, gp)));
-    ch.ok & within & finish(fr, w, gw, (x1.q, x2.q), out)
-}
-
-/// The quadrilateral's contact (`winkler::quad_potential`) of a's corner
-/// `c` and b's corner `sv` between the crossings `x1` and `x2`, in `out`;
-/// the lanes where every step is defined.
-#[inline(always)]
-fn quad_contact(
-    fr: &Frame4,
-    x1: &Crossing4,
-    x2: &Crossing4,
-    c: V4,
-    sv: V4,
-    out: &mut [ContactPoint; 4],
-) -> M4 {
-    let zero = F4::splat(0.0);
-    let s = F4::splat;
-    let ch = chord_frame(x1, x2);
-    let (chord, t, inv, len) = (ch.chord, ch.t, ch.inv, ch.len);
-    // winkler::quad.
-    let (uc, us) = (c - x1.q, sv - x1.q);
-    let xc = uc.x * t.x + uc.y * t.y;
-    let xs = us.x * t.x + us.y * t.y;
-    let within = xc.gt(zero) & xc.lt(len) & xs.gt(zero) & xs.lt(len);
-    let (p, q) = (chord.perp_dot(uc), chord.perp_dot(us));
-    let c_lo = xc.le(xs);
-    let (lo, hi) = (c_lo.select(xc, xs), c_lo.select(xs, xc));
-    let nq = s(2.0) * hi * len - lo * lo - hi * hi;
-    let dd = len - lo;
-    let (inv_nq, inv_dd, inv_hi) = (s(1.0) / nq, s(1.0) / dd, s(1.0) / hi);
-    let i = len * nq * s(1.0 / 6.0) * inv_hi * inv_dd;
-    let i_l = i * (inv + s(2.0) * hi * inv_nq - inv_dd);
-    let i_lo = i * (s(-2.0) * lo * inv_nq + inv_dd);
-    let i_hi = i * ((s(2.0) * len - s(2.0) * hi) * inv_nq - inv_hi);
-    let (i_c, i_s) = (c_lo.select(i_lo, i_hi), c_lo.select(i_hi, i_lo));
-    let (inv3, inv_l2) = (inv * s(1.0 / 3.0), inv * inv);
-    let (pp_qq, pq) = (p * p + q * q, p * q);
-    let w = pp_qq * inv3 - s(2.0) * pq * i * inv_l2;
-    let w_p = s(2.0) * p * inv3 - s(2.0) * q * i * inv_l2;
-    let w_q = s(2.0) * q * inv3 - s(2.0) * p * i * inv_l2;
-    let kpq = s(-2.0) * pq * inv_l2;
-    let w_l = -pp_qq * inv3 * inv + s(4.0) * pq * i * inv_l2 * inv + kpq * i_l;
-    let (w_c, w_s) = (kpq * i_c, kpq * i_s);
-    let pc = chord.perp();
-    let (ucc, usc) = (-uc.perp(), -us.perp());
-    let gc = ucc.scale(w_p)
-        + usc.scale(w_q)
-        + t.scale(w_l)
-        + (uc - t.scale(xc)).scale(w_c * inv)
-        + (us - t.scale(xs)).scale(w_s * inv);
-    let guc = pc.scale(w_p) + chord.scale(w_c * inv);
-    let gus = pc.scale(w_q) + chord.scale(w_s * inv);
-    let g1 = -gc - guc - gus;
-    let gw = pose_gradient(x1, x2, fr.off, g1, gc, Some((sv, gus)));
-    ch.ok & within & finish(fr, w, gw, (x1.q, x2.q), out)
 }
 
 /// The contact of each row (all with `K` ≤ [`INLINE_VERTICES`] vertices and
@@ -461,41 +248,37 @@ pub fn noted_contacts<const K: usize>(
         each(rows, |r| r.b.inline_parts().0),
         each(rows, |r| r.b.inline_parts().1),
     );
-    // b's vertices into a's frame.
-    let moved = |idx: [usize; 4]| fr.off + fr.rel.rotate(vertex_at(&bv, idx));
+    // b's vertices into a's frame, a's points into b's.
+    let moved = |idx: [usize; 4]| into_a(fr.off, fr.rel, vertex_at(&bv, idx));
+    let to_b = |x: V4| into_b(fr.off, fr.rel, x);
     let c = each(rows, |r| r.corner);
     let (cb, ca) = (c.map(|i| before(i, K)), c.map(|i| after(i, K)));
-    let held = match kind {
+    // The subject b's centroid and ℓ.
+    let subject = (fr.off, fr.ell);
+    let mut held = fr.near;
+    let found = match kind {
         Kind::B => {
-            // `corner::b_in_face`: b's corner i in a's face f; b leaves a
-            // along its edge i and enters it along its edge i − 1.
+            // `corner::b_in_face`: b's corner i in a's face f.
             let (w_i, w_ib, w_ia) = (moved(c), moved(cb), moved(ca));
-            let (held, f) = corner_in_face::<K>(&al, w_i, w_ia, w_ib);
+            let (in_face, f) = corner_in_face::<K>(&al, w_i, w_ia, w_ib);
+            held = held & in_face;
             let line = line_at(&al, f);
-            let x1 = edge_crossing(w_i, w_ia, line);
-            let x2 = edge_crossing(w_ib, w_i, line);
-            held & triangle_contact::<true>(&fr, &x1, &x2, w_i, out)
+            corner::b_corner_delta([w_ib, w_i, w_ia], line, subject, &mut held)
         }
         Kind::A => {
             // `corner::a_in_face`: a's corner u in b's face g (tested in
-            // b's frame); b leaves a on a's face u − 1 and enters it on
-            // a's face u, both along its edge g.
-            let back = V4 {
-                x: fr.rel.x,
-                y: -fr.rel.y,
-            };
-            let to_b = |x: V4| back.rotate(x - fr.off);
+            // b's frame).
             let a_u = vertex_at(&av, c);
-            let (held, g) = corner_in_face::<K>(
+            let (in_face, g) = corner_in_face::<K>(
                 &bl,
                 to_b(a_u),
                 to_b(vertex_at(&av, ca)),
                 to_b(vertex_at(&av, cb)),
             );
-            let (g0, g1) = (moved(g), moved(g.map(|g| after(g, K))));
-            let x1 = edge_crossing(g0, g1, line_at(&al, cb));
-            let x2 = edge_crossing(g0, g1, line_at(&al, c));
-            held & triangle_contact::<false>(&fr, &x1, &x2, a_u, out)
+            held = held & in_face;
+            let edge = (moved(g), moved(g.map(|g| after(g, K))));
+            let lines = (line_at(&al, cb), line_at(&al, c));
+            corner::a_corner_delta(edge, lines, a_u, subject, &mut held)
         }
         Kind::Q => {
             // `corner::across`: b's corner i inside a, a's corner u inside
@@ -504,20 +287,19 @@ pub fn noted_contacts<const K: usize>(
             let ub = u.map(|u| before(u, K));
             let (here, prev_b, next_b) = (moved(c), moved(cb), moved(ca));
             let (dist, in_a, _) = inside::<K>(&al, here);
-            let back = V4 {
-                x: fr.rel.x,
-                y: -fr.rel.y,
-            };
             let a_u = vertex_at(&av, u);
-            let (_, in_b, _) = inside::<K>(&bl, back.rotate(a_u - fr.off));
-            let held = in_a
+            let (_, in_b, _) = inside::<K>(&bl, to_b(a_u));
+            held = held
+                & in_a
                 & in_b
                 & leaves_through::<K>(&al, ub, &dist, next_b)
                 & leaves_through::<K>(&al, u, &dist, prev_b);
-            let x1 = edge_crossing(here, next_b, line_at(&al, ub));
-            let x2 = edge_crossing(prev_b, here, line_at(&al, u));
-            held & quad_contact(&fr, &x1, &x2, a_u, here, out)
+            let lines = (line_at(&al, ub), line_at(&al, u));
+            corner::across_delta(here, next_b, prev_b, lines, a_u, subject, &mut held)
         }
     };
-    (held & fr.near).bits()
+    // (Always found: the lanes only clear `held`.)
+    let Some(d) = found else { return 0 };
+    world_contact(&fr, &d, out);
+    held.bits()
 }

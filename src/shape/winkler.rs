@@ -25,18 +25,24 @@
 //! motion (a boundary integral) and under the chord frame's turn. The
 //! crossings slide along the clipper's lines. The narrow phase calls the
 //! closed forms directly when it recognises their regions without
-//! clipping ([`triangle_potential`], [`quad_potential`],
-//! [`trapezoid_potential`], see `super::corner`). The forward-mode dual-number
-//! first version (`potential_dual`, test builds only) is the
-//! reference the unit tests compare these with. `super::noted4` repeats
-//! `edge_crossing`, the chord frame, `triangle`, `quad`, `pose_gradient`
-//! and `finish` in vector lanes with the same operations in the same order
-//! (the lane test compares their bits): change both.
+//! clipping ([`triangle_potential`], [`quad_delta`],
+//! [`trapezoid_potential`], see `super::corner`). The forward-mode
+//! dual-number first version (`reference::potential_dual`, test builds
+//! only) is the reference the unit tests compare these with.
+//!
+//! The crossings, the chord frame, the triangle's and the quadrilateral's
+//! closed forms, `pose_gradient` and `finish` are written once over
+//! [`Real`]: the scalar path runs them on `f64`, `super::noted4` on four
+//! contacts at once in vector lanes, with the same bits.
 use glam::DVec2;
 
-#[cfg(test)]
-use super::dual::{D3, V3};
 use super::fixed::FixedVec;
+use super::num::{Mask, Real, V2};
+
+#[cfg(test)]
+mod reference;
+#[cfg(test)]
+pub(crate) use reference::potential_dual;
 
 /// δ and its gradient with respect to the subject's pose.
 #[derive(Clone, Copy, Debug)]
@@ -55,6 +61,31 @@ pub struct Potential {
     pub point: DVec2,
 }
 
+/// [`Potential`] over [`Real`] (one contact or four lanes).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Delta<T> {
+    pub overlap: T,
+    pub grad: V2<T>,
+    pub grad_len: T,
+    pub inv_grad_len: T,
+    pub grad_turn: T,
+    pub point: V2<T>,
+}
+
+impl From<Delta<f64>> for Potential {
+    #[inline(always)]
+    fn from(d: Delta<f64>) -> Self {
+        Potential {
+            overlap: d.overlap,
+            grad: d.grad.into(),
+            grad_len: d.grad_len,
+            inv_grad_len: d.inv_grad_len,
+            grad_turn: d.grad_turn,
+            point: d.point.into(),
+        }
+    }
+}
+
 /// The overlap region as the clipper left it: vertices (counter-clockwise),
 /// and for the edge leaving each vertex whether it lies on the clipper and
 /// the index of the face it lies on (subject face or clipper line).
@@ -63,6 +94,9 @@ pub struct Region<'a> {
     pub on_clip: &'a [bool],
     pub edge: &'a [u16],
 }
+
+/// W and ∂W/∂pose (x, y, θ about the subject's centroid).
+type Variation = (f64, [f64; 3]);
 
 /// The Winkler potential of `region`; `subject` are the subject's vertices
 /// (same frame as the region), `centre` its centroid, `lines[f]` = (outward
@@ -73,10 +107,11 @@ pub struct Region<'a> {
 ///
 /// The gradient is in closed form: W = (2A)²/(3L) for a triangle
 /// (`triangle`), two tents over the chord for the quadrilateral of a face
-/// across a face (`quad`), both differentiated through their defining
-/// points; otherwise (`sweep`) the shape derivative of W under the
-/// subject's rigid motion (a boundary integral over the subject's part of
-/// the region's boundary) plus the turn of the chord frame. The crossings
+/// across a face (`quad`), the polyline of a face in a face
+/// (`trapezoid`), each differentiated through its defining points;
+/// otherwise (`general`) the shape derivative of W under the subject's
+/// rigid motion (a boundary integral over the subject's part of the
+/// region's boundary) plus the turn of the chord frame. The crossings
 /// slide along the clipper's lines. The sweep's values use the arithmetic
 /// of `potential_dual`'s value parts (the same W to round-off); the
 /// closed forms agree with it to round-off (≈ 1e-12 relative).
@@ -95,10 +130,29 @@ pub fn potential<const C: usize>(
     if k > C {
         return None;
     }
-    let on_clip = &region.on_clip[..k];
-    // The chord's ends: q1 where the boundary passes from the subject to
-    // the clipper (the clipper run starts), q2 where it passes back.
-    let (start, end) = if k <= 32 {
+    let (start, end) = chord_ends(&region.on_clip[..k])?;
+    let (x1, x2) = (
+        crossing_at(region, subject, lines, start)?,
+        crossing_at(region, subject, lines, end)?,
+    );
+    let ch = ChordFrame::new(&x1, &x2, &mut true)?;
+    let (w, gw) = if let Some(r) = closed(region, subject, centre, &x1, &x2, &ch, start, end) {
+        r
+    } else {
+        let (t, inv) = (ch.t.into(), ch.inv);
+        general::<C>(region, subject, centre, &x1, &x2, t, inv, start, end)?
+    };
+    finish(w, gw, &x1, &x2, centre.into(), ell, &mut true).map(Potential::from)
+}
+
+/// The region's vertices where the boundary passes from the subject to
+/// the clipper (q1: the clipper run starts) and back (q2), from `on_clip`
+/// (whether the edge leaving each vertex is the clipper's); `None` unless
+/// there is exactly one clipper run.
+#[inline(always)]
+fn chord_ends(on_clip: &[bool]) -> Option<(usize, usize)> {
+    let k = on_clip.len();
+    if k <= 32 {
         // Bit masks: bit j of `prev` is on_clip[j − 1] (cyclically).
         let mut mask = 0u32;
         for (j, &c) in on_clip.iter().enumerate() {
@@ -110,10 +164,10 @@ pub fn potential<const C: usize>(
         if starts.count_ones() != 1 {
             return None;
         }
-        (
+        Some((
             starts.trailing_zeros() as usize,
             ends.trailing_zeros() as usize,
-        )
+        ))
     } else {
         let (mut start, mut end, mut runs) = (0, 0, 0);
         let mut cin = on_clip[k - 1];
@@ -131,25 +185,36 @@ pub fn potential<const C: usize>(
         if runs != 1 {
             return None;
         }
-        (start, end)
-    };
-    let (x1, x2) = (
-        crossing_at(region, subject, lines, start)?,
-        crossing_at(region, subject, lines, end)?,
-    );
-    let ch = ChordFrame::new(&x1, &x2)?;
-    let closed = match k {
+        Some((start, end))
+    }
+}
+
+/// W and ∂W/∂pose in closed form when the region (chord ends `start`,
+/// `end`) is a triangle, the quadrilateral of a face across a face or the
+/// trapezoid of a face in a face whose corners project inside the chord;
+/// `None` otherwise (the sweep decides).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn closed(
+    region: &Region,
+    subject: &[DVec2],
+    centre: DVec2,
+    x1: &Crossing,
+    x2: &Crossing,
+    ch: &ChordFrame<f64>,
+    start: usize,
+    end: usize,
+) -> Option<Variation> {
+    let m = subject.len();
+    let subject_at = |j: usize| subject[wrap_index(region.edge[j] as usize, m)];
+    match region.v.len() {
         3 => {
             // The corner: the vertex that is neither crossing. Its in- and
             // out-edges are both the subject's or both the clipper's.
             let j = 3 - start - end;
             let moving = !region.on_clip[j];
-            let p = if moving {
-                subject[wrap_index(region.edge[j] as usize, m)]
-            } else {
-                region.v[j]
-            };
-            triangle(centre, &x1, &x2, &ch, p, moving)
+            let p = if moving { subject_at(j) } else { region.v[j] };
+            triangle(centre.into(), x1, x2, ch, p.into(), moving, &mut true)
         }
         4 => {
             // q1, C, q2, S: the clipper's corner after q1, the subject's
@@ -159,28 +224,21 @@ pub fn potential<const C: usize>(
             if jc == end && !region.on_clip[js] {
                 // q1, q2, S1, S2: the subject's face in the clipper's.
                 let s2 = if js == 3 { 0 } else { js + 1 };
-                let p1 = subject[wrap_index(region.edge[js] as usize, m)];
-                let p2 = subject[wrap_index(region.edge[s2] as usize, m)];
-                trapezoid(centre, &x1, &x2, &ch, p1, p2, true)
+                let (p1, p2) = (subject_at(js), subject_at(s2));
+                trapezoid(centre, x1, x2, ch, p1, p2, true)
             } else if js == start && region.on_clip[jc] {
                 // q1, C1, C2, q2: the clipper's face in the subject's.
                 let c2 = if jc == 3 { 0 } else { jc + 1 };
-                trapezoid(centre, &x1, &x2, &ch, region.v[jc], region.v[c2], false)
+                trapezoid(centre, x1, x2, ch, region.v[jc], region.v[c2], false)
             } else if jc == end || js == start || !region.on_clip[jc] || region.on_clip[js] {
                 None
             } else {
-                let sv = subject[wrap_index(region.edge[js] as usize, m)];
-                quad(centre, &x1, &x2, &ch, region.v[jc], sv)
+                let (c, sv) = (region.v[jc].into(), subject_at(js).into());
+                quad(centre.into(), x1, x2, ch, c, sv, &mut true)
             }
         }
         _ => None,
-    };
-    let (w, gw) = if let Some(r) = closed {
-        r
-    } else {
-        general::<C>(region, subject, centre, &x1, &x2, ch.t, ch.inv, start, end)?
-    };
-    finish(w, gw, &x1, &x2, centre, ell)
+    }
 }
 
 /// A subject vertex or face index `i < 2m` taken modulo `m`.
@@ -189,32 +247,33 @@ fn wrap_index(i: usize, m: usize) -> usize {
     if i >= m { i - m } else { i }
 }
 
-/// The chord q1 → q2: its length, inverse length and unit direction.
-struct ChordFrame {
-    len: f64,
-    inv: f64,
-    t: DVec2,
+/// The chord q1 → q2: the chord, its length, inverse length and unit
+/// direction.
+struct ChordFrame<T> {
+    chord: V2<T>,
+    len: T,
+    inv: T,
+    t: V2<T>,
 }
 
-impl ChordFrame {
-    /// The frame of the chord between two crossings; `None` when they
-    /// coincide.
+impl<T: Real> ChordFrame<T> {
+    /// The frame of the chord between two crossings; `None` (or the lane
+    /// cleared in `held`) when they coincide.
     #[inline(always)]
-    fn new(x1: &Crossing, x2: &Crossing) -> Option<Self> {
+    fn new(x1: &Crossing<T>, x2: &Crossing<T>, held: &mut T::Mask) -> Option<Self> {
         let chord = x2.q - x1.q;
         let ll = chord.x * chord.x + chord.y * chord.y;
         // (1/L² finite; chords shorter than 1.5e-154 count as none.)
-        if !(ll >= f64::MIN_POSITIVE) {
-            return None;
-        }
+        ll.ge(T::splat(f64::MIN_POSITIVE)).require(held)?;
         // 1/L = L·(1/L²): the root and the division run side by side
         // instead of one after the other.
         let len = ll.sqrt();
-        let inv = len * (1.0 / ll);
+        let inv = len * (T::splat(1.0) / ll);
         Some(Self {
+            chord,
             len,
             inv,
-            t: DVec2::new(chord.x * inv, chord.y * inv),
+            t: V2::new(chord.x * inv, chord.y * inv),
         })
     }
 }
@@ -235,9 +294,24 @@ pub fn triangle_potential(
     centre: DVec2,
     ell: f64,
 ) -> Option<Potential> {
-    let ch = ChordFrame::new(x1, x2)?;
-    let (w, gw) = triangle(centre, x1, x2, &ch, p, moving)?;
-    finish(w, gw, x1, x2, centre, ell)
+    triangle_delta(x1, x2, p.into(), moving, centre.into(), ell, &mut true).map(Potential::from)
+}
+
+/// [`triangle_potential`] over [`Real`]: `None` for one value, or the
+/// lanes where it is undefined cleared in `held`.
+#[inline(always)]
+pub(super) fn triangle_delta<T: Real>(
+    x1: &Crossing<T>,
+    x2: &Crossing<T>,
+    p: V2<T>,
+    moving: bool,
+    centre: V2<T>,
+    ell: T,
+    held: &mut T::Mask,
+) -> Option<Delta<T>> {
+    let ch = ChordFrame::new(x1, x2, held)?;
+    let (w, gw) = triangle(centre, x1, x2, &ch, p, moving, held)?;
+    finish(w, gw, x1, x2, centre, ell, held)
 }
 
 /// The Winkler potential of the quadrilateral region (x1, c, x2, sv) of a
@@ -245,20 +319,22 @@ pub fn triangle_potential(
 /// the subject's corner inside the clipper, between the crossings `x1`
 /// (where the subject's boundary leaves the clipper) and `x2`; `centre` is
 /// the subject's centroid and `ell` the reference length. The same value
-/// as [`potential`] gives for that region; `None` when a corner overhangs
-/// an end of the chord or the region is degenerate.
+/// as [`potential`] gives for that region; `None` (or the lanes cleared in
+/// `held`) when a corner overhangs an end of the chord or the region is
+/// degenerate.
 #[inline(always)]
-pub fn quad_potential(
-    x1: &Crossing,
-    x2: &Crossing,
-    c: DVec2,
-    sv: DVec2,
-    centre: DVec2,
-    ell: f64,
-) -> Option<Potential> {
-    let ch = ChordFrame::new(x1, x2)?;
-    let (w, gw) = quad(centre, x1, x2, &ch, c, sv)?;
-    finish(w, gw, x1, x2, centre, ell)
+pub(super) fn quad_delta<T: Real>(
+    x1: &Crossing<T>,
+    x2: &Crossing<T>,
+    c: V2<T>,
+    sv: V2<T>,
+    centre: V2<T>,
+    ell: T,
+    held: &mut T::Mask,
+) -> Option<Delta<T>> {
+    let ch = ChordFrame::new(x1, x2, held)?;
+    let (w, gw) = quad(centre, x1, x2, &ch, c, sv, held)?;
+    finish(w, gw, x1, x2, centre, ell, held)
 }
 
 /// The Winkler potential of the trapezoidal region of a face in a face:
@@ -278,25 +354,26 @@ pub fn trapezoid_potential(
     centre: DVec2,
     ell: f64,
 ) -> Option<Potential> {
-    let ch = ChordFrame::new(x1, x2)?;
+    let ch = ChordFrame::new(x1, x2, &mut true)?;
     let (w, gw) = trapezoid(centre, x1, x2, &ch, p1, p2, moving)?;
-    finish(w, gw, x1, x2, centre, ell)
+    finish(w, gw, x1, x2, centre.into(), ell, &mut true).map(Potential::from)
 }
 
 /// δ = √(W/ℓ), its gradient from ∂W/∂pose `gw`, and the point on the line
-/// of action nearest to the chord midpoint; `None` for a degenerate W.
+/// of action nearest to the chord midpoint; `None` (or the lanes cleared
+/// in `held`) for a degenerate W.
 #[inline(always)]
-fn finish(
-    w: f64,
-    gw: [f64; 3],
-    x1: &Crossing,
-    x2: &Crossing,
-    centre: DVec2,
-    ell: f64,
-) -> Option<Potential> {
-    if !(w > 0.0) {
-        return None;
-    }
+fn finish<T: Real>(
+    w: T,
+    gw: [T; 3],
+    x1: &Crossing<T>,
+    x2: &Crossing<T>,
+    centre: V2<T>,
+    ell: T,
+    held: &mut T::Mask,
+) -> Option<Delta<T>> {
+    let zero = T::splat(0.0);
+    w.gt(zero).require(held)?;
     let (q1, q2) = (x1.q, x2.q);
     // δ = √(W/ℓ), k = ½/(ℓδ) = ½/√y with y = Wℓ (so dδ = dW·k), g =
     // |∂δ/∂x| = √gg·k with gg = |∂W/∂x|², 1/g = 2√y/√gg; by 1/√y = √y·(1/y):
@@ -305,32 +382,30 @@ fn finish(
     let y = w * ell;
     let gg = gw[0] * gw[0] + gw[1] * gw[1];
     let (root_y, root_gg) = (y.sqrt(), gg.sqrt());
-    let (inv_y, inv_gg) = (1.0 / y, 1.0 / gg);
-    let k = 0.5 * root_y * inv_y;
+    let (inv_y, inv_gg) = (T::splat(1.0) / y, T::splat(1.0) / gg);
+    let k = T::splat(0.5) * root_y * inv_y;
     let overlap = w * root_y * inv_y;
-    let grad = DVec2::new(gw[0] * k, gw[1] * k);
+    let grad = V2::new(gw[0] * k, gw[1] * k);
     let grad_turn = gw[2] * k;
     let g = root_gg * k;
-    let inv_g = 2.0 * root_y * root_gg * inv_gg;
-    if !(g > 0.0)
-        || !grad.is_finite()
-        || !grad_turn.is_finite()
-        || !overlap.is_finite()
-        || !inv_g.is_finite()
-    {
-        return None;
-    }
-    let mid = 0.5 * (q1 + q2);
+    let inv_g = T::splat(2.0) * root_y * root_gg * inv_gg;
+    g.gt(zero)
+        .and_then(|| grad.is_finite())
+        .and_then(|| grad_turn.is_finite())
+        .and_then(|| overlap.is_finite())
+        .and_then(|| inv_g.is_finite())
+        .require(held)?;
+    let mid = (q1 + q2).scale(T::splat(0.5));
     // (point − centre) × grad = grad_turn, nearest to the chord midpoint:
     // mid + perp(grad/g)·μ with μ = ((mid − centre) × grad − grad_turn)/g.
     let mu = ((mid - centre).perp_dot(grad) - grad_turn) * inv_g;
-    Some(Potential {
+    Some(Delta {
         overlap,
         grad,
         grad_len: g,
         inv_grad_len: inv_g,
         grad_turn,
-        point: mid + grad.perp() * (mu * inv_g),
+        point: mid + grad.perp().scale(mu * inv_g),
     })
 }
 
@@ -348,12 +423,12 @@ fn general<const C: usize>(
     inv: f64,
     start: usize,
     end: usize,
-) -> Option<(f64, [f64; 3])> {
+) -> Option<Variation> {
     let k = region.v.len();
     let m = subject.len();
     let wrap = |i: usize| if i >= m { i - m } else { i };
     let (on_clip, edge) = (&region.on_clip[..k], &region.edge[..k]);
-    let (q1, q2) = (x1.q, x2.q);
+    let (q1, q2) = (DVec2::from(x1.q), DVec2::from(x2.q));
     let nn = DVec2::new(-t.y, t.x);
     // Chord-frame coordinates of the region's vertices.
     let mut xs = FixedVec::<f64, C>::new();
@@ -397,8 +472,8 @@ fn general<const C: usize>(
     // perp(e)·v = −e.y, e.x, e·(q − centre).
     let turn = |x: &Crossing| {
         let alpha = (t.x * x.n.x + t.y * x.n.y) * x.inv_den;
-        let e = x.e;
-        [-e.y * alpha, e.x * alpha, e.dot(x.q - centre) * alpha]
+        let (e, q) = (DVec2::from(x.e), DVec2::from(x.q));
+        [-e.y * alpha, e.x * alpha, e.dot(q - centre) * alpha]
     };
     let (d1, d2) = (turn(x1), turn(x2));
     let mut gw = [0.0; 3];
@@ -413,27 +488,26 @@ fn general<const C: usize>(
 /// in a face of the other) whose corner P projects inside the chord: g is a
 /// tent over the chord, W = ∫g² = (2A)²/(3L) with 2A = (q2 − q1) × (P − q1)
 /// (the area is frame-free and the X extent is L), so
-/// dW = (2A/3L)·(2 d(2A) − (2A/L) dL). `None` (the sweep decides) when P
-/// overhangs an end of the chord.
+/// dW = (2A/3L)·(2 d(2A) − (2A/L) dL). `None` (the sweep decides; for
+/// lanes, the lane cleared in `held`) when P overhangs an end of the chord.
 /// `p` is the corner, `moving` whether it is the subject's.
 #[inline(always)]
-fn triangle(
-    centre: DVec2,
-    x1: &Crossing,
-    x2: &Crossing,
-    ch: &ChordFrame,
-    p: DVec2,
+fn triangle<T: Real>(
+    centre: V2<T>,
+    x1: &Crossing<T>,
+    x2: &Crossing<T>,
+    ch: &ChordFrame<T>,
+    p: V2<T>,
     moving: bool,
-) -> Option<(f64, [f64; 3])> {
-    let (q1, q2) = (x1.q, x2.q);
-    let (t, len) = (ch.t, ch.len);
-    let (chord, rp) = (q2 - q1, p - q1);
+    held: &mut T::Mask,
+) -> Option<(T, [T; 3])> {
+    let zero = T::splat(0.0);
+    let (t, len, chord) = (ch.t, ch.len, ch.chord);
+    let rp = p - x1.q;
     let xp = rp.x * t.x + rp.y * t.y;
-    if !(xp > 0.0 && xp < len) {
-        return None;
-    }
+    (xp.gt(zero) & xp.lt(len)).require(held)?;
     let cr = chord.perp_dot(rp);
-    let (f, g) = (cr * (ch.inv * (1.0 / 3.0)), cr * ch.inv);
+    let (f, g) = (cr * (ch.inv * T::splat(1.0 / 3.0)), cr * ch.inv);
     let w = cr * f;
     // dW = f (2 d(2A) − g dL), d(2A) = dchord × rp + chord × (dP − dq1),
     // dL = t·dchord, dchord = dq2 − dq1: with R = (rp.y, −rp.x) (d × rp =
@@ -441,8 +515,8 @@ fn triangle(
     // dP·Gp, G2 = f (2R − g t), G1 = −G2 − 2f Pc, Gp = 2f Pc.
     let r = -rp.perp();
     let pc = chord.perp();
-    let g2 = (2.0 * r - g * t) * f;
-    let gp = pc * (2.0 * f);
+    let g2 = (r.scale(T::splat(2.0)) - t.scale(g)).scale(f);
+    let gp = pc.scale(T::splat(2.0) * f);
     let g1 = -g2 - gp;
     let corner = [(p, gp)];
     let gw = pose_gradient(x1, x2, centre, g1, g2, if moving { &corner } else { &[] });
@@ -472,14 +546,14 @@ fn trapezoid(
     centre: DVec2,
     x1: &Crossing,
     x2: &Crossing,
-    ch: &ChordFrame,
+    ch: &ChordFrame<f64>,
     p1: DVec2,
     p2: DVec2,
     moving: bool,
-) -> Option<(f64, [f64; 3])> {
-    let (q1, q2) = (x1.q, x2.q);
-    let t = ch.t;
-    let chord = q2 - q1;
+) -> Option<Variation> {
+    let q1 = DVec2::from(x1.q);
+    let t = DVec2::from(ch.t);
+    let chord = DVec2::from(ch.chord);
     let ll = chord.dot(chord);
     let (mut u1, mut u2) = (p1 - q1, p2 - q1);
     let (mut d1, mut d2) = (chord.dot(u1), chord.dot(u2));
@@ -513,8 +587,9 @@ fn trapezoid(
     let gu1 = (chord * cd1 + pc * ca1) * k;
     let gu2 = (chord * cd2 + pc * ca2) * k;
     let g1 = -gc - gu1 - gu2;
-    let corners = [(c1, gu1), (c2, gu2)];
-    let gw = pose_gradient(x1, x2, centre, g1, gc, if moving { &corners } else { &[] });
+    let corners = [(c1.into(), gu1.into()), (c2.into(), gu2.into())];
+    let points: &[_] = if moving { &corners } else { &[] };
+    let gw = pose_gradient(x1, x2, centre.into(), g1.into(), gc.into(), points);
     Some((w, gw))
 }
 
@@ -528,15 +603,15 @@ fn trapezoid(
 /// (W's response to the three motions is linear, so each variation is
 /// folded into one coefficient vector first and projected once.)
 #[inline(always)]
-fn pose_gradient(
-    x1: &Crossing,
-    x2: &Crossing,
-    centre: DVec2,
-    g1: DVec2,
-    g2: DVec2,
-    points: &[(DVec2, DVec2)],
-) -> [f64; 3] {
-    let along = |x: &Crossing, g: DVec2| {
+fn pose_gradient<T: Real>(
+    x1: &Crossing<T>,
+    x2: &Crossing<T>,
+    centre: V2<T>,
+    g1: V2<T>,
+    g2: V2<T>,
+    points: &[(V2<T>, V2<T>)],
+) -> [T; 3] {
+    let along = |x: &Crossing<T>, g: V2<T>| {
         // τ·g = n.x g.y − n.y g.x, over e·n.
         let a = (x.n.x * g.y - x.n.y * g.x) * x.inv_den;
         [-x.e.y * a, x.e.x * a, x.e.dot(x.q - centre) * a]
@@ -544,9 +619,9 @@ fn pose_gradient(
     let (b1, b2) = (along(x1, g1), along(x2, g2));
     let mut gw = [b1[0] + b2[0], b1[1] + b2[1], b1[2] + b2[2]];
     for &(p, gp) in points {
-        gw[0] += gp.x;
-        gw[1] += gp.y;
-        gw[2] += (p - centre).perp_dot(gp);
+        gw[0] = gw[0] + gp.x;
+        gw[1] = gw[1] + gp.y;
+        gw[2] = gw[2] + (p - centre).perp_dot(gp);
     }
     gw
 }
@@ -559,50 +634,46 @@ fn pose_gradient(
 /// Q = (q2 − q1) × (S − q1) (opposite signs, h = |P|/L, |Q|/L)
 /// W = (P² + Q²)/(3L) − 2PQ·I/L², I = ∫T_C T_S dX
 /// = L (2bL − a² − b²) / (6b (L − a)) with a ≤ b the two abscissae.
-/// `None` (the sweep decides) for any other quadrilateral or an overhang.
-/// `c` is the clipper's corner, `sv` the subject's.
+/// `None` (the sweep decides; for lanes, the lane cleared in `held`) for
+/// an overhang. `c` is the clipper's corner, `sv` the subject's.
 #[inline(always)]
-fn quad(
-    centre: DVec2,
-    x1: &Crossing,
-    x2: &Crossing,
-    ch: &ChordFrame,
-    c: DVec2,
-    sv: DVec2,
-) -> Option<(f64, [f64; 3])> {
-    let (t, len) = (ch.t, ch.len);
-    let (q1, q2) = (x1.q, x2.q);
-    let (chord, uc, us) = (q2 - q1, c - q1, sv - q1);
+fn quad<T: Real>(
+    centre: V2<T>,
+    x1: &Crossing<T>,
+    x2: &Crossing<T>,
+    ch: &ChordFrame<T>,
+    c: V2<T>,
+    sv: V2<T>,
+    held: &mut T::Mask,
+) -> Option<(T, [T; 3])> {
+    let (zero, s) = (T::splat(0.0), T::splat);
+    let (t, len, chord) = (ch.t, ch.len, ch.chord);
+    let (uc, us) = (c - x1.q, sv - x1.q);
     let xc = uc.x * t.x + uc.y * t.y;
     let xs = us.x * t.x + us.y * t.y;
-    if !(xc > 0.0 && xc < len && xs > 0.0 && xs < len) {
-        return None;
-    }
+    (xc.gt(zero) & xc.lt(len) & xs.gt(zero) & xs.lt(len)).require(held)?;
     let (p, q) = (chord.perp_dot(uc), chord.perp_dot(us));
-    let (lo, hi, c_lo) = if xc <= xs {
-        (xc, xs, true)
-    } else {
-        (xs, xc, false)
-    };
-    let nq = 2.0 * hi * len - lo * lo - hi * hi;
+    let c_lo = xc.le(xs);
+    let (lo, hi) = (T::select(c_lo, xc, xs), T::select(c_lo, xs, xc));
+    let nq = s(2.0) * hi * len - lo * lo - hi * hi;
     let dd = len - lo;
     // Three reciprocals (side by side) instead of seventeen divisions:
     // 0 < lo ≤ hi < L, so L − a > 0 and N ≥ 2b(L − b) > 0.
     let inv = ch.inv;
-    let (inv_nq, inv_dd, inv_hi) = (1.0 / nq, 1.0 / dd, 1.0 / hi);
-    let i = len * nq * (1.0 / 6.0) * inv_hi * inv_dd;
+    let (inv_nq, inv_dd, inv_hi) = (s(1.0) / nq, s(1.0) / dd, s(1.0) / hi);
+    let i = len * nq * s(1.0 / 6.0) * inv_hi * inv_dd;
     // ∂I/∂L, ∂I/∂a, ∂I/∂b from ln I = ln L + ln N − ln 6b − ln(L − a).
-    let i_l = i * (inv + 2.0 * hi * inv_nq - inv_dd);
-    let i_lo = i * (-2.0 * lo * inv_nq + inv_dd);
-    let i_hi = i * ((2.0 * len - 2.0 * hi) * inv_nq - inv_hi);
-    let (i_c, i_s) = if c_lo { (i_lo, i_hi) } else { (i_hi, i_lo) };
-    let (inv3, inv_l2) = (inv * (1.0 / 3.0), inv * inv);
+    let i_l = i * (inv + s(2.0) * hi * inv_nq - inv_dd);
+    let i_lo = i * (s(-2.0) * lo * inv_nq + inv_dd);
+    let i_hi = i * ((s(2.0) * len - s(2.0) * hi) * inv_nq - inv_hi);
+    let (i_c, i_s) = (T::select(c_lo, i_lo, i_hi), T::select(c_lo, i_hi, i_lo));
+    let (inv3, inv_l2) = (inv * s(1.0 / 3.0), inv * inv);
     let (pp_qq, pq) = (p * p + q * q, p * q);
-    let w = pp_qq * inv3 - 2.0 * pq * i * inv_l2;
-    let w_p = 2.0 * p * inv3 - 2.0 * q * i * inv_l2;
-    let w_q = 2.0 * q * inv3 - 2.0 * p * i * inv_l2;
-    let kpq = -2.0 * pq * inv_l2;
-    let w_l = -pp_qq * inv3 * inv + 4.0 * pq * i * inv_l2 * inv + kpq * i_l;
+    let w = pp_qq * inv3 - s(2.0) * pq * i * inv_l2;
+    let w_p = s(2.0) * p * inv3 - s(2.0) * q * i * inv_l2;
+    let w_q = s(2.0) * q * inv3 - s(2.0) * p * i * inv_l2;
+    let kpq = s(-2.0) * pq * inv_l2;
+    let w_l = -pp_qq * inv3 * inv + s(4.0) * pq * i * inv_l2 * inv + kpq * i_l;
     let (w_c, w_s) = (kpq * i_c, kpq * i_s);
     // dp = dchord·UC + duc·Pc, dq = dchord·US + dus·Pc (UC = (uc.y, −uc.x),
     // US likewise, Pc = perp(chord)), dL = t·dchord, dX_c = duc·chord/L +
@@ -610,10 +681,13 @@ fn quad(
     // duc = −dq1 (C is the clipper's), dus = dS − dq1.
     let pc = chord.perp();
     let (ucc, usc) = (-uc.perp(), -us.perp());
-    let gc =
-        ucc * w_p + usc * w_q + t * w_l + (uc - t * xc) * (w_c * inv) + (us - t * xs) * (w_s * inv);
-    let guc = pc * w_p + chord * (w_c * inv);
-    let gus = pc * w_q + chord * (w_s * inv);
+    let gc = ucc.scale(w_p)
+        + usc.scale(w_q)
+        + t.scale(w_l)
+        + (uc - t.scale(xc)).scale(w_c * inv)
+        + (us - t.scale(xs)).scale(w_s * inv);
+    let guc = pc.scale(w_p) + chord.scale(w_c * inv);
+    let gus = pc.scale(w_q) + chord.scale(w_s * inv);
     let g1 = -gc - guc - gus;
     let gw = pose_gradient(x1, x2, centre, g1, gc, &[(sv, gus)]);
     Some((w, gw))
@@ -621,18 +695,18 @@ fn quad(
 
 /// A crossing of the region's boundary: the point, the subject edge
 /// vector e it lies on, the clipper line's normal n and 1/(e·n).
-pub struct Crossing {
-    q: DVec2,
-    e: DVec2,
-    n: DVec2,
-    inv_den: f64,
+pub struct Crossing<T = f64> {
+    q: V2<T>,
+    e: V2<T>,
+    n: V2<T>,
+    inv_den: T,
 }
 
 impl Crossing {
     /// The crossing point.
     #[inline(always)]
     pub fn point(&self) -> DVec2 {
-        self.q
+        self.q.into()
     }
 }
 
@@ -674,16 +748,26 @@ pub fn crossing_of(subject: &[DVec2], e: usize, line: (DVec2, f64)) -> Option<Cr
 /// line n·x = c; `None` when they are parallel.
 #[inline(always)]
 pub fn edge_crossing(p0: DVec2, p1: DVec2, (n, c): (DVec2, f64)) -> Option<Crossing> {
+    crossing(p0.into(), p1.into(), (n.into(), c), &mut true)
+}
+
+/// [`edge_crossing`] over [`Real`]: `None` for one value, or the lanes
+/// where the edge is parallel to the line cleared in `held`.
+#[inline(always)]
+pub(super) fn crossing<T: Real>(
+    p0: V2<T>,
+    p1: V2<T>,
+    (n, c): (V2<T>, T),
+    held: &mut T::Mask,
+) -> Option<Crossing<T>> {
     let e = p1 - p0;
     let den = e.x * n.x + e.y * n.y;
-    if den.abs() < 1e-300 {
-        return None;
-    }
+    (!den.abs().lt(T::splat(1e-300))).require(held)?;
     let num = c - (p0.x * n.x + p0.y * n.y);
-    let inv_den = 1.0 / den;
+    let inv_den = T::splat(1.0) / den;
     let s = num * inv_den;
     Some(Crossing {
-        q: DVec2::new(p0.x + e.x * s, p0.y + e.y * s),
+        q: V2::new(p0.x + e.x * s, p0.y + e.y * s),
         e,
         n,
         inv_den,
@@ -821,259 +905,4 @@ fn interpolate_f(xs: &[f64], ys: &[f64], i: usize, j: usize, x: f64) -> f64 {
         return ys[j];
     }
     ys[i] + (ys[j] - ys[i]) * ((x - xs[i]) / dx)
-}
-
-/// The dual-number version of [`potential`] (forward-mode partials carried
-/// through every vertex, the chord frame and the sweep): the reference the
-/// closed form is tested against.
-///
-/// The Winkler potential of `region`; `subject` are the subject's vertices
-/// (same frame as the region), `centre` its centroid, `lines[f]` = (outward
-/// normal n, offset c) of clipper face f (n·x ≤ c inside), `ell` the
-/// reference length ℓ. `None` when the region has no single chord (nested
-/// bodies, several chords in deep overlaps) or is degenerate. `C` bounds
-/// the number of region vertices (the clip buffer's capacity).
-#[cfg(test)]
-pub(crate) fn potential_dual<const C: usize>(
-    region: &Region,
-    subject: &[DVec2],
-    centre: DVec2,
-    lines: &[(DVec2, f64)],
-    ell: f64,
-) -> Option<Potential> {
-    let k = region.v.len();
-    let m = subject.len();
-    if k < 3 || m < 3 {
-        return None;
-    }
-    if k > C {
-        return None;
-    }
-    // Subject vertex i (i ≤ m: face m − 1 ends at vertex 0).
-    let sv = |i: usize| V3::body_point(subject[if i >= m { i - m } else { i }], centre);
-    // Region vertices as functions of the subject's pose.
-    let mut p = FixedVec::<V3, C>::new();
-    let (mut start, mut end, mut runs) = (None, None, 0);
-    for j in 0..k {
-        let h = if j == 0 { k - 1 } else { j - 1 };
-        let (cin, cout) = (region.on_clip[h], region.on_clip[j]);
-        let (ein, eout) = (region.edge[h] as usize, region.edge[j] as usize);
-        p.push(match (cin, cout) {
-            (false, false) => sv(eout),
-            (true, true) => V3::cst(region.v[j]),
-            _ => {
-                let (e, f) = if cin { (eout, ein) } else { (ein, eout) };
-                let (n, c) = *lines.get(f)?;
-                let wrap = |i: usize| if i >= m { i - m } else { i };
-                let q = crossing(subject[wrap(e)], subject[wrap(e + 1)], centre, n, c)?;
-                if cout {
-                    start = Some(j);
-                    runs += 1;
-                } else {
-                    end = Some(j);
-                }
-                q
-            }
-        });
-    }
-    let (Some(a), Some(b), 1) = (start, end, runs) else {
-        return None;
-    };
-    let (q1, q2) = (p[a], p[b]);
-    let chord = q2 - q1;
-    let len = chord.length();
-    if !(len.v > 0.0) {
-        return None;
-    }
-    let t = chord.scale(D3::cst(1.0) / len);
-    let nn = t.perp();
-    // Chord-frame coordinates.
-    let mut xs = FixedVec::<D3, C>::new();
-    let mut ys = FixedVec::<D3, C>::new();
-    for pj in p.iter() {
-        let r = *pj - q1;
-        xs.push(r.dot(t));
-        ys.push(r.dot(nn));
-    }
-    let w = thickness_squared_integral(&xs, &ys)?;
-    if !(w.v > 0.0) {
-        return None;
-    }
-    let delta = (w * (1.0 / ell)).sqrt();
-    let grad = DVec2::new(delta.d[0], delta.d[1]);
-    let grad_turn = delta.d[2];
-    let g = grad.length();
-    if !(g > 0.0) || !grad.is_finite() || !grad_turn.is_finite() {
-        return None;
-    }
-    let mid = 0.5 * (q1.value() + q2.value());
-    // (point − centre) × grad = grad_turn, nearest to the chord midpoint.
-    let mu = ((mid - centre).perp_dot(grad) - grad_turn) / g;
-    Some(Potential {
-        overlap: delta.v,
-        grad,
-        grad_len: g,
-        inv_grad_len: 1.0 / g,
-        grad_turn,
-        point: mid + (grad / g).perp() * mu,
-    })
-}
-
-/// The crossing of the subject's edge p0 → p1 (body points, centroid
-/// `centre`) with the clipper line n·x = c, as a function of the subject's
-/// pose. The same arithmetic as the dual-number expression
-/// `p0 + (p1 − p0)·(c − n·p0)/(n·(p1 − p0))` with [`V3::body_point`]s,
-/// without the products by the zero partials (∂(p1 − p0)/∂x = ∂/∂y = 0).
-#[cfg(test)]
-#[inline(always)]
-fn crossing(p0: DVec2, p1: DVec2, centre: DVec2, n: DVec2, c: f64) -> Option<V3> {
-    let (r0, r1) = (p0 - centre, p1 - centre);
-    let e = p1 - p0;
-    // ∂/∂θ of p0 and of e (a body point moves by perp(p − centre)).
-    let (t0, te) = (
-        DVec2::new(-r0.y, r0.x),
-        DVec2::new(-r1.y + r0.y, r1.x - r0.x),
-    );
-    let den = e.x * n.x + e.y * n.y;
-    if den.abs() < 1e-300 {
-        return None;
-    }
-    let den_t = te.x * n.x + te.y * n.y;
-    let num = c - (p0.x * n.x + p0.y * n.y);
-    let num_d = [-n.x, -n.y, -(t0.x * n.x + t0.y * n.y)];
-    let r = 1.0 / den;
-    let s = num / den;
-    let s_d = [num_d[0] * r, num_d[1] * r, num_d[2] * r + (-s * r) * den_t];
-    let x = D3 {
-        v: p0.x + e.x * s,
-        d: [
-            1.0 + e.x * s_d[0],
-            e.x * s_d[1],
-            t0.x + (te.x * s + e.x * s_d[2]),
-        ],
-    };
-    let y = D3 {
-        v: p0.y + e.y * s,
-        d: [
-            e.y * s_d[0],
-            1.0 + e.y * s_d[1],
-            t0.y + (te.y * s + e.y * s_d[2]),
-        ],
-    };
-    Some(V3 { x, y })
-}
-
-/// ∫ g(X)² dX over a convex polygon given counter-clockwise in (X, Y),
-/// g(X) the length of its cut at abscissa X: a sweep over the lower chain
-/// (leftmost → rightmost, counter-clockwise) and the upper chain (the same
-/// ends, clockwise), g piecewise linear between breakpoints.
-#[cfg(test)]
-fn thickness_squared_integral(xs: &[D3], ys: &[D3]) -> Option<D3> {
-    let k = xs.len();
-    let (mut lo, mut hi) = (0, 0);
-    for j in 1..k {
-        if xs[j].v < xs[lo].v {
-            lo = j;
-        }
-        if xs[j].v > xs[hi].v {
-            hi = j;
-        }
-    }
-    if lo == hi {
-        return None;
-    }
-    let next = |j: usize| if j + 1 == k { 0 } else { j + 1 };
-    let prev = |j: usize| if j == 0 { k - 1 } else { j - 1 };
-    // Chains as index walks from `lo` to `hi`.
-    let (mut a, mut b) = (lo, lo); // current vertex on the lower / upper chain
-    let x0v = xs[lo].v;
-    // Skip vertical edges at the left end.
-    while a != hi && xs[next(a)].v <= x0v {
-        a = next(a);
-    }
-    while b != hi && xs[prev(b)].v <= x0v {
-        b = prev(b);
-    }
-    let mut x0 = xs[lo];
-    let (mut yl0, mut yu0) = (ys[a], ys[b]);
-    let mut w = D3::cst(0.0);
-    let mut guard = 0;
-    while a != hi && b != hi {
-        guard += 1;
-        if guard > 2 * k + 2 {
-            return None;
-        }
-        let (na, nb) = (next(a), prev(b));
-        let x1 = if xs[na].v <= xs[nb].v { xs[na] } else { xs[nb] };
-        let yl1 = if xs[na].v <= x1.v {
-            ys[na]
-        } else {
-            interpolate(xs, ys, a, na, x1)
-        };
-        let yu1 = if xs[nb].v <= x1.v {
-            ys[nb]
-        } else {
-            interpolate(xs, ys, b, nb, x1)
-        };
-        let (g0, g1) = (yu0 - yl0, yu1 - yl1);
-        w = w + (x1 - x0) * (g0 * g0 + g0 * g1 + g1 * g1) * (1.0 / 3.0);
-        x0 = x1;
-        yl0 = yl1;
-        yu0 = yu1;
-        if xs[na].v <= x1.v {
-            a = na;
-            while a != hi && xs[next(a)].v <= x1.v {
-                a = next(a);
-            }
-            yl0 = ys[a];
-        }
-        if xs[nb].v <= x1.v {
-            b = nb;
-            while b != hi && xs[prev(b)].v <= x1.v {
-                b = prev(b);
-            }
-            yu0 = ys[b];
-        }
-    }
-    Some(w)
-}
-
-/// The ordinate at abscissa `x` on the edge from vertex `i` to vertex `j`
-/// (that of `j` for a vertical edge).
-#[cfg(test)]
-#[inline(always)]
-fn interpolate(xs: &[D3], ys: &[D3], i: usize, j: usize, x: D3) -> D3 {
-    let dx = xs[j] - xs[i];
-    if dx.v <= 0.0 {
-        return ys[j];
-    }
-    ys[i] + (ys[j] - ys[i]) * ((x - xs[i]) / dx)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn d(v: f64) -> D3 {
-        D3::cst(v)
-    }
-
-    #[test]
-    fn thickness_integral_closed_forms() {
-        // Rectangle 3 × 2: ∫ 2² dX = 12.
-        let (xs, ys) = (
-            [d(0.0), d(3.0), d(3.0), d(0.0)],
-            [d(0.0), d(0.0), d(2.0), d(2.0)],
-        );
-        assert!((thickness_squared_integral(&xs, &ys).unwrap().v - 12.0).abs() < 1e-12);
-        // Triangle (0,0), (4,0), (0,3): g = 3(1 − X/4), ∫ g² = 9·4/3 = 12.
-        let (xs, ys) = ([d(0.0), d(4.0), d(0.0)], [d(0.0), d(0.0), d(3.0)]);
-        assert!((thickness_squared_integral(&xs, &ys).unwrap().v - 12.0).abs() < 1e-12);
-        // Rhombus with diagonals 4 (along X) and 2: g = 2(1 − |X−2|/2), ∫ g² = 2·(4·2/3) = 16/3.
-        let (xs, ys) = (
-            [d(0.0), d(2.0), d(4.0), d(2.0)],
-            [d(0.0), d(-1.0), d(0.0), d(1.0)],
-        );
-        assert!((thickness_squared_integral(&xs, &ys).unwrap().v - 16.0 / 3.0).abs() < 1e-12);
-    }
 }
