@@ -152,8 +152,7 @@ pub(super) fn inside_of<T: Real, const K: usize>(
 /// beyond.
 #[inline(always)]
 fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Result<([f64; MAX_VERTICES], usize), usize> {
-    let (d, held, face) =
-        inside_of::<f64, MAX_VERTICES>(lines.len(), |f| v2(lines[f]), p.into());
+    let (d, held, face) = inside_of::<f64, MAX_VERTICES>(lines.len(), |f| v2(lines[f]), p.into());
     if held { Ok((d, face)) } else { Err(face) }
 }
 
@@ -178,20 +177,25 @@ fn least_beyond(line: (DVec2, f64), pts: &[DVec2]) -> f64 {
 /// `p_out` is beyond f's line and the crossing is beyond neither
 /// neighbouring face's line g (with d the distances beyond the lines, the
 /// crossing is beyond g when d_in,f·d_out,g < d_in,g·d_out,f). `G` names a
-/// face (one index, or one per lane).
+/// face (one index, or one per lane). `None` when it does not (for one
+/// value; for lanes, the lanes where it does not are cleared in `held`).
 #[inline(always)]
 pub(super) fn leaves_through_of<T: Real, G: Copy>(
     line: impl Fn(G) -> (V2<T>, T),
     d_in: impl Fn(G) -> T,
     [f, g0, g1]: [G; 3],
     p_out: V2<T>,
-) -> T::Mask {
+    held: &mut T::Mask,
+) -> Option<()> {
     let zero = T::splat(0.0);
     let out_f = beyond(line(f), p_out);
-    out_f
-        .gt(zero)
-        .and_then(|| (d_in(f) * beyond(line(g0), p_out) - d_in(g0) * out_f).ge(zero))
-        .and_then(|| (d_in(f) * beyond(line(g1), p_out) - d_in(g1) * out_f).ge(zero))
+    out_f.gt(zero).require(held)?;
+    (d_in(f) * beyond(line(g0), p_out) - d_in(g0) * out_f)
+        .ge(zero)
+        .require(held)?;
+    (d_in(f) * beyond(line(g1), p_out) - d_in(g1) * out_f)
+        .ge(zero)
+        .require(held)
 }
 
 /// [`leaves_through_of`] of the convex polygon of `lines`, `d_in` the
@@ -209,7 +213,9 @@ fn leaves_through(
         |g| d_in[g],
         [f, before(f, n), after(f, n)],
         p_out.into(),
+        &mut true,
     )
+    .is_some()
 }
 
 /// The index before `j` among `k` (cyclically).
@@ -568,7 +574,13 @@ fn a_in_face(p: &Pair, u: usize, d: &[f64; MAX_VERTICES], g: usize) -> Option<Co
         let (g0, g1) = edge();
         let lines = (v2(p.a_lines[ub]), v2(p.a_lines[u]));
         let frame = (p.off.into(), p.ell);
-        let found = a_corner_delta((g0.into(), g1.into()), lines, p.av[u].into(), frame, &mut true);
+        let found = a_corner_delta(
+            (g0.into(), g1.into()),
+            lines,
+            p.av[u].into(),
+            frame,
+            &mut true,
+        );
         return Some(scalar(found));
     }
     // a's face (lo, lo + 1) in b's face g (as in `b_in_face`): b leaves a

@@ -323,11 +323,6 @@ impl V4 {
 
 impl Mask for M4 {
     #[inline(always)]
-    fn and_then(self, f: impl FnOnce() -> Self) -> Self {
-        self & f()
-    }
-
-    #[inline(always)]
     fn require(self, held: &mut Self) -> Option<()> {
         *held = *held & self;
         Some(())

@@ -135,18 +135,20 @@ fn inside<const K: usize>(
     )
 }
 
-/// `corner::leaves_through_of`: whether the segment from the inside point
-/// (`dist` its distances beyond the K face `lines`) to `p_out` leaves
-/// through face `f`.
+/// `corner::leaves_through_of`: the lanes where the segment from the
+/// inside point (`dist` its distances beyond the K face `lines`) to
+/// `p_out` does not leave through face `f` are cleared in `held`.
 #[inline(always)]
 fn leaves_through<const K: usize>(
     lines: &[&[(DVec2, f64); INLINE_VERTICES]; 4],
     f: [usize; 4],
     dist: &[[f64; 4]; K],
     p_out: V4,
-) -> M4 {
+    held: &mut M4,
+) {
     let (g0, g1) = (f.map(|f| before(f, K)), f.map(|f| after(f, K)));
-    corner::leaves_through_of(|g| line_at(lines, g), |g| pick(dist, g), [f, g0, g1], p_out)
+    let line = |g| line_at(lines, g);
+    corner::leaves_through_of(line, |g| pick(dist, g), [f, g0, g1], p_out, held);
 }
 
 /// The inside test and both exits of the corner-in-face triangle: `p`
@@ -160,13 +162,10 @@ fn corner_in_face<const K: usize>(
     p_next: V4,
     p_prev: V4,
 ) -> (M4, [usize; 4]) {
-    let (dist, inside, f) = inside::<K>(lines, p);
-    (
-        inside
-            & leaves_through::<K>(lines, f, &dist, p_next)
-            & leaves_through::<K>(lines, f, &dist, p_prev),
-        f,
-    )
+    let (dist, mut held, f) = inside::<K>(lines, p);
+    leaves_through::<K>(lines, f, &dist, p_next, &mut held);
+    leaves_through::<K>(lines, f, &dist, p_prev, &mut held);
+    (held, f)
 }
 
 /// The polygon path's frame of four pairs: a's pose, b's centroid and
@@ -289,11 +288,9 @@ pub fn noted_contacts<const K: usize>(
             let (dist, in_a, _) = inside::<K>(&al, here);
             let a_u = vertex_at(&av, u);
             let (_, in_b, _) = inside::<K>(&bl, to_b(a_u));
-            held = held
-                & in_a
-                & in_b
-                & leaves_through::<K>(&al, ub, &dist, next_b)
-                & leaves_through::<K>(&al, u, &dist, prev_b);
+            held = held & in_a & in_b;
+            leaves_through::<K>(&al, ub, &dist, next_b, &mut held);
+            leaves_through::<K>(&al, u, &dist, prev_b, &mut held);
             let lines = (line_at(&al, ub), line_at(&al, u));
             corner::across_delta(here, next_b, prev_b, lines, a_u, subject, &mut held)
         }

@@ -19,10 +19,6 @@ use glam::DVec2;
 
 /// Conditions, one per lane: `bool` for one value.
 pub trait Mask: Copy + BitAnd<Output = Self> + Not<Output = Self> {
-    /// `self` and `f()`; for one value `f` runs only when `self` holds
-    /// (`&&`).
-    fn and_then(self, f: impl FnOnce() -> Self) -> Self;
-
     /// A condition the rest needs: for one value `None` when it fails
     /// (the caller stops), for lanes always `Some` with the failing lanes
     /// cleared in `held`.
@@ -30,11 +26,6 @@ pub trait Mask: Copy + BitAnd<Output = Self> + Not<Output = Self> {
 }
 
 impl Mask for bool {
-    #[inline(always)]
-    fn and_then(self, f: impl FnOnce() -> Self) -> Self {
-        self && f()
-    }
-
     #[inline(always)]
     fn require(self, _held: &mut Self) -> Option<()> {
         self.then_some(())

@@ -206,14 +206,17 @@ fn closed(
     end: usize,
 ) -> Option<Variation> {
     let m = subject.len();
-    let subject_at = |j: usize| subject[wrap_index(region.edge[j] as usize, m)];
     match region.v.len() {
         3 => {
             // The corner: the vertex that is neither crossing. Its in- and
             // out-edges are both the subject's or both the clipper's.
             let j = 3 - start - end;
             let moving = !region.on_clip[j];
-            let p = if moving { subject_at(j) } else { region.v[j] };
+            let p = if moving {
+                subject[wrap_index(region.edge[j] as usize, m)]
+            } else {
+                region.v[j]
+            };
             triangle(centre.into(), x1, x2, ch, p.into(), moving, &mut true)
         }
         4 => {
@@ -224,7 +227,8 @@ fn closed(
             if jc == end && !region.on_clip[js] {
                 // q1, q2, S1, S2: the subject's face in the clipper's.
                 let s2 = if js == 3 { 0 } else { js + 1 };
-                let (p1, p2) = (subject_at(js), subject_at(s2));
+                let p1 = subject[wrap_index(region.edge[js] as usize, m)];
+                let p2 = subject[wrap_index(region.edge[s2] as usize, m)];
                 trapezoid(centre, x1, x2, ch, p1, p2, true)
             } else if js == start && region.on_clip[jc] {
                 // q1, C1, C2, q2: the clipper's face in the subject's.
@@ -233,8 +237,16 @@ fn closed(
             } else if jc == end || js == start || !region.on_clip[jc] || region.on_clip[js] {
                 None
             } else {
-                let (c, sv) = (region.v[jc].into(), subject_at(js).into());
-                quad(centre.into(), x1, x2, ch, c, sv, &mut true)
+                let sv = subject[wrap_index(region.edge[js] as usize, m)];
+                quad(
+                    centre.into(),
+                    x1,
+                    x2,
+                    ch,
+                    region.v[jc].into(),
+                    sv.into(),
+                    &mut true,
+                )
             }
         }
         _ => None,
@@ -389,12 +401,11 @@ fn finish<T: Real>(
     let grad_turn = gw[2] * k;
     let g = root_gg * k;
     let inv_g = T::splat(2.0) * root_y * root_gg * inv_gg;
-    g.gt(zero)
-        .and_then(|| grad.is_finite())
-        .and_then(|| grad_turn.is_finite())
-        .and_then(|| overlap.is_finite())
-        .and_then(|| inv_g.is_finite())
-        .require(held)?;
+    g.gt(zero).require(held)?;
+    grad.is_finite().require(held)?;
+    grad_turn.is_finite().require(held)?;
+    overlap.is_finite().require(held)?;
+    inv_g.is_finite().require(held)?;
     let mid = (q1 + q2).scale(T::splat(0.5));
     // (point − centre) × grad = grad_turn, nearest to the chord midpoint:
     // mid + perp(grad/g)·μ with μ = ((mid − centre) × grad − grad_turn)/g.
