@@ -38,7 +38,7 @@
 //! on `f64`, `super::noted4` on four contacts at once in vector lanes.
 use glam::DVec2;
 
-use super::num::{Mask, Real, V2, into_a, into_b};
+use super::num::{Mask, Real, Vector, into_a, into_b};
 use super::winkler::{self, Delta, Potential};
 
 /// Largest number of vertices of either polygon [`winkler_corner`] is used
@@ -69,7 +69,7 @@ impl Pair<'_> {
     /// a noted configuration reads three or four of b's vertices, not all.
     #[inline(always)]
     pub fn wb(&self, k: usize) -> DVec2 {
-        into_a(self.off.into(), self.rel.into(), self.bv[k].into()).into()
+        into_a::<f64>(self.off, self.rel, self.bv[k])
     }
 
     /// All of b's vertices in a's frame (the search), in the first
@@ -86,7 +86,7 @@ impl Pair<'_> {
     /// A point of a's frame in b's frame.
     #[inline(always)]
     fn to_b(&self, x: DVec2) -> DVec2 {
-        into_b(self.off.into(), self.rel.into(), x.into()).into()
+        into_b::<f64>(self.off, self.rel, x)
     }
 }
 
@@ -107,20 +107,8 @@ pub(super) enum Corner {
 /// The signed distance of `p` beyond the face line (n, c), with the clip's
 /// arithmetic (positive outside).
 #[inline(always)]
-pub(super) fn beyond<T: Real>((nrm, c): (V2<T>, T), p: V2<T>) -> T {
+pub(super) fn beyond<T: Real>((nrm, c): (T::V, T), p: T::V) -> T {
     nrm.dot(p) - c
-}
-
-/// A face line as [`V2`].
-#[inline(always)]
-fn v2((nrm, c): (DVec2, f64)) -> (V2<f64>, f64) {
-    (nrm.into(), c)
-}
-
-/// [`beyond`] of `DVec2`s.
-#[inline(always)]
-fn beyond_f((nrm, c): (DVec2, f64), p: DVec2) -> f64 {
-    beyond((nrm.into(), c), p.into())
 }
 
 /// The distances of `p` beyond the `n` face lines `line(f)` of a convex
@@ -130,8 +118,8 @@ fn beyond_f((nrm, c): (DVec2, f64), p: DVec2) -> f64 {
 #[inline(always)]
 pub(super) fn inside_of<T: Real, const K: usize>(
     n: usize,
-    line: impl Fn(usize) -> (V2<T>, T),
-    p: V2<T>,
+    line: impl Fn(usize) -> (T::V, T),
+    p: T::V,
 ) -> ([T; K], T::Mask, T::Index) {
     let mut d = [T::splat(0.0); K];
     for (f, x) in d.iter_mut().enumerate().take(n) {
@@ -152,7 +140,7 @@ pub(super) fn inside_of<T: Real, const K: usize>(
 /// beyond.
 #[inline(always)]
 fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Result<([f64; MAX_VERTICES], usize), usize> {
-    let (d, held, face) = inside_of::<f64, MAX_VERTICES>(lines.len(), |f| v2(lines[f]), p.into());
+    let (d, held, face) = inside_of::<f64, MAX_VERTICES>(lines.len(), |f| lines[f], p);
     if held { Ok((d, face)) } else { Err(face) }
 }
 
@@ -162,7 +150,7 @@ fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Result<([f64; MAX_VERTICES], usiz
 #[inline(always)]
 fn least_beyond(line: (DVec2, f64), pts: &[DVec2]) -> f64 {
     pts.iter().fold(f64::INFINITY, |gap, x| {
-        let d = beyond_f(line, *x);
+        let d = beyond::<f64>(line, *x);
         if d > 0.0 {
             gap.min(d)
         } else {
@@ -181,10 +169,10 @@ fn least_beyond(line: (DVec2, f64), pts: &[DVec2]) -> f64 {
 /// value; for lanes, the lanes where it does not are cleared in `held`).
 #[inline(always)]
 pub(super) fn leaves_through_of<T: Real, G: Copy>(
-    line: impl Fn(G) -> (V2<T>, T),
+    line: impl Fn(G) -> (T::V, T),
     d_in: impl Fn(G) -> T,
     [f, g0, g1]: [G; 3],
-    p_out: V2<T>,
+    p_out: T::V,
     held: &mut T::Mask,
 ) -> Option<()> {
     let zero = T::splat(0.0);
@@ -209,10 +197,10 @@ fn leaves_through(
 ) -> bool {
     let n = lines.len();
     leaves_through_of(
-        |g| v2(lines[g]),
+        |g| lines[g],
         |g| d_in[g],
         [f, before(f, n), after(f, n)],
-        p_out.into(),
+        p_out,
         &mut true,
     )
     .is_some()
@@ -428,15 +416,15 @@ fn across(p: &Pair, i: usize, u: usize, d: &[f64; MAX_VERTICES]) -> Option<Corne
     if !(leaves_through(p.a_lines, ub, d, next_b) && leaves_through(p.a_lines, u, d, prev_b)) {
         return None;
     }
-    let lines = (v2(p.a_lines[ub]), v2(p.a_lines[u]));
-    let (here, next_b, prev_b, a_u) = (here.into(), next_b.into(), prev_b.into(), p.av[u].into());
+    let lines = (p.a_lines[ub], p.a_lines[u]);
+    let a_u = p.av[u];
     Some(scalar(across_delta(
         here,
         next_b,
         prev_b,
         lines,
         a_u,
-        (p.off.into(), p.ell),
+        (p.off, p.ell),
         &mut true,
     )))
 }
@@ -448,16 +436,18 @@ fn across(p: &Pair, i: usize, u: usize, d: &[f64; MAX_VERTICES]) -> Option<Corne
 /// cleared in `held`) when the closed form does not hold.
 #[inline(always)]
 pub(super) fn across_delta<T: Real>(
-    here: V2<T>,
-    next_b: V2<T>,
-    prev_b: V2<T>,
-    (line_ub, line_u): ((V2<T>, T), (V2<T>, T)),
-    a_u: V2<T>,
-    (off, ell): (V2<T>, T),
+    here: T::V,
+    next_b: T::V,
+    prev_b: T::V,
+    (line_ub, line_u): ((T::V, T), (T::V, T)),
+    a_u: T::V,
+    (off, ell): (T::V, T),
     held: &mut T::Mask,
 ) -> Option<Delta<T>> {
-    let x1 = winkler::crossing(here, next_b, line_ub, held)?;
-    let x2 = winkler::crossing(prev_b, here, line_u, held)?;
+    // Both crossings before either is tested (side by side).
+    let x1 = winkler::crossing(here, next_b, line_ub, held);
+    let x2 = winkler::crossing(prev_b, here, line_u, held);
+    let (x1, x2) = (x1?, x2?);
     winkler::quad_delta(&x1, &x2, a_u, here, off, ell, held)
 }
 
@@ -467,13 +457,14 @@ pub(super) fn across_delta<T: Real>(
 /// `held`) when the closed form does not hold.
 #[inline(always)]
 pub(super) fn b_corner_delta<T: Real>(
-    [w_ib, w_i, w_ia]: [V2<T>; 3],
-    line: (V2<T>, T),
-    (off, ell): (V2<T>, T),
+    [w_ib, w_i, w_ia]: [T::V; 3],
+    line: (T::V, T),
+    (off, ell): (T::V, T),
     held: &mut T::Mask,
 ) -> Option<Delta<T>> {
-    let x1 = winkler::crossing(w_i, w_ia, line, held)?;
-    let x2 = winkler::crossing(w_ib, w_i, line, held)?;
+    let x1 = winkler::crossing(w_i, w_ia, line, held);
+    let x2 = winkler::crossing(w_ib, w_i, line, held);
+    let (x1, x2) = (x1?, x2?);
     winkler::triangle_delta(&x1, &x2, w_i, true, off, ell, held)
 }
 
@@ -483,14 +474,15 @@ pub(super) fn b_corner_delta<T: Real>(
 /// lanes cleared in `held`) when the closed form does not hold.
 #[inline(always)]
 pub(super) fn a_corner_delta<T: Real>(
-    (g0, g1): (V2<T>, V2<T>),
-    (line_ub, line_u): ((V2<T>, T), (V2<T>, T)),
-    a_u: V2<T>,
-    (off, ell): (V2<T>, T),
+    (g0, g1): (T::V, T::V),
+    (line_ub, line_u): ((T::V, T), (T::V, T)),
+    a_u: T::V,
+    (off, ell): (T::V, T),
     held: &mut T::Mask,
 ) -> Option<Delta<T>> {
-    let x1 = winkler::crossing(g0, g1, line_ub, held)?;
-    let x2 = winkler::crossing(g0, g1, line_u, held)?;
+    let x1 = winkler::crossing(g0, g1, line_ub, held);
+    let x2 = winkler::crossing(g0, g1, line_u, held);
+    let (x1, x2) = (x1?, x2?);
     winkler::triangle_delta(&x1, &x2, a_u, false, off, ell, held)
 }
 
@@ -520,9 +512,9 @@ fn b_in_face(p: &Pair, i: usize, d: &[f64; MAX_VERTICES], f: usize) -> Option<Co
     let leaves_next = leaves_through(p.a_lines, f, d, w_ia);
     if leaves_next && leaves_through(p.a_lines, f, d, w_ib) {
         // b's corner i in a's face f.
-        let corners = [w_ib.into(), w_i.into(), w_ia.into()];
-        let frame = (p.off.into(), p.ell);
-        return Some(scalar(b_corner_delta(corners, v2(line), frame, &mut true)));
+        let corners = [w_ib, w_i, w_ia];
+        let frame = (p.off, p.ell);
+        return Some(scalar(b_corner_delta(corners, line, frame, &mut true)));
     }
     // b's face (lo, lo + 1) in a's face f: the neighbour on the side b
     // does not leave through f is inside a too, and the edges beyond the
@@ -572,15 +564,9 @@ fn a_in_face(p: &Pair, u: usize, d: &[f64; MAX_VERTICES], g: usize) -> Option<Co
     if leaves_next && leaves_through(p.b_lines, g, d, prev_a) {
         // a's corner u in b's face g.
         let (g0, g1) = edge();
-        let lines = (v2(p.a_lines[ub]), v2(p.a_lines[u]));
-        let frame = (p.off.into(), p.ell);
-        let found = a_corner_delta(
-            (g0.into(), g1.into()),
-            lines,
-            p.av[u].into(),
-            frame,
-            &mut true,
-        );
+        let lines = (p.a_lines[ub], p.a_lines[u]);
+        let frame = (p.off, p.ell);
+        let found = a_corner_delta((g0, g1), lines, p.av[u], frame, &mut true);
         return Some(scalar(found));
     }
     // a's face (lo, lo + 1) in b's face g (as in `b_in_face`): b leaves a
@@ -634,7 +620,7 @@ pub(super) fn winkler_wall(
     debug_assert!(n <= MAX_VERTICES);
     let mut d = [0.0; MAX_VERTICES];
     for (x, v) in d.iter_mut().zip(subject) {
-        *x = beyond_f(line, *v);
+        *x = beyond::<f64>(line, *v);
     }
     // The deepest corner: the least distance beyond the line (the first on
     // ties).

@@ -12,7 +12,7 @@ use std::ops::{Add, BitAnd, Div, Mul, Neg, Not, Sub};
 
 use glam::DVec2;
 
-use super::num::{Mask, Real, V2};
+use super::num::{Mask, Real, Vector};
 
 pub use imp::{F4, M4};
 
@@ -301,13 +301,17 @@ impl Not for M4 {
 }
 
 /// Four 2-vectors, by component.
-pub type V4 = V2<F4>;
+#[derive(Clone, Copy, Debug)]
+pub struct V4 {
+    pub x: F4,
+    pub y: F4,
+}
 
 impl V4 {
     /// The four vectors `v`.
     #[inline(always)]
     pub fn from_array(v: [DVec2; 4]) -> Self {
-        V2 {
+        Self {
             x: F4::new(v.map(|v| v.x)),
             y: F4::new(v.map(|v| v.y)),
         }
@@ -321,6 +325,87 @@ impl V4 {
     }
 }
 
+impl Vector<F4> for V4 {
+    #[inline(always)]
+    fn new(x: F4, y: F4) -> Self {
+        Self { x, y }
+    }
+    #[inline(always)]
+    fn x(self) -> F4 {
+        self.x
+    }
+    #[inline(always)]
+    fn y(self) -> F4 {
+        self.y
+    }
+    #[inline(always)]
+    fn dot(self, o: Self) -> F4 {
+        self.x * o.x + self.y * o.y
+    }
+    #[inline(always)]
+    fn perp_dot(self, o: Self) -> F4 {
+        self.x * o.y - self.y * o.x
+    }
+    #[inline(always)]
+    fn perp(self) -> Self {
+        Self {
+            x: -self.y,
+            y: self.x,
+        }
+    }
+    #[inline(always)]
+    fn rotate(self, o: Self) -> Self {
+        Self {
+            x: self.x * o.x - self.y * o.y,
+            y: self.y * o.x + self.x * o.y,
+        }
+    }
+    #[inline(always)]
+    fn scale(self, s: F4) -> Self {
+        Self {
+            x: self.x * s,
+            y: self.y * s,
+        }
+    }
+    #[inline(always)]
+    fn is_finite(self) -> M4 {
+        self.x.is_finite() & self.y.is_finite()
+    }
+}
+
+impl Add for V4 {
+    type Output = V4;
+    #[inline(always)]
+    fn add(self, o: V4) -> V4 {
+        V4 {
+            x: self.x + o.x,
+            y: self.y + o.y,
+        }
+    }
+}
+
+impl Sub for V4 {
+    type Output = V4;
+    #[inline(always)]
+    fn sub(self, o: V4) -> V4 {
+        V4 {
+            x: self.x - o.x,
+            y: self.y - o.y,
+        }
+    }
+}
+
+impl Neg for V4 {
+    type Output = V4;
+    #[inline(always)]
+    fn neg(self) -> V4 {
+        V4 {
+            x: -self.x,
+            y: -self.y,
+        }
+    }
+}
+
 impl Mask for M4 {
     #[inline(always)]
     fn require(self, held: &mut Self) -> Option<()> {
@@ -331,6 +416,7 @@ impl Mask for M4 {
 
 impl Real for F4 {
     type Mask = M4;
+    type V = V4;
     /// Face numbers as lane values (chosen by [`M4::select`]).
     type Index = F4;
 

@@ -25,7 +25,7 @@ use glam::DVec2;
 
 use super::corner::{self, after, before};
 use super::lanes::{F4, M4, V4};
-use super::num::{into_a, into_b};
+use super::num::{Vector, into_a, into_b};
 use super::polygon::{ConvexPolygon, INLINE_VERTICES};
 use super::winkler::Delta;
 use super::{ContactPoint, OverlapMeasure, Shape};
@@ -248,8 +248,8 @@ pub fn noted_contacts<const K: usize>(
         each(rows, |r| r.b.inline_parts().1),
     );
     // b's vertices into a's frame, a's points into b's.
-    let moved = |idx: [usize; 4]| into_a(fr.off, fr.rel, vertex_at(&bv, idx));
-    let to_b = |x: V4| into_b(fr.off, fr.rel, x);
+    let moved = |idx: [usize; 4]| into_a::<F4>(fr.off, fr.rel, vertex_at(&bv, idx));
+    let to_b = |x: V4| into_b::<F4>(fr.off, fr.rel, x);
     let c = each(rows, |r| r.corner);
     let (cb, ca) = (c.map(|i| before(i, K)), c.map(|i| after(i, K)));
     // The subject b's centroid and ℓ.

@@ -3,10 +3,11 @@
 //! ([`super::lanes::F4`], its conditions [`super::lanes::M4`]).
 //!
 //! The closed forms of `super::winkler` and the tests of `super::corner`
-//! are written once over [`Real`] and [`V2`]; the scalar narrow phase runs
-//! them on `f64`, `super::noted4` on four contacts at once. Every
-//! operation is the IEEE one lane by lane, so a lane gives the bits the
-//! scalar path gives for the same inputs.
+//! are written once over [`Real`] and its 2-vectors [`Vector`]; the scalar
+//! narrow phase runs them on `f64` and `DVec2` (glam's own operations, as
+//! the rest of the narrow phase), `super::noted4` on four contacts at
+//! once. Every operation is the IEEE one lane by lane, in `DVec2`'s order,
+//! so a lane gives the bits the scalar path gives for the same inputs.
 //!
 //! A condition a closed form needs (a chord long enough, a corner over
 //! the chord) goes through [`Mask::require`]: the scalar path stops there
@@ -43,6 +44,8 @@ pub trait Real:
 {
     /// The lanes' conditions.
     type Mask: Mask;
+    /// The lanes' 2-vectors.
+    type V: Vector<Self>;
     /// A face number per lane, chosen lane by lane ([`Real::select_index`]).
     type Index: Copy;
 
@@ -67,6 +70,7 @@ pub trait Real:
 
 impl Real for f64 {
     type Mask = bool;
+    type V = DVec2;
     type Index = usize;
 
     #[inline(always)]
@@ -115,131 +119,82 @@ impl Real for f64 {
     }
 }
 
-/// A 2-vector of [`Real`]s, with `DVec2`'s arithmetic (the same operations
-/// in the same order, so that `V2<f64>` gives `DVec2`'s bits).
-#[derive(Clone, Copy, Debug)]
-pub struct V2<T> {
-    pub x: T,
-    pub y: T,
-}
-
-impl<T: Real> V2<T> {
-    #[inline(always)]
-    pub fn new(x: T, y: T) -> Self {
-        Self { x, y }
-    }
-
+/// A 2-vector of [`Real`]s with `DVec2`'s operations (for `DVec2`, glam's
+/// own).
+pub trait Vector<T: Real>:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Neg<Output = Self>
+{
+    fn new(x: T, y: T) -> Self;
+    fn x(self) -> T;
+    fn y(self) -> T;
     /// `DVec2::dot`.
-    #[inline(always)]
-    pub fn dot(self, o: Self) -> T {
-        self.x * o.x + self.y * o.y
-    }
-
+    fn dot(self, o: Self) -> T;
     /// `DVec2::perp_dot`.
-    #[inline(always)]
-    pub fn perp_dot(self, o: Self) -> T {
-        self.x * o.y - self.y * o.x
-    }
-
+    fn perp_dot(self, o: Self) -> T;
     /// `DVec2::perp`.
-    #[inline(always)]
-    pub fn perp(self) -> Self {
-        Self {
-            x: -self.y,
-            y: self.x,
-        }
-    }
-
+    fn perp(self) -> Self;
     /// `DVec2::rotate`: `o` turned by (cos, sin) = self.
-    #[inline(always)]
-    pub fn rotate(self, o: Self) -> Self {
-        Self {
-            x: self.x * o.x - self.y * o.y,
-            y: self.y * o.x + self.x * o.y,
-        }
-    }
+    fn rotate(self, o: Self) -> Self;
+    /// Both components times `s` (`DVec2 * f64`).
+    fn scale(self, s: T) -> Self;
+    /// `DVec2::is_finite`.
+    fn is_finite(self) -> T::Mask;
 
     /// The inverse rotation of (cos, sin) = self: (cos, −sin).
     #[inline(always)]
-    pub fn conj(self) -> Self {
-        Self {
-            x: self.x,
-            y: -self.y,
-        }
-    }
-
-    /// Both components times `s` (`DVec2 * f64`).
-    #[inline(always)]
-    pub fn scale(self, s: T) -> Self {
-        Self {
-            x: self.x * s,
-            y: self.y * s,
-        }
-    }
-
-    /// `DVec2::is_finite`.
-    #[inline(always)]
-    pub fn is_finite(self) -> T::Mask {
-        self.x.is_finite() & self.y.is_finite()
+    fn conj(self) -> Self {
+        Self::new(self.x(), -self.y())
     }
 }
 
-impl<T: Real> Add for V2<T> {
-    type Output = Self;
+impl Vector<f64> for DVec2 {
     #[inline(always)]
-    fn add(self, o: Self) -> Self {
-        Self {
-            x: self.x + o.x,
-            y: self.y + o.y,
-        }
+    fn new(x: f64, y: f64) -> Self {
+        DVec2::new(x, y)
     }
-}
-
-impl<T: Real> Sub for V2<T> {
-    type Output = Self;
     #[inline(always)]
-    fn sub(self, o: Self) -> Self {
-        Self {
-            x: self.x - o.x,
-            y: self.y - o.y,
-        }
+    fn x(self) -> f64 {
+        self.x
     }
-}
-
-impl<T: Real> Neg for V2<T> {
-    type Output = Self;
     #[inline(always)]
-    fn neg(self) -> Self {
-        Self {
-            x: -self.x,
-            y: -self.y,
-        }
+    fn y(self) -> f64 {
+        self.y
     }
-}
-
-impl From<DVec2> for V2<f64> {
     #[inline(always)]
-    fn from(v: DVec2) -> Self {
-        Self { x: v.x, y: v.y }
+    fn dot(self, o: Self) -> f64 {
+        DVec2::dot(self, o)
     }
-}
-
-impl From<V2<f64>> for DVec2 {
     #[inline(always)]
-    fn from(v: V2<f64>) -> Self {
-        DVec2::new(v.x, v.y)
+    fn perp_dot(self, o: Self) -> f64 {
+        DVec2::perp_dot(self, o)
+    }
+    #[inline(always)]
+    fn perp(self) -> Self {
+        DVec2::perp(self)
+    }
+    #[inline(always)]
+    fn rotate(self, o: Self) -> Self {
+        DVec2::rotate(self, o)
+    }
+    #[inline(always)]
+    fn scale(self, s: f64) -> Self {
+        self * s
+    }
+    #[inline(always)]
+    fn is_finite(self) -> bool {
+        DVec2::is_finite(self)
     }
 }
 
 /// A point `x` of b's frame in a's frame, b's centroid at `off` there and
 /// b turned by `rel` relative to a: `off + rel.rotate(x)`.
 #[inline(always)]
-pub fn into_a<T: Real>(off: V2<T>, rel: V2<T>, x: V2<T>) -> V2<T> {
+pub fn into_a<T: Real>(off: T::V, rel: T::V, x: T::V) -> T::V {
     off + rel.rotate(x)
 }
 
 /// A point `x` of a's frame in b's frame (the inverse of [`into_a`]).
 #[inline(always)]
-pub fn into_b<T: Real>(off: V2<T>, rel: V2<T>, x: V2<T>) -> V2<T> {
+pub fn into_b<T: Real>(off: T::V, rel: T::V, x: T::V) -> T::V {
     rel.conj().rotate(x - off)
 }

@@ -37,7 +37,7 @@
 use glam::DVec2;
 
 use super::fixed::FixedVec;
-use super::num::{Mask, Real, V2};
+use super::num::{Mask, Real, Vector};
 
 #[cfg(test)]
 mod reference;
@@ -63,13 +63,13 @@ pub struct Potential {
 
 /// [`Potential`] over [`Real`] (one contact or four lanes).
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Delta<T> {
+pub(super) struct Delta<T: Real> {
     pub overlap: T,
-    pub grad: V2<T>,
+    pub grad: T::V,
     pub grad_len: T,
     pub inv_grad_len: T,
     pub grad_turn: T,
-    pub point: V2<T>,
+    pub point: T::V,
 }
 
 impl From<Delta<f64>> for Potential {
@@ -77,11 +77,11 @@ impl From<Delta<f64>> for Potential {
     fn from(d: Delta<f64>) -> Self {
         Potential {
             overlap: d.overlap,
-            grad: d.grad.into(),
+            grad: d.grad,
             grad_len: d.grad_len,
             inv_grad_len: d.inv_grad_len,
             grad_turn: d.grad_turn,
-            point: d.point.into(),
+            point: d.point,
         }
     }
 }
@@ -139,10 +139,10 @@ pub fn potential<const C: usize>(
     let (w, gw) = if let Some(r) = closed(region, subject, centre, &x1, &x2, &ch, start, end) {
         r
     } else {
-        let (t, inv) = (ch.t.into(), ch.inv);
+        let (t, inv) = (ch.t, ch.inv);
         general::<C>(region, subject, centre, &x1, &x2, t, inv, start, end)?
     };
-    finish(w, gw, &x1, &x2, centre.into(), ell, &mut true).map(Potential::from)
+    finish(w, gw, &x1, &x2, centre, ell, &mut true).map(Potential::from)
 }
 
 /// The region's vertices where the boundary passes from the subject to
@@ -217,7 +217,7 @@ fn closed(
             } else {
                 region.v[j]
             };
-            triangle(centre.into(), x1, x2, ch, p.into(), moving, &mut true)
+            triangle(centre, x1, x2, ch, p, moving, &mut true)
         }
         4 => {
             // q1, C, q2, S: the clipper's corner after q1, the subject's
@@ -238,15 +238,7 @@ fn closed(
                 None
             } else {
                 let sv = subject[wrap_index(region.edge[js] as usize, m)];
-                quad(
-                    centre.into(),
-                    x1,
-                    x2,
-                    ch,
-                    region.v[jc].into(),
-                    sv.into(),
-                    &mut true,
-                )
+                quad(centre, x1, x2, ch, region.v[jc], sv, &mut true)
             }
         }
         _ => None,
@@ -261,11 +253,11 @@ fn wrap_index(i: usize, m: usize) -> usize {
 
 /// The chord q1 → q2: the chord, its length, inverse length and unit
 /// direction.
-struct ChordFrame<T> {
-    chord: V2<T>,
+struct ChordFrame<T: Real> {
+    chord: T::V,
     len: T,
     inv: T,
-    t: V2<T>,
+    t: T::V,
 }
 
 impl<T: Real> ChordFrame<T> {
@@ -274,7 +266,7 @@ impl<T: Real> ChordFrame<T> {
     #[inline(always)]
     fn new(x1: &Crossing<T>, x2: &Crossing<T>, held: &mut T::Mask) -> Option<Self> {
         let chord = x2.q - x1.q;
-        let ll = chord.x * chord.x + chord.y * chord.y;
+        let ll = chord.x() * chord.x() + chord.y() * chord.y();
         // (1/L² finite; chords shorter than 1.5e-154 count as none.)
         ll.ge(T::splat(f64::MIN_POSITIVE)).require(held)?;
         // 1/L = L·(1/L²): the root and the division run side by side
@@ -285,7 +277,7 @@ impl<T: Real> ChordFrame<T> {
             chord,
             len,
             inv,
-            t: V2::new(chord.x * inv, chord.y * inv),
+            t: T::V::new(chord.x() * inv, chord.y() * inv),
         })
     }
 }
@@ -306,7 +298,7 @@ pub fn triangle_potential(
     centre: DVec2,
     ell: f64,
 ) -> Option<Potential> {
-    triangle_delta(x1, x2, p.into(), moving, centre.into(), ell, &mut true).map(Potential::from)
+    triangle_delta(x1, x2, p, moving, centre, ell, &mut true).map(Potential::from)
 }
 
 /// [`triangle_potential`] over [`Real`]: `None` for one value, or the
@@ -315,9 +307,9 @@ pub fn triangle_potential(
 pub(super) fn triangle_delta<T: Real>(
     x1: &Crossing<T>,
     x2: &Crossing<T>,
-    p: V2<T>,
+    p: T::V,
     moving: bool,
-    centre: V2<T>,
+    centre: T::V,
     ell: T,
     held: &mut T::Mask,
 ) -> Option<Delta<T>> {
@@ -338,9 +330,9 @@ pub(super) fn triangle_delta<T: Real>(
 pub(super) fn quad_delta<T: Real>(
     x1: &Crossing<T>,
     x2: &Crossing<T>,
-    c: V2<T>,
-    sv: V2<T>,
-    centre: V2<T>,
+    c: T::V,
+    sv: T::V,
+    centre: T::V,
     ell: T,
     held: &mut T::Mask,
 ) -> Option<Delta<T>> {
@@ -368,7 +360,7 @@ pub fn trapezoid_potential(
 ) -> Option<Potential> {
     let ch = ChordFrame::new(x1, x2, &mut true)?;
     let (w, gw) = trapezoid(centre, x1, x2, &ch, p1, p2, moving)?;
-    finish(w, gw, x1, x2, centre.into(), ell, &mut true).map(Potential::from)
+    finish(w, gw, x1, x2, centre, ell, &mut true).map(Potential::from)
 }
 
 /// δ = √(W/ℓ), its gradient from ∂W/∂pose `gw`, and the point on the line
@@ -380,7 +372,7 @@ fn finish<T: Real>(
     gw: [T; 3],
     x1: &Crossing<T>,
     x2: &Crossing<T>,
-    centre: V2<T>,
+    centre: T::V,
     ell: T,
     held: &mut T::Mask,
 ) -> Option<Delta<T>> {
@@ -397,15 +389,18 @@ fn finish<T: Real>(
     let (inv_y, inv_gg) = (T::splat(1.0) / y, T::splat(1.0) / gg);
     let k = T::splat(0.5) * root_y * inv_y;
     let overlap = w * root_y * inv_y;
-    let grad = V2::new(gw[0] * k, gw[1] * k);
+    let grad = T::V::new(gw[0] * k, gw[1] * k);
     let grad_turn = gw[2] * k;
     let g = root_gg * k;
     let inv_g = T::splat(2.0) * root_y * root_gg * inv_gg;
-    g.gt(zero).require(held)?;
-    grad.is_finite().require(held)?;
-    grad_turn.is_finite().require(held)?;
-    overlap.is_finite().require(held)?;
-    inv_g.is_finite().require(held)?;
+    // One condition (one branch for one value): its parts are all ready
+    // together.
+    (g.gt(zero)
+        & grad.is_finite()
+        & grad_turn.is_finite()
+        & overlap.is_finite()
+        & inv_g.is_finite())
+    .require(held)?;
     let mid = (q1 + q2).scale(T::splat(0.5));
     // (point − centre) × grad = grad_turn, nearest to the chord midpoint:
     // mid + perp(grad/g)·μ with μ = ((mid − centre) × grad − grad_turn)/g.
@@ -439,7 +434,7 @@ fn general<const C: usize>(
     let m = subject.len();
     let wrap = |i: usize| if i >= m { i - m } else { i };
     let (on_clip, edge) = (&region.on_clip[..k], &region.edge[..k]);
-    let (q1, q2) = (DVec2::from(x1.q), DVec2::from(x2.q));
+    let (q1, q2) = (x1.q, x2.q);
     let nn = DVec2::new(-t.y, t.x);
     // Chord-frame coordinates of the region's vertices.
     let mut xs = FixedVec::<f64, C>::new();
@@ -483,8 +478,8 @@ fn general<const C: usize>(
     // perp(e)·v = −e.y, e.x, e·(q − centre).
     let turn = |x: &Crossing| {
         let alpha = (t.x * x.n.x + t.y * x.n.y) * x.inv_den;
-        let (e, q) = (DVec2::from(x.e), DVec2::from(x.q));
-        [-e.y * alpha, e.x * alpha, e.dot(q - centre) * alpha]
+        let e = x.e;
+        [-e.y * alpha, e.x * alpha, e.dot(x.q - centre) * alpha]
     };
     let (d1, d2) = (turn(x1), turn(x2));
     let mut gw = [0.0; 3];
@@ -504,18 +499,18 @@ fn general<const C: usize>(
 /// `p` is the corner, `moving` whether it is the subject's.
 #[inline(always)]
 fn triangle<T: Real>(
-    centre: V2<T>,
+    centre: T::V,
     x1: &Crossing<T>,
     x2: &Crossing<T>,
     ch: &ChordFrame<T>,
-    p: V2<T>,
+    p: T::V,
     moving: bool,
     held: &mut T::Mask,
 ) -> Option<(T, [T; 3])> {
     let zero = T::splat(0.0);
     let (t, len, chord) = (ch.t, ch.len, ch.chord);
     let rp = p - x1.q;
-    let xp = rp.x * t.x + rp.y * t.y;
+    let xp = rp.x() * t.x() + rp.y() * t.y();
     (xp.gt(zero) & xp.lt(len)).require(held)?;
     let cr = chord.perp_dot(rp);
     let (f, g) = (cr * (ch.inv * T::splat(1.0 / 3.0)), cr * ch.inv);
@@ -562,9 +557,9 @@ fn trapezoid(
     p2: DVec2,
     moving: bool,
 ) -> Option<Variation> {
-    let q1 = DVec2::from(x1.q);
-    let t = DVec2::from(ch.t);
-    let chord = DVec2::from(ch.chord);
+    let q1 = x1.q;
+    let t = ch.t;
+    let chord = ch.chord;
     let ll = chord.dot(chord);
     let (mut u1, mut u2) = (p1 - q1, p2 - q1);
     let (mut d1, mut d2) = (chord.dot(u1), chord.dot(u2));
@@ -598,9 +593,9 @@ fn trapezoid(
     let gu1 = (chord * cd1 + pc * ca1) * k;
     let gu2 = (chord * cd2 + pc * ca2) * k;
     let g1 = -gc - gu1 - gu2;
-    let corners = [(c1.into(), gu1.into()), (c2.into(), gu2.into())];
+    let corners = [(c1, gu1), (c2, gu2)];
     let points: &[_] = if moving { &corners } else { &[] };
-    let gw = pose_gradient(x1, x2, centre.into(), g1.into(), gc.into(), points);
+    let gw = pose_gradient(x1, x2, centre, g1, gc, points);
     Some((w, gw))
 }
 
@@ -617,21 +612,22 @@ fn trapezoid(
 fn pose_gradient<T: Real>(
     x1: &Crossing<T>,
     x2: &Crossing<T>,
-    centre: V2<T>,
-    g1: V2<T>,
-    g2: V2<T>,
-    points: &[(V2<T>, V2<T>)],
+    centre: T::V,
+    g1: T::V,
+    g2: T::V,
+    points: &[(T::V, T::V)],
 ) -> [T; 3] {
-    let along = |x: &Crossing<T>, g: V2<T>| {
+    let along = |x: &Crossing<T>, g: T::V| {
         // τ·g = n.x g.y − n.y g.x, over e·n.
-        let a = (x.n.x * g.y - x.n.y * g.x) * x.inv_den;
-        [-x.e.y * a, x.e.x * a, x.e.dot(x.q - centre) * a]
+        let (n, e) = (x.n, x.e);
+        let a = (n.x() * g.y() - n.y() * g.x()) * x.inv_den;
+        [-e.y() * a, e.x() * a, e.dot(x.q - centre) * a]
     };
     let (b1, b2) = (along(x1, g1), along(x2, g2));
     let mut gw = [b1[0] + b2[0], b1[1] + b2[1], b1[2] + b2[2]];
     for &(p, gp) in points {
-        gw[0] = gw[0] + gp.x;
-        gw[1] = gw[1] + gp.y;
+        gw[0] = gw[0] + gp.x();
+        gw[1] = gw[1] + gp.y();
         gw[2] = gw[2] + (p - centre).perp_dot(gp);
     }
     gw
@@ -649,19 +645,19 @@ fn pose_gradient<T: Real>(
 /// an overhang. `c` is the clipper's corner, `sv` the subject's.
 #[inline(always)]
 fn quad<T: Real>(
-    centre: V2<T>,
+    centre: T::V,
     x1: &Crossing<T>,
     x2: &Crossing<T>,
     ch: &ChordFrame<T>,
-    c: V2<T>,
-    sv: V2<T>,
+    c: T::V,
+    sv: T::V,
     held: &mut T::Mask,
 ) -> Option<(T, [T; 3])> {
     let (zero, s) = (T::splat(0.0), T::splat);
     let (t, len, chord) = (ch.t, ch.len, ch.chord);
     let (uc, us) = (c - x1.q, sv - x1.q);
-    let xc = uc.x * t.x + uc.y * t.y;
-    let xs = us.x * t.x + us.y * t.y;
+    let xc = uc.x() * t.x() + uc.y() * t.y();
+    let xs = us.x() * t.x() + us.y() * t.y();
     (xc.gt(zero) & xc.lt(len) & xs.gt(zero) & xs.lt(len)).require(held)?;
     let (p, q) = (chord.perp_dot(uc), chord.perp_dot(us));
     let c_lo = xc.le(xs);
@@ -706,10 +702,10 @@ fn quad<T: Real>(
 
 /// A crossing of the region's boundary: the point, the subject edge
 /// vector e it lies on, the clipper line's normal n and 1/(e·n).
-pub struct Crossing<T = f64> {
-    q: V2<T>,
-    e: V2<T>,
-    n: V2<T>,
+pub struct Crossing<T: Real = f64> {
+    q: T::V,
+    e: T::V,
+    n: T::V,
     inv_den: T,
 }
 
@@ -717,7 +713,7 @@ impl Crossing {
     /// The crossing point.
     #[inline(always)]
     pub fn point(&self) -> DVec2 {
-        self.q.into()
+        self.q
     }
 }
 
@@ -759,26 +755,26 @@ pub fn crossing_of(subject: &[DVec2], e: usize, line: (DVec2, f64)) -> Option<Cr
 /// line n·x = c; `None` when they are parallel.
 #[inline(always)]
 pub fn edge_crossing(p0: DVec2, p1: DVec2, (n, c): (DVec2, f64)) -> Option<Crossing> {
-    crossing(p0.into(), p1.into(), (n.into(), c), &mut true)
+    crossing(p0, p1, (n, c), &mut true)
 }
 
 /// [`edge_crossing`] over [`Real`]: `None` for one value, or the lanes
 /// where the edge is parallel to the line cleared in `held`.
 #[inline(always)]
 pub(super) fn crossing<T: Real>(
-    p0: V2<T>,
-    p1: V2<T>,
-    (n, c): (V2<T>, T),
+    p0: T::V,
+    p1: T::V,
+    (n, c): (T::V, T),
     held: &mut T::Mask,
 ) -> Option<Crossing<T>> {
     let e = p1 - p0;
-    let den = e.x * n.x + e.y * n.y;
+    let den = e.x() * n.x() + e.y() * n.y();
     (!den.abs().lt(T::splat(1e-300))).require(held)?;
-    let num = c - (p0.x * n.x + p0.y * n.y);
+    let num = c - (p0.x() * n.x() + p0.y() * n.y());
     let inv_den = T::splat(1.0) / den;
     let s = num * inv_den;
     Some(Crossing {
-        q: V2::new(p0.x + e.x * s, p0.y + e.y * s),
+        q: T::V::new(p0.x() + e.x() * s, p0.y() + e.y() * s),
         e,
         n,
         inv_den,
