@@ -38,7 +38,7 @@
 //! on `f64`, `super::noted4` on four contacts at once in vector lanes.
 use glam::DVec2;
 
-use super::num::{Mask, Real, Vector, into_a, into_b};
+use super::num::{Mask, Real, Vector};
 use super::winkler::{self, Delta, Potential};
 
 /// Largest number of vertices of either polygon [`winkler_corner`] is used
@@ -69,7 +69,9 @@ impl Pair<'_> {
     /// a noted configuration reads three or four of b's vertices, not all.
     #[inline(always)]
     pub fn wb(&self, k: usize) -> DVec2 {
-        into_a::<f64>(self.off, self.rel, self.bv[k])
+        // (`num::into_a`, written out: the generic form keeps LLVM from
+        // pairing the x and y lanes of the search's moves.)
+        self.off + self.rel.rotate(self.bv[k])
     }
 
     /// All of b's vertices in a's frame (the search), in the first
@@ -86,7 +88,7 @@ impl Pair<'_> {
     /// A point of a's frame in b's frame.
     #[inline(always)]
     fn to_b(&self, x: DVec2) -> DVec2 {
-        into_b::<f64>(self.off, self.rel, x)
+        DVec2::new(self.rel.x, -self.rel.y).rotate(x - self.off)
     }
 }
 
