@@ -142,8 +142,19 @@ pub(super) fn inside_of<T: Real, const K: usize>(
 /// beyond.
 #[inline(always)]
 fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Result<([f64; MAX_VERTICES], usize), usize> {
-    let (d, held, face) = inside_of::<f64, MAX_VERTICES>(lines.len(), |f| lines[f], p);
-    if held { Ok((d, face)) } else { Err(face) }
+    // (`inside_of`'s arithmetic, written out for one value: the generic
+    // form costs the search instructions.)
+    let mut d = [0.0; MAX_VERTICES];
+    for (x, line) in d.iter_mut().zip(lines) {
+        *x = beyond::<f64>(*line, p);
+    }
+    let (mut face, mut best) = (0, d[0]);
+    for (f, x) in d[..lines.len()].iter().enumerate().skip(1) {
+        if *x > best {
+            (face, best) = (f, *x);
+        }
+    }
+    if best <= 0.0 { Ok((d, face)) } else { Err(face) }
 }
 
 /// How far the nearest point of `pts` is beyond the face line `line` when
@@ -197,15 +208,13 @@ fn leaves_through(
     d_in: &[f64; MAX_VERTICES],
     p_out: DVec2,
 ) -> bool {
+    // (`leaves_through_of`'s arithmetic, written out for one value.)
     let n = lines.len();
-    leaves_through_of(
-        |g| lines[g],
-        |g| d_in[g],
-        [f, before(f, n), after(f, n)],
-        p_out,
-        &mut true,
-    )
-    .is_some()
+    let (g0, g1) = (before(f, n), after(f, n));
+    let out_f = beyond::<f64>(lines[f], p_out);
+    out_f > 0.0
+        && d_in[f] * beyond::<f64>(lines[g0], p_out) - d_in[g0] * out_f >= 0.0
+        && d_in[f] * beyond::<f64>(lines[g1], p_out) - d_in[g1] * out_f >= 0.0
 }
 
 /// The index before `j` among `k` (cyclically).
