@@ -208,13 +208,15 @@ fn leaves_through(
     d_in: &[f64; MAX_VERTICES],
     p_out: DVec2,
 ) -> bool {
-    // (`leaves_through_of`'s arithmetic, written out for one value.)
     let n = lines.len();
-    let (g0, g1) = (before(f, n), after(f, n));
-    let out_f = beyond::<f64>(lines[f], p_out);
-    out_f > 0.0
-        && d_in[f] * beyond::<f64>(lines[g0], p_out) - d_in[g0] * out_f >= 0.0
-        && d_in[f] * beyond::<f64>(lines[g1], p_out) - d_in[g1] * out_f >= 0.0
+    leaves_through_of(
+        |g| lines[g],
+        |g| d_in[g],
+        [f, before(f, n), after(f, n)],
+        p_out,
+        &mut true,
+    )
+    .is_some()
 }
 
 /// The index before `j` among `k` (cyclically).
