@@ -32,13 +32,17 @@
 //! the faces they are farthest beyond when both are outside.
 //! [`winkler_wall`] does the same for a polygon against a wall segment.
 //!
-//! The tests (a corner inside, an edge leaving through a face), the moves
-//! between the frames and the closed forms of the triangle and the
-//! quadrilateral are written once over [`Real`]: the scalar path runs them
-//! on `f64`, `super::noted4` on four contacts at once in vector lanes.
+//! The exit test (an edge leaving through a face, [`leaves_through_of`]),
+//! the moves between the frames and the closed forms of the triangle and
+//! the quadrilateral ([`b_corner_delta`], [`a_corner_delta`],
+//! [`across_delta`]) are written once over [`Real`]: the scalar path runs
+//! them on `f64`, `super::noted4` on four contacts at once in vector
+//! lanes. The inside test has its generic form [`inside_of`] (the lanes')
+//! and, for one value, [`inside`] written out with the same arithmetic:
+//! the generic form costs the scalar search ≈ 6 % more instructions.
 use glam::DVec2;
 
-use super::num::{Mask, Real, Vector};
+use super::num::{Mask, Real, Vector, into_a, into_b};
 use super::winkler::{self, Delta, Potential};
 
 /// Largest number of vertices of either polygon [`winkler_corner`] is used
@@ -69,9 +73,7 @@ impl Pair<'_> {
     /// a noted configuration reads three or four of b's vertices, not all.
     #[inline(always)]
     pub fn wb(&self, k: usize) -> DVec2 {
-        // (`num::into_a`, written out: the generic form keeps LLVM from
-        // pairing the x and y lanes of the search's moves.)
-        self.off + self.rel.rotate(self.bv[k])
+        into_a::<f64>(self.off, self.rel, self.bv[k])
     }
 
     /// All of b's vertices in a's frame (the search), in the first
@@ -88,7 +90,7 @@ impl Pair<'_> {
     /// A point of a's frame in b's frame.
     #[inline(always)]
     fn to_b(&self, x: DVec2) -> DVec2 {
-        DVec2::new(self.rel.x, -self.rel.y).rotate(x - self.off)
+        into_b::<f64>(self.off, self.rel, x)
     }
 }
 
@@ -142,8 +144,9 @@ pub(super) fn inside_of<T: Real, const K: usize>(
 /// beyond.
 #[inline(always)]
 fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Result<([f64; MAX_VERTICES], usize), usize> {
-    // (`inside_of`'s arithmetic, written out for one value: the generic
-    // form costs the search instructions.)
+    // `inside_of`'s arithmetic, written out for one value (the generic
+    // form, with its lane selects, costs the search ≈ 6 % instructions);
+    // the lane test compares the two.
     let mut d = [0.0; MAX_VERTICES];
     for (x, line) in d.iter_mut().zip(lines) {
         *x = beyond::<f64>(*line, p);
@@ -154,7 +157,11 @@ fn inside(lines: &[(DVec2, f64)], p: DVec2) -> Result<([f64; MAX_VERTICES], usiz
             (face, best) = (f, *x);
         }
     }
-    if best <= 0.0 { Ok((d, face)) } else { Err(face) }
+    if best <= 0.0 {
+        Ok((d, face))
+    } else {
+        Err(face)
+    }
 }
 
 /// How far the nearest point of `pts` is beyond the face line `line` when
@@ -364,8 +371,9 @@ pub(super) fn winkler_corner(p: &Pair, note: &mut u8) -> Corner {
 /// The contact by the configuration `h` ([`hint`]) alone, if it still
 /// holds: the same tests and closed forms as [`winkler_corner`]'s search.
 /// `super::noted4` runs the triangle and quadrilateral cases on four
-/// contacts at once, through the same generic tests ([`inside_of`],
-/// [`leaves_through_of`]) and closed forms ([`b_corner_delta`],
+/// contacts at once, through the same exit test ([`leaves_through_of`]),
+/// the inside test's generic form ([`inside_of`], the arithmetic
+/// [`inside`] writes out) and the same closed forms ([`b_corner_delta`],
 /// [`a_corner_delta`], [`across_delta`]).
 #[inline(always)]
 fn noted(p: &Pair, h: u8) -> Option<Potential> {
