@@ -1,5 +1,6 @@
 //! Four f64 lanes, for evaluating four contacts' closed forms side by side
-//! ([`super::noted4`]).
+//! ([`super::noted4`]): the four-lane [`Real`] and [`Mask`] the closed
+//! forms are written over.
 //!
 //! Every operation is the scalar one lane by lane (IEEE add, subtract,
 //! multiply, divide and square root, ordered comparisons that are false
@@ -10,6 +11,8 @@
 use std::ops::{Add, BitAnd, Div, Mul, Neg, Not, Sub};
 
 use glam::DVec2;
+
+use super::num::{Mask, Real, Vector};
 
 pub use imp::{F4, M4};
 
@@ -307,7 +310,7 @@ pub struct V4 {
 impl V4 {
     /// The four vectors `v`.
     #[inline(always)]
-    pub fn new(v: [DVec2; 4]) -> Self {
+    pub fn from_array(v: [DVec2; 4]) -> Self {
         Self {
             x: F4::new(v.map(|v| v.x)),
             y: F4::new(v.map(|v| v.y)),
@@ -320,49 +323,52 @@ impl V4 {
         let (x, y) = (self.x.to_array(), self.y.to_array());
         std::array::from_fn(|l| DVec2::new(x[l], y[l]))
     }
+}
 
-    /// `DVec2::dot`, lane by lane.
+impl Vector<F4> for V4 {
     #[inline(always)]
-    pub fn dot(self, o: V4) -> F4 {
+    fn new(x: F4, y: F4) -> Self {
+        Self { x, y }
+    }
+    #[inline(always)]
+    fn x(self) -> F4 {
+        self.x
+    }
+    #[inline(always)]
+    fn y(self) -> F4 {
+        self.y
+    }
+    #[inline(always)]
+    fn dot(self, o: Self) -> F4 {
         self.x * o.x + self.y * o.y
     }
-
-    /// `DVec2::perp_dot`.
     #[inline(always)]
-    pub fn perp_dot(self, o: V4) -> F4 {
+    fn perp_dot(self, o: Self) -> F4 {
         self.x * o.y - self.y * o.x
     }
-
-    /// `DVec2::perp`.
     #[inline(always)]
-    pub fn perp(self) -> V4 {
-        V4 {
+    fn perp(self) -> Self {
+        Self {
             x: -self.y,
             y: self.x,
         }
     }
-
-    /// `DVec2::rotate`: `o` turned by (cos, sin) = self.
     #[inline(always)]
-    pub fn rotate(self, o: V4) -> V4 {
-        V4 {
+    fn rotate(self, o: Self) -> Self {
+        Self {
             x: self.x * o.x - self.y * o.y,
             y: self.y * o.x + self.x * o.y,
         }
     }
-
-    /// Both components times `s` (`DVec2 * f64`).
     #[inline(always)]
-    pub fn scale(self, s: F4) -> V4 {
-        V4 {
+    fn scale(self, s: F4) -> Self {
+        Self {
             x: self.x * s,
             y: self.y * s,
         }
     }
-
-    /// `DVec2::is_finite`.
     #[inline(always)]
-    pub fn is_finite(self) -> M4 {
+    fn is_finite(self) -> M4 {
         self.x.is_finite() & self.y.is_finite()
     }
 }
@@ -397,5 +403,65 @@ impl Neg for V4 {
             x: -self.x,
             y: -self.y,
         }
+    }
+}
+
+impl Mask for M4 {
+    #[inline(always)]
+    fn require(self, held: &mut Self) -> Option<()> {
+        *held = *held & self;
+        Some(())
+    }
+}
+
+impl Real for F4 {
+    type Mask = M4;
+    type V = V4;
+    /// Face numbers as lane values (chosen by [`M4::select`]).
+    type Index = F4;
+
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        F4::splat(x)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        F4::sqrt(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        F4::abs(self)
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> M4 {
+        F4::gt(self, o)
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> M4 {
+        F4::ge(self, o)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> M4 {
+        F4::lt(self, o)
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> M4 {
+        F4::le(self, o)
+    }
+    #[inline(always)]
+    fn select(m: M4, a: Self, b: Self) -> Self {
+        m.select(a, b)
+    }
+    #[inline(always)]
+    fn is_finite(self) -> M4 {
+        F4::is_finite(self)
+    }
+    #[inline(always)]
+    fn index(k: usize) -> F4 {
+        F4::splat(k as f64)
+    }
+    #[inline(always)]
+    fn select_index(m: M4, a: F4, b: F4) -> F4 {
+        m.select(a, b)
     }
 }
