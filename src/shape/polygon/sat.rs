@@ -2,6 +2,90 @@
 //! rotating-calipers walk, and the choice of the contact axis.
 use glam::DVec2;
 
+use super::{CONTACT_HYSTERESIS, HYSTERESIS_ABS, PREV_NORMAL_MIN_COS};
+
+/// The contact axis of two polygons in a's frame, chosen by the
+/// separating-axis test.
+pub(super) struct Axis {
+    /// Candidate c < n: face c of a; c ≥ n: face c − n of b.
+    pub(super) best: usize,
+    /// Unit normal of the axis, from a to b (a's face normal, or b's
+    /// negated).
+    pub(super) normal: DVec2,
+    /// Penetration depth along the axis.
+    pub(super) depth: f64,
+    /// The shallowest depth over all axes.
+    pub(super) dmin: f64,
+}
+
+/// The separating-axis test of `a` (vertices `av`, face normals `na`)
+/// against `b` (vertices `wb`, face normals `nb`, both in a's frame):
+/// `None` when some axis separates them (or they only touch), else the
+/// shallowest axis, or the one closest to the previous normal `prev` (a's
+/// frame: `prev_local`; `prev_len` = |prev|) while its depth stays within
+/// the hysteresis margin (floor `HYSTERESIS_ABS × reach`). Ties go to the
+/// faces of a.
+#[inline(always)]
+pub(super) fn separating_axis<const N: usize>(
+    (av, na): (&[DVec2], &[DVec2]),
+    (wb, nb): (&[DVec2], &[DVec2]),
+    prev: Option<(DVec2, f64)>,
+    reach: f64,
+) -> Option<Axis> {
+    let (n, m) = (av.len(), wb.len());
+    let mut da = [0.0; N];
+    let mut db = [0.0; N];
+    if !face_depths(av, na, wb, &mut da) || !face_depths(wb, nb, av, &mut db) {
+        return None;
+    }
+    // Candidate c < n: face c of a (normal na[c]); c ≥ n: face c − n of b
+    // (normal −nb[c − n], so that it points from a to b).
+    let depth_of = |c: usize| if c < n { da[c] } else { db[c - n] };
+    let normal_of = |c: usize| if c < n { na[c] } else { -nb[c - n] };
+    let (da, db) = (&da[..n], &db[..m]);
+    let (mut best, mut dmin) = (0, da[0]);
+    for (c, &d) in da
+        .iter()
+        .enumerate()
+        .chain(db.iter().enumerate().map(|(k, d)| (n + k, d)))
+    {
+        if d < dmin {
+            best = c;
+            dmin = d;
+        }
+    }
+    if dmin <= 0.0 {
+        return None;
+    }
+    if let Some((pl, len)) = prev {
+        let mut kept = 0;
+        let mut kept_dot = f64::NEG_INFINITY;
+        for (c, dt) in na.iter().map(|x| x.dot(pl)).enumerate().chain(
+            nb.iter()
+                .map(|x| -x.dot(pl))
+                .enumerate()
+                .map(|(k, d)| (n + k, d)),
+        ) {
+            if dt > kept_dot {
+                kept_dot = dt;
+                kept = c;
+            }
+        }
+        if len > 0.0
+            && kept_dot >= PREV_NORMAL_MIN_COS * len
+            && depth_of(kept) <= dmin * (1.0 + CONTACT_HYSTERESIS) + HYSTERESIS_ABS * reach
+        {
+            best = kept;
+        }
+    }
+    Some(Axis {
+        best,
+        normal: normal_of(best),
+        depth: depth_of(best),
+        dmin,
+    })
+}
+
 /// Penetration depth of `other` into `reference` along every outward face
 /// normal of `reference`: `depth[i] = max_ref(n_i·x) − min_other(n_i·x)`.
 /// Rotating-calipers walk, O(n + m). Returns false as soon as some depth is

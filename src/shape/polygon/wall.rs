@@ -94,20 +94,13 @@ pub(super) fn polygon_wall_n<const C: usize, const CORNER: bool>(
             ..c
         });
     }
-    let wn = wall_normal.dot(wall_point);
-    let wt = wall_tangent.dot(wall_point);
-    // The polygon is the subject and body a: the normal a → b is
-    // +grad/|grad|.
-    let wall_contact = |pt: winkler::Potential| {
-        let s = pt.grad_len;
-        ContactPoint {
-            normal: pt.grad / s,
-            overlap: pt.overlap,
-            point: pt.point,
-            curvature_a: r,
-            curvature_b: f64::INFINITY,
-            force_scale: s,
-        }
+    let wall = WallLine {
+        point: wall_point,
+        normal: wall_normal,
+        tangent: wall_tangent,
+        half_length: wall_half_length,
+        wn: wall_normal.dot(wall_point),
+        wt: wall_tangent.dot(wall_point),
     };
     let n = poly.vertices.len();
     let winkler = poly.overlap == OverlapMeasure::Winkler;
@@ -122,15 +115,15 @@ pub(super) fn polygon_wall_n<const C: usize, const CORNER: bool>(
         && n <= corner::MAX_VERTICES
         && let Some(pt) = corner::winkler_wall(
             &subject[..n],
-            (wall_normal, wn),
-            wall_tangent,
-            wt,
-            wall_half_length,
+            (wall.normal, wall.wn),
+            wall.tangent,
+            wall.wt,
+            wall.half_length,
             p,
             poly.mean_side(),
         )
     {
-        return Some(wall_contact(pt));
+        return Some(winkler_contact(pt, r));
     }
     let mut b1 = ClipBuf::<C>::new();
     let mut b2 = ClipBuf::<C>::new();
@@ -139,60 +132,131 @@ pub(super) fn polygon_wall_n<const C: usize, const CORNER: bool>(
     } else {
         b1.load(poly.vertices.iter().map(|v| p + rot.rotate(*v)));
     }
-    clip_half_plane(&b1, wall_normal, wn, 0, &mut b2);
-    // The chord: the part of the wall line inside the polygon (the edge the
-    // wall clip created), limited to the segment, as a tangent range.
-    let chord = (poly.overlap == OverlapMeasure::Chord)
-        .then(|| {
-            let k = b2.tags().iter().position(|&t| t)?;
-            let v = b2.as_slice();
-            let (s1, s2) = (
-                wall_tangent.dot(v[k]),
-                wall_tangent.dot(v[(k + 1) % b2.len]),
-            );
-            let (lo, hi) = (s1.min(s2), s1.max(s2));
-            Some((lo.max(wt - wall_half_length), hi.min(wt + wall_half_length)))
-        })
-        .flatten();
-    if wall_half_length.is_finite() {
-        clip_half_plane(&b2, wall_tangent, wt + wall_half_length, 1, &mut b1);
-        clip_half_plane(&b1, -wall_tangent, -wt + wall_half_length, 2, &mut b2);
-    }
+    let chord = clip_by_wall(
+        &mut b1,
+        &mut b2,
+        wall,
+        poly.overlap == OverlapMeasure::Chord,
+    );
     if winkler {
         let lines = [
-            (wall_normal, wn),
-            (wall_tangent, wt + wall_half_length),
-            (-wall_tangent, -wt + wall_half_length),
+            (wall.normal, wall.wn),
+            (wall.tangent, wall.wt + wall.half_length),
+            (-wall.tangent, -wall.wt + wall.half_length),
         ];
         let reg = b2.winkler_region();
         if let Some(pt) = winkler::potential::<C>(&reg, &subject[..n], p, &lines, poly.mean_side())
         {
-            return Some(wall_contact(pt));
+            return Some(winkler_contact(pt, r));
         }
     }
     if poly.overlap == OverlapMeasure::Conservative
-        && let Some(ch) = chord_of(&b2)
+        && let Some(c) = conservative_contact(&b2, r, poly.mean_side())
     {
-        // The clipper is the wall (a strip with square ends): moving it by
-        // dx changes the area by n_len·dx, so the polygon (body a) is pushed
-        // along n_len; the normal a → b is −n_len/|n_len|.
-        let len = ch.n_len.length();
-        if len > 0.0 {
-            let ell = poly.mean_side();
-            return Some(ContactPoint {
-                normal: -ch.n_len / len,
-                overlap: ch.area / ell,
-                point: ch.point,
-                curvature_a: r,
-                curvature_b: f64::INFINITY,
-                force_scale: len / ell,
-            });
-        }
+        return Some(c);
     }
-    let region = b2.as_slice();
+    region_contact(b2.as_slice(), wall, chord, r, poly.overlap)
+}
+
+/// A wall segment as the clip reads it: a point on it, its unit normal
+/// (into the particle side) and unit tangent, its half length, and the
+/// offsets of its line along both (`wn` = normal·point, `wt` =
+/// tangent·point).
+#[derive(Clone, Copy)]
+struct WallLine {
+    point: DVec2,
+    normal: DVec2,
+    tangent: DVec2,
+    half_length: f64,
+    wn: f64,
+    wt: f64,
+}
+
+/// The `Winkler` contact of the polygon (the subject and body a, circumradius
+/// `r`): the normal a → b is +grad/|grad|.
+#[inline(always)]
+fn winkler_contact(pt: winkler::Potential, r: f64) -> ContactPoint {
+    let s = pt.grad_len;
+    ContactPoint {
+        normal: pt.grad / s,
+        overlap: pt.overlap,
+        point: pt.point,
+        curvature_a: r,
+        curvature_b: f64::INFINITY,
+        force_scale: s,
+    }
+}
+
+/// Clips the polygon loaded in `b1` to the solid side of the wall: behind
+/// its line, then within the strip of a finite segment; the region is left
+/// in `b2`. With `want_chord`, also returns the chord: the part of the wall
+/// line inside the polygon (the edge the wall clip created), limited to the
+/// segment, as a range of the tangent coordinate.
+#[inline(always)]
+fn clip_by_wall<const C: usize>(
+    b1: &mut ClipBuf<C>,
+    b2: &mut ClipBuf<C>,
+    wall: WallLine,
+    want_chord: bool,
+) -> Option<(f64, f64)> {
+    let (t, h, wt) = (wall.tangent, wall.half_length, wall.wt);
+    clip_half_plane(b1, wall.normal, wall.wn, 0, b2);
+    let chord = want_chord
+        .then(|| {
+            let k = b2.tags().iter().position(|&t| t)?;
+            let v = b2.as_slice();
+            let (s1, s2) = (t.dot(v[k]), t.dot(v[(k + 1) % b2.len]));
+            let (lo, hi) = (s1.min(s2), s1.max(s2));
+            Some((lo.max(wt - h), hi.min(wt + h)))
+        })
+        .flatten();
+    if h.is_finite() {
+        clip_half_plane(b2, t, wt + h, 1, b1);
+        clip_half_plane(b1, -t, -wt + h, 2, b2);
+    }
+    chord
+}
+
+/// The `Conservative` contact of the clipped region; `None` when it has no
+/// chord. The clipper is the wall (a strip with square ends): moving it by
+/// dx changes the area by n_len·dx, so the polygon (body a, circumradius
+/// `r`, mean side `ell`) is pushed along n_len; the normal a → b is
+/// −n_len/|n_len|.
+#[inline(always)]
+fn conservative_contact<const C: usize>(
+    region: &ClipBuf<C>,
+    r: f64,
+    ell: f64,
+) -> Option<ContactPoint> {
+    let ch = chord_of(region)?;
+    let len = ch.n_len.length();
+    (len > 0.0).then(|| ContactPoint {
+        normal: -ch.n_len / len,
+        overlap: ch.area / ell,
+        point: ch.point,
+        curvature_a: r,
+        curvature_b: f64::INFINITY,
+        force_scale: len / ell,
+    })
+}
+
+/// The contact of the clipped region with normal −wall normal: `None` when
+/// nothing lies behind the line. With a `chord` (the `Chord` measure), the
+/// exact area gradient: the point is the chord midpoint, the overlap the
+/// area over the chord length (at most the depth). Otherwise the point is
+/// the region's centroid and the overlap the deepest penetration or, for
+/// the area measures, the region's mean depth.
+#[inline(always)]
+fn region_contact(
+    region: &[DVec2],
+    wall: WallLine,
+    chord: Option<(f64, f64)>,
+    r: f64,
+    measure: OverlapMeasure,
+) -> Option<ContactPoint> {
     let depth = region
         .iter()
-        .map(|x| wn - wall_normal.dot(*x))
+        .map(|x| wall.wn - wall.normal.dot(*x))
         .fold(0.0, f64::max);
     if region.is_empty() || depth <= 0.0 {
         return None;
@@ -202,11 +266,11 @@ pub(super) fn polygon_wall_n<const C: usize, const CORNER: bool>(
     {
         // Exact area gradient for a wall: the normal is the wall's, the
         // line of action passes through the chord midpoint.
-        let point = wall_point + wall_tangent * (0.5 * (lo + hi) - wt);
+        let point = wall.point + wall.tangent * (0.5 * (lo + hi) - wall.wt);
         let area = polygon_area(region);
         let len = (hi - lo).max(CHORD_EPS * r);
         return Some(ContactPoint {
-            normal: -wall_normal,
+            normal: -wall.normal,
             overlap: (area / len).min(depth),
             point,
             curvature_a: r,
@@ -215,16 +279,16 @@ pub(super) fn polygon_wall_n<const C: usize, const CORNER: bool>(
         });
     }
     let depth = if matches!(
-        poly.overlap,
+        measure,
         OverlapMeasure::Mean | OverlapMeasure::Conservative | OverlapMeasure::Winkler
     ) && region.len() > 2
     {
-        mean_depth(region, -wall_normal).unwrap_or(depth)
+        mean_depth(region, -wall.normal).unwrap_or(depth)
     } else {
         depth
     };
     Some(ContactPoint {
-        normal: -wall_normal,
+        normal: -wall.normal,
         overlap: depth,
         point: polygon_centroid(region),
         curvature_a: r,
