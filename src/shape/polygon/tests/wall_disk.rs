@@ -1,22 +1,19 @@
 //! Polygon–wall and polygon–disk contacts.
 use super::*;
 
+/// [`polygon_wall`] against the floor: the segment along x through the
+/// origin, facing +y, 10 each way.
+fn on_floor(p: DVec2, angle: f64, h: &ConvexPolygon) -> Option<ContactPoint> {
+    polygon_wall(p, angle, h, DVec2::ZERO, DVec2::Y, DVec2::X, 10.0)
+}
+
 #[test]
-fn polygon_wall_cases() {
+fn polygon_wall_on_a_face_and_a_corner() {
     let r = 0.5;
     let h = ConvexPolygon::regular(6, r).unwrap();
     let delta = 1e-3;
     // resting on a flat face: point straight below the centroid
-    let c = polygon_wall(
-        DVec2::new(0.3, r - delta),
-        0.0,
-        &h,
-        DVec2::ZERO,
-        DVec2::Y,
-        DVec2::X,
-        10.0,
-    )
-    .unwrap();
+    let c = on_floor(DVec2::new(0.3, r - delta), 0.0, &h).unwrap();
     assert!((c.normal - DVec2::new(0.0, -1.0)).length() < 1e-15);
     assert!(close(c.overlap, delta, 1e-14));
     assert!(close(c.point.x, 0.3, 1e-12), "{:?}", c.point);
@@ -30,16 +27,7 @@ fn polygon_wall_cases() {
     assert!(c.curvature_b.is_infinite() && close(c.curvature_a, h.bounding_radius(), 0.0));
     // on a corner (rotated 30°): triangle sliver, centroid at depth/3
     let rc = h.bounding_radius();
-    let c = polygon_wall(
-        DVec2::new(0.3, rc - delta),
-        PI / 6.0,
-        &h,
-        DVec2::ZERO,
-        DVec2::Y,
-        DVec2::X,
-        10.0,
-    )
-    .unwrap();
+    let c = on_floor(DVec2::new(0.3, rc - delta), PI / 6.0, &h).unwrap();
     assert!(close(c.overlap, delta, 1e-12));
     assert!(close(c.point.x, 0.3, 1e-12));
     assert!(close(c.point.y, -delta / 3.0, 1e-9));
@@ -57,29 +45,16 @@ fn polygon_wall_cases() {
     assert!((c.normal - DVec2::Y).length() < 1e-15);
     assert!(close(c.overlap, delta, 1e-12));
     assert!(close(c.point.x, 0.0, 1e-12));
+}
+
+#[test]
+fn polygon_wall_at_and_beyond_the_segment_ends() {
+    let r = 0.5;
+    let h = ConvexPolygon::regular(6, r).unwrap();
+    let delta = 1e-3;
     // beyond the segment end: no contact; half over the end: clipped
-    assert!(
-        polygon_wall(
-            DVec2::new(12.0, r - delta),
-            0.0,
-            &h,
-            DVec2::ZERO,
-            DVec2::Y,
-            DVec2::X,
-            10.0
-        )
-        .is_none()
-    );
-    let c = polygon_wall(
-        DVec2::new(10.0, r - delta),
-        0.0,
-        &h,
-        DVec2::ZERO,
-        DVec2::Y,
-        DVec2::X,
-        10.0,
-    )
-    .unwrap();
+    assert!(on_floor(DVec2::new(12.0, r - delta), 0.0, &h).is_none());
+    let c = on_floor(DVec2::new(10.0, r - delta), 0.0, &h).unwrap();
     let s = 2.0 * r / 3f64.sqrt(); // bottom face spans x ∈ [10 − s/2, 10 + s/2]
     // left half of the trapezoid: rectangle + thin triangle
     let (a_rect, x_rect) = (0.5 * s * delta, 10.0 - 0.25 * s);
@@ -89,31 +64,13 @@ fn polygon_wall_cases() {
     assert!(close(c.point.x, xc, 1e-12), "{:?} vs {xc}", c.point);
     assert!(close(c.overlap, delta, 1e-12));
     // centroid just beyond the end: the end point pushes on the bottom face
-    let c = polygon_wall(
-        DVec2::new(10.01, r - delta),
-        0.0,
-        &h,
-        DVec2::ZERO,
-        DVec2::Y,
-        DVec2::X,
-        10.0,
-    )
-    .unwrap();
+    let c = on_floor(DVec2::new(10.01, r - delta), 0.0, &h).unwrap();
     assert!((c.normal - DVec2::new(0.0, -1.0)).length() < 1e-14);
     assert!(close(c.overlap, delta, 1e-12));
     assert!((c.point - DVec2::new(10.0, -0.5 * delta)).length() < 1e-12);
     assert!(c.curvature_b.is_infinite());
     // ... and near a corner of the hexagon: end point inside, nearest face slanted
-    let c = polygon_wall(
-        DVec2::new(10.0 + h.bounding_radius() - 0.01, 0.0),
-        0.0,
-        &h,
-        DVec2::ZERO,
-        DVec2::Y,
-        DVec2::X,
-        10.0,
-    )
-    .unwrap();
+    let c = on_floor(DVec2::new(10.0 + h.bounding_radius() - 0.01, 0.0), 0.0, &h).unwrap();
     assert!(
         (c.normal - DVec2::from_angle(-5.0 * PI / 6.0)).length() < 1e-12
             || (c.normal - DVec2::from_angle(5.0 * PI / 6.0)).length() < 1e-12,
@@ -122,31 +79,9 @@ fn polygon_wall_cases() {
     );
     assert!(close(c.overlap, 0.01 * (PI / 6.0).cos(), 1e-12));
     // beyond the end with the end point outside the polygon: none
-    assert!(
-        polygon_wall(
-            DVec2::new(10.4, r - delta),
-            0.0,
-            &h,
-            DVec2::ZERO,
-            DVec2::Y,
-            DVec2::X,
-            10.0
-        )
-        .is_none()
-    );
+    assert!(on_floor(DVec2::new(10.4, r - delta), 0.0, &h).is_none());
     // far behind the wall: other side, no contact
-    assert!(
-        polygon_wall(
-            DVec2::new(0.0, -0.7),
-            0.0,
-            &h,
-            DVec2::ZERO,
-            DVec2::Y,
-            DVec2::X,
-            10.0
-        )
-        .is_none()
-    );
+    assert!(on_floor(DVec2::new(0.0, -0.7), 0.0, &h).is_none());
 }
 
 #[test]
