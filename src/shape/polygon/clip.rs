@@ -16,11 +16,11 @@ use crate::shape::winkler;
 /// `on_clip[k]` records where the edge from vertex k to vertex k + 1 comes
 /// from: `true` if it lies on a clipping line (the boundary of the clipper),
 /// `false` if it is a piece of an edge of the subject. The chord of
-/// [`OverlapMeasure::Chord`] is read off these flags.
+/// [`OverlapMeasure::Chord`](super::OverlapMeasure::Chord) is read off these flags.
 ///
 /// `edge[k]` is the index of the face that edge lies on: a face of the
 /// subject when `on_clip[k]` is false, of the clipper otherwise. The
-/// provenance of each vertex of [`OverlapMeasure::Winkler`] (subject
+/// provenance of each vertex of [`OverlapMeasure::Winkler`](super::OverlapMeasure::Winkler) (subject
 /// vertex, clipper vertex or face crossing) is read off both.
 pub(super) struct ClipBuf<const C: usize> {
     v: [MaybeUninit<DVec2>; C],
@@ -259,7 +259,7 @@ pub(super) fn clip_convex<'a, const C: usize>(
     src
 }
 
-/// The chord of an overlap region (see [`OverlapMeasure::Chord`]).
+/// The chord of an overlap region (see [`OverlapMeasure::Chord`](super::OverlapMeasure::Chord)).
 pub(super) struct Chord {
     /// ∫ n ds over the clipper's boundary inside the subject, n the
     /// clipper's outward normal: L × the unit chord normal (out of the

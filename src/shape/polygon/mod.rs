@@ -53,6 +53,10 @@
 //!
 //! Frames: `angle` is the body rotation (counter-clockwise, radians); a body
 //! vertex `v` is at `pos + R(angle) v` in the world.
+//!
+//! This module holds the polygon itself; the narrow phases are in `pair`
+//! (polygon–polygon), `wall` and `disk`, built on `sat` (the separating-axis
+//! test) and `clip` (the overlap region and what it measures).
 
 mod clip;
 mod disk;

@@ -1,8 +1,6 @@
 //! Polygon–polygon contact: the public entry points, the buffers sized by
 //! polygon size, and the steps of one pair (corner path, Winkler clip,
 //! separating axis, overlap region, the measure's contact).
-use std::ops::ControlFlow;
-
 use glam::DVec2;
 
 use super::clip::{ClipBuf, chord_of, clip_convex, mean_depth};
@@ -200,13 +198,26 @@ pub(super) fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bo
     let off = rot_a_inv.rotate(d);
     let measure = a.overlap.max(b.overlap);
     let ell = a.mean_side().min(b.mean_side());
-    let at = Frame { pa, rot_a, ra, rb };
+    // b is the subject of the Winkler contact; the force on it is −f·grad,
+    // so the normal (a → b) is −grad/|grad|.
+    let contact = |pt: winkler::Potential| {
+        let s = pt.grad_len;
+        ContactPoint {
+            // −1/s, bit for bit (IEEE negation and division commute).
+            normal: rot_a.rotate(pt.grad * -pt.inv_grad_len),
+            overlap: pt.overlap,
+            point: pa + rot_a.rotate(pt.point),
+            curvature_a: ra,
+            curvature_b: rb,
+            force_scale: s,
+        }
+    };
     if CORNER && N <= corner::MAX_VERTICES && measure == OverlapMeasure::Winkler && n == m {
         // A corner in a face (most contacts) without clipping, with the
         // vertex count fixed at compile time.
         match corner_of_size(n, a, b, off, rel, ell, note) {
             Corner::Contact(pt) => {
-                *out = at.winkler(pt);
+                *out = contact(pt);
                 return true;
             }
             Corner::Apart(g) => {
@@ -221,25 +232,32 @@ pub(super) fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bo
     let na = &a.normals[..];
 
     if measure == OverlapMeasure::Winkler {
-        match winkler_by_clip::<C>(a, wb, off, ell) {
-            ControlFlow::Break(Some(pt)) => {
-                *out = at.winkler(pt);
-                return true;
-            }
-            ControlFlow::Break(None) => return false,
-            // Degenerate region: the separating-axis contact below (Mean).
-            ControlFlow::Continue(()) => {}
+        // No separating-axis test: the clip of b by a is empty when they
+        // are apart, and the potential needs no reference face.
+        let lines = a.face_lines();
+        let start = facing_face(lines, off);
+        let mut b1 = ClipBuf::<C>::new();
+        let mut b2 = ClipBuf::<C>::new();
+        let region = clip_convex(wb, lines, start, &mut b1, &mut b2);
+        if region.len < 3 {
+            return false;
         }
+        let reg = region.winkler_region();
+        if let Some(pt) = winkler::potential::<C>(&reg, wb, off, lines, ell) {
+            *out = contact(pt);
+            return true;
+        }
+        // Degenerate region: the separating-axis contact below (Mean).
     }
     let mut nb = [DVec2::ZERO; N];
     for (x, nrm) in nb.iter_mut().zip(&b.normals) {
         *x = rel.rotate(*nrm);
     }
     let nb = &nb[..m];
-    let prev = prev.map(|p| (rot_a_inv.rotate(p), p.length()));
-    let Some(axis) = separating_axis::<N>((av, na), (wb, nb), prev, ra + rb) else {
+    let Some(axis) = separating_axis::<N>((av, na), (wb, nb), prev, rot_a_inv, ra + rb) else {
         return false;
     };
+    let at = Frame { pa, rot_a, ra, rb };
     let mut b1 = ClipBuf::<C>::new();
     let mut b2 = ClipBuf::<C>::new();
     let region = overlap_region::<N, C>(a, wb, nb, axis.best, &mut b1, &mut b2);
@@ -281,19 +299,6 @@ impl Frame {
             force_scale,
         }
     }
-
-    /// The `Winkler` contact: b is the subject, the force on it is
-    /// −f·grad, so the normal (a → b) is −grad/|grad|.
-    #[inline(always)]
-    fn winkler(self, pt: winkler::Potential) -> ContactPoint {
-        // −1/s, bit for bit (IEEE negation and division commute).
-        self.contact(
-            pt.grad * -pt.inv_grad_len,
-            pt.overlap,
-            pt.point,
-            pt.grad_len,
-        )
-    }
 }
 
 /// [`corner_contact`] for two polygons of `n` vertices each, the count
@@ -316,33 +321,6 @@ fn corner_of_size(
         7 => corner_contact::<7>(a, b, off, rel, ell, note),
         8 => corner_contact::<8>(a, b, off, rel, ell, note),
         _ => Corner::Unknown,
-    }
-}
-
-/// The `Winkler` potential of b (vertices `wb`, centroid `off`, in a's
-/// frame) clipped by a, without a separating-axis test: the clip is empty
-/// when they are apart, and the potential needs no reference face.
-/// `Break(None)`: apart; `Break(Some)`: the potential; `Continue`: a
-/// degenerate region, for the separating-axis contact to handle.
-#[inline(always)]
-fn winkler_by_clip<const C: usize>(
-    a: &ConvexPolygon,
-    wb: &[DVec2],
-    off: DVec2,
-    ell: f64,
-) -> ControlFlow<Option<winkler::Potential>> {
-    let lines = a.face_lines();
-    let start = facing_face(lines, off);
-    let mut b1 = ClipBuf::<C>::new();
-    let mut b2 = ClipBuf::<C>::new();
-    let region = clip_convex(wb, lines, start, &mut b1, &mut b2);
-    if region.len < 3 {
-        return ControlFlow::Break(None);
-    }
-    let reg = region.winkler_region();
-    match winkler::potential::<C>(&reg, wb, off, lines, ell) {
-        Some(pt) => ControlFlow::Break(Some(pt)),
-        None => ControlFlow::Continue(()),
     }
 }
 

@@ -21,15 +21,16 @@ pub(super) struct Axis {
 /// The separating-axis test of `a` (vertices `av`, face normals `na`)
 /// against `b` (vertices `wb`, face normals `nb`, both in a's frame):
 /// `None` when some axis separates them (or they only touch), else the
-/// shallowest axis, or the one closest to the previous normal `prev` (a's
-/// frame: `prev_local`; `prev_len` = |prev|) while its depth stays within
-/// the hysteresis margin (floor `HYSTERESIS_ABS × reach`). Ties go to the
-/// faces of a.
+/// shallowest axis, or the one closest to the previous normal `prev`
+/// (world frame; `rot_a_inv` turns it into a's) while its depth stays
+/// within the hysteresis margin (floor `HYSTERESIS_ABS × reach`). Ties go
+/// to the faces of a.
 #[inline(always)]
 pub(super) fn separating_axis<const N: usize>(
     (av, na): (&[DVec2], &[DVec2]),
     (wb, nb): (&[DVec2], &[DVec2]),
-    prev: Option<(DVec2, f64)>,
+    prev: Option<DVec2>,
+    rot_a_inv: DVec2,
     reach: f64,
 ) -> Option<Axis> {
     let (n, m) = (av.len(), wb.len());
@@ -57,7 +58,8 @@ pub(super) fn separating_axis<const N: usize>(
     if dmin <= 0.0 {
         return None;
     }
-    if let Some((pl, len)) = prev {
+    if let Some(prev) = prev {
+        let pl = rot_a_inv.rotate(prev);
         let mut kept = 0;
         let mut kept_dot = f64::NEG_INFINITY;
         for (c, dt) in na.iter().map(|x| x.dot(pl)).enumerate().chain(
@@ -71,6 +73,7 @@ pub(super) fn separating_axis<const N: usize>(
                 kept = c;
             }
         }
+        let len = prev.length();
         if len > 0.0
             && kept_dot >= PREV_NORMAL_MIN_COS * len
             && depth_of(kept) <= dmin * (1.0 + CONTACT_HYSTERESIS) + HYSTERESIS_ABS * reach
