@@ -4,9 +4,10 @@
 use glam::DVec2;
 
 use super::clip::{ClipBuf, chord_of, clip_convex, mean_depth};
-use super::sat::{Axis, facing_face, separating_axis};
+use super::sat::{face_depths, facing_face};
 use super::{
-    CHORD_DEPTH_CAP, CHORD_EPS, ConvexPolygon, MAX_VERTICES, OverlapMeasure, inv, polygon_centroid,
+    CHORD_DEPTH_CAP, CHORD_EPS, CONTACT_HYSTERESIS, ConvexPolygon, HYSTERESIS_ABS, MAX_VERTICES,
+    OverlapMeasure, PREV_NORMAL_MIN_COS, inv, polygon_centroid,
 };
 use crate::shape::corner::{self, Corner};
 use crate::shape::fixed::FixedVec;
@@ -169,7 +170,11 @@ pub fn polygon_polygon_noted(
 /// polygons first tries a corner in a face without clipping
 /// ([`corner::winkler_corner`]); false only in tests, as the reference the
 /// corner path must reproduce.
-#[allow(clippy::too_many_arguments)]
+///
+/// One function on purpose: with its separating-axis tail moved into
+/// inlined helpers, the hexagon narrow phase ran 1 % more instructions
+/// (callgrind), all in this function.
+#[allow(clippy::too_many_arguments, clippy::too_many_lines)]
 pub(super) fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bool>(
     pa: DVec2,
     rot_a: DVec2,
@@ -215,7 +220,16 @@ pub(super) fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bo
     if CORNER && N <= corner::MAX_VERTICES && measure == OverlapMeasure::Winkler && n == m {
         // A corner in a face (most contacts) without clipping, with the
         // vertex count fixed at compile time.
-        match corner_of_size(n, a, b, off, rel, ell, note) {
+        let found = match n {
+            3 => corner_contact::<3>(a, b, off, rel, ell, note),
+            4 => corner_contact::<4>(a, b, off, rel, ell, note),
+            5 => corner_contact::<5>(a, b, off, rel, ell, note),
+            6 => corner_contact::<6>(a, b, off, rel, ell, note),
+            7 => corner_contact::<7>(a, b, off, rel, ell, note),
+            8 => corner_contact::<8>(a, b, off, rel, ell, note),
+            _ => Corner::Unknown,
+        };
+        match found {
             Corner::Contact(pt) => {
                 *out = contact(pt);
                 return true;
@@ -254,167 +268,112 @@ pub(super) fn polygon_polygon_n<const N: usize, const C: usize, const CORNER: bo
         *x = rel.rotate(*nrm);
     }
     let nb = &nb[..m];
-    let Some(axis) = separating_axis::<N>((av, na), (wb, nb), prev, rot_a_inv, ra + rb) else {
+    let mut da = [0.0; N];
+    let mut db = [0.0; N];
+    if !face_depths(av, na, wb, &mut da) || !face_depths(wb, nb, av, &mut db) {
         return false;
-    };
-    let at = Frame { pa, rot_a, ra, rb };
-    let mut b1 = ClipBuf::<C>::new();
-    let mut b2 = ClipBuf::<C>::new();
-    let region = overlap_region::<N, C>(a, wb, nb, axis.best, &mut b1, &mut b2);
-    // The clipper is a when the reference face is a's: its outward normal
-    // then points from a to b.
-    let a_clips = axis.best < n;
-    if measure == OverlapMeasure::Conservative
-        && conservative_contact(region, a_clips, ell, at, out)
+    }
+    // Candidate c < n: face c of a (normal na[c]); c ≥ n: face c − n of b
+    // (normal −nb[c − n], so that it points from a to b).
+    let depth_of = |c: usize| if c < n { da[c] } else { db[c - n] };
+    let normal_of = |c: usize| if c < n { na[c] } else { -nb[c - n] };
+    let (da, db) = (&da[..n], &db[..m]);
+    let (mut best, mut dmin) = (0, da[0]);
+    for (c, &d) in da
+        .iter()
+        .enumerate()
+        .chain(db.iter().enumerate().map(|(k, d)| (n + k, d)))
     {
-        return true;
-    }
-    if measure == OverlapMeasure::Chord && chord_contact(region, a_clips, &axis, at, out) {
-        return true;
-    }
-    *out = region_contact(region, av, wb, &axis, measure, at);
-    true
-}
-
-/// Where a pair's contact is reported: the steps work in a's body frame
-/// (a at `pa` turned by `rot_a`); the curvatures are the circumradii.
-#[derive(Clone, Copy)]
-struct Frame {
-    pa: DVec2,
-    rot_a: DVec2,
-    ra: f64,
-    rb: f64,
-}
-
-impl Frame {
-    /// The contact with normal `nrm` and point `pt` given in a's frame.
-    #[inline(always)]
-    fn contact(self, nrm: DVec2, overlap: f64, pt: DVec2, force_scale: f64) -> ContactPoint {
-        ContactPoint {
-            normal: self.rot_a.rotate(nrm),
-            overlap,
-            point: self.pa + self.rot_a.rotate(pt),
-            curvature_a: self.ra,
-            curvature_b: self.rb,
-            force_scale,
+        if d < dmin {
+            best = c;
+            dmin = d;
         }
     }
-}
-
-/// [`corner_contact`] for two polygons of `n` vertices each, the count
-/// fixed at compile time for 3 to 8; [`Corner::Unknown`] for others.
-#[inline(always)]
-fn corner_of_size(
-    n: usize,
-    a: &ConvexPolygon,
-    b: &ConvexPolygon,
-    off: DVec2,
-    rel: DVec2,
-    ell: f64,
-    note: &mut u8,
-) -> Corner {
-    match n {
-        3 => corner_contact::<3>(a, b, off, rel, ell, note),
-        4 => corner_contact::<4>(a, b, off, rel, ell, note),
-        5 => corner_contact::<5>(a, b, off, rel, ell, note),
-        6 => corner_contact::<6>(a, b, off, rel, ell, note),
-        7 => corner_contact::<7>(a, b, off, rel, ell, note),
-        8 => corner_contact::<8>(a, b, off, rel, ell, note),
-        _ => Corner::Unknown,
+    if dmin <= 0.0 {
+        return false;
     }
-}
+    if let Some(prev) = prev {
+        let pl = rot_a_inv.rotate(prev);
+        let mut kept = 0;
+        let mut kept_dot = f64::NEG_INFINITY;
+        for (c, dt) in na.iter().map(|x| x.dot(pl)).enumerate().chain(
+            nb.iter()
+                .map(|x| -x.dot(pl))
+                .enumerate()
+                .map(|(k, d)| (n + k, d)),
+        ) {
+            if dt > kept_dot {
+                kept_dot = dt;
+                kept = c;
+            }
+        }
+        let len = prev.length();
+        if len > 0.0
+            && kept_dot >= PREV_NORMAL_MIN_COS * len
+            && depth_of(kept) <= dmin * (1.0 + CONTACT_HYSTERESIS) + HYSTERESIS_ABS * (ra + rb)
+        {
+            best = kept;
+        }
+    }
+    let nrm = normal_of(best);
+    let depth = depth_of(best);
 
-/// The overlap polygon: the non-reference polygon clipped by the reference
-/// one, starting with the reference face `best` (see [`Axis::best`]); `wb`
-/// and `nb` are b's vertices and face normals in a's frame.
-#[inline(always)]
-fn overlap_region<'a, const N: usize, const C: usize>(
-    a: &ConvexPolygon,
-    wb: &[DVec2],
-    nb: &[DVec2],
-    best: usize,
-    b1: &'a mut ClipBuf<C>,
-    b2: &'a mut ClipBuf<C>,
-) -> &'a ClipBuf<C> {
-    let n = a.vertices.len();
-    if best < n {
-        clip_convex(wb, &a.lines, best, b1, b2)
+    // Overlap polygon: clip the non-reference polygon by the reference one,
+    // starting with the reference face.
+    let mut b1 = ClipBuf::<C>::new();
+    let mut b2 = ClipBuf::<C>::new();
+    let region = if best < n {
+        clip_convex(wb, &a.lines, best, &mut b1, &mut b2)
     } else {
         let mut lines_b = [(DVec2::ZERO, 0.0); N];
         for (l, (nrm, v)) in lines_b.iter_mut().zip(nb.iter().zip(wb)) {
             *l = (*nrm, nrm.dot(*v));
         }
-        clip_convex(&a.vertices, &lines_b[..nb.len()], best - n, b1, b2)
-    }
-}
-
-/// The `Conservative` contact of an overlap region, written into `out`:
-/// false (and `out` untouched) when the region has no chord. `a_clips`:
-/// the clipper is a (else b, whose chord normal is then negated).
-#[inline(always)]
-fn conservative_contact<const C: usize>(
-    region: &ClipBuf<C>,
-    a_clips: bool,
-    ell: f64,
-    at: Frame,
-    out: &mut ContactPoint,
-) -> bool {
-    let Some(ch) = chord_of(region) else {
-        return false;
+        clip_convex(av, &lines_b[..m], best - n, &mut b1, &mut b2)
     };
-    let nl = if a_clips { ch.n_len } else { -ch.n_len };
-    let len = nl.length();
-    if len > 0.0 {
-        *out = at.contact(nl / len, ch.area / ell, ch.point, len / ell);
-        return true;
+    if measure == OverlapMeasure::Conservative
+        && let Some(ch) = chord_of(region)
+    {
+        // The clipper is a when the reference face is a's: its outward
+        // normal then points from a to b.
+        let nl = if best < n { ch.n_len } else { -ch.n_len };
+        let len = nl.length();
+        if len > 0.0 {
+            *out = ContactPoint {
+                normal: rot_a.rotate(nl / len),
+                overlap: ch.area / ell,
+                point: pa + rot_a.rotate(ch.point),
+                curvature_a: ra,
+                curvature_b: rb,
+                force_scale: len / ell,
+            };
+            return true;
+        }
     }
-    false
-}
-
-/// The `Chord` contact of an overlap region, written into `out`: false
-/// (and `out` untouched) when the region has no chord or it degenerates.
-/// `a_clips` as for [`conservative_contact`].
-#[inline(always)]
-fn chord_contact<const C: usize>(
-    region: &ClipBuf<C>,
-    a_clips: bool,
-    axis: &Axis,
-    at: Frame,
-    out: &mut ContactPoint,
-) -> bool {
-    let Some(ch) = chord_of(region) else {
-        return false;
-    };
-    let nl = if a_clips { ch.n_len } else { -ch.n_len };
-    // Regularised towards the SAT normal for a vanishing chord (first
-    // touch): continuous, and within (ε/L)² of the chord normal otherwise.
-    let eps = CHORD_EPS * (at.ra + at.rb);
-    let reg = nl + axis.normal * (eps * eps / (eps + nl.length()));
-    let len = reg.length();
-    if len > 0.0 && len.is_finite() {
-        let nc = reg / len;
-        let overlap = (ch.area / len).min(CHORD_DEPTH_CAP * axis.dmin);
-        *out = at.contact(nc, overlap, ch.point, 1.0);
-        return true;
+    if measure == OverlapMeasure::Chord
+        && let Some(ch) = chord_of(region)
+    {
+        // The clipper is a when the reference face is a's: its outward
+        // normal then points from a to b.
+        let nl = if best < n { ch.n_len } else { -ch.n_len };
+        // Regularised towards the SAT normal for a vanishing chord (first
+        // touch): continuous, and within (ε/L)² of the chord normal otherwise.
+        let eps = CHORD_EPS * (ra + rb);
+        let reg = nl + nrm * (eps * eps / (eps + nl.length()));
+        let len = reg.length();
+        if len > 0.0 && len.is_finite() {
+            let nc = reg / len;
+            *out = ContactPoint {
+                normal: rot_a.rotate(nc),
+                overlap: (ch.area / len).min(CHORD_DEPTH_CAP * dmin),
+                point: pa + rot_a.rotate(ch.point),
+                curvature_a: ra,
+                curvature_b: rb,
+                force_scale: 1.0,
+            };
+            return true;
+        }
     }
-    false
-}
-
-/// The separating-axis contact: normal along the axis, point at the
-/// centroid of the overlap region (the midpoint of the deepest points of
-/// a, vertices `av`, and b, vertices `wb`, when round-off emptied it),
-/// overlap the axis depth or, for the area measures, the region's mean
-/// depth.
-#[inline(always)]
-fn region_contact<const C: usize>(
-    region: &ClipBuf<C>,
-    av: &[DVec2],
-    wb: &[DVec2],
-    axis: &Axis,
-    measure: OverlapMeasure,
-    at: Frame,
-) -> ContactPoint {
-    let nrm = axis.normal;
     let pt = if region.len > 0 {
         polygon_centroid(region.as_slice())
     } else {
@@ -436,9 +395,17 @@ fn region_contact<const C: usize>(
         OverlapMeasure::Mean | OverlapMeasure::Conservative | OverlapMeasure::Winkler
     ) && region.len > 2
     {
-        mean_depth(region.as_slice(), nrm).unwrap_or(axis.depth)
+        mean_depth(region.as_slice(), nrm).unwrap_or(depth)
     } else {
-        axis.depth
+        depth
     };
-    at.contact(nrm, depth, pt, 1.0)
+    *out = ContactPoint {
+        normal: rot_a.rotate(nrm),
+        overlap: depth,
+        point: pa + rot_a.rotate(pt),
+        curvature_a: ra,
+        curvature_b: rb,
+        force_scale: 1.0,
+    };
+    true
 }
