@@ -1,5 +1,5 @@
 //! Polygon–polygon contact: the public entry points, the buffers sized by
-//! polygon size, and the steps of one pair (corner path, Winkler clip,
+//! polygon size, and one pair's contact (corner path, Winkler clip,
 //! separating axis, overlap region, the measure's contact).
 use glam::DVec2;
 

@@ -1,5 +1,5 @@
-//! The separating-axis test: penetration depths along face normals by a
-//! rotating-calipers walk, and the choice of the contact axis.
+//! The separating-axis test's depths along face normals (a rotating-calipers
+//! walk), and the face a clip starts with when no axis was chosen.
 use glam::DVec2;
 
 /// Penetration depth of `other` into `reference` along every outward face
