@@ -177,3 +177,44 @@ fn mutated_packing_files_never_panic() {
         "mutated packing files panicked: {panics:#?}"
     );
 }
+
+#[test]
+fn mutated_sweep_files_never_panic() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/study");
+    let seeds: Vec<String> = ["seed_study_quick.ron", "seed_study.ron"]
+        .iter()
+        .map(|f| std::fs::read_to_string(dir.join(f)).unwrap())
+        .collect();
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let mut rng = Rng(0x5EED_5EED);
+    let (mut panics, mut parsed) = (Vec::new(), 0);
+    for k in 0..3000 {
+        let text = mutate(&seeds[k % seeds.len()], &mut rng);
+        let run = || {
+            grainbox::sweep::spec::parse(&text, "fuzz").map(|spec| {
+                let _ = grainbox::sweep::spec::validate(&spec);
+                grainbox::sweep::spec::to_ron(&spec)
+            })
+        };
+        match catch_unwind(AssertUnwindSafe(run)) {
+            Err(_) => panics.push(text),
+            Ok(Ok(_)) => parsed += 1,
+            Ok(Err(e)) => assert!(
+                e.starts_with("fuzz:"),
+                "a sweep error names its file first: {e}"
+            ),
+        }
+    }
+    std::panic::set_hook(hook);
+    assert!(
+        panics.is_empty(),
+        "mutated sweep files panicked; first:\n{}",
+        panics[0]
+    );
+    // The mutations must leave some files valid, or the test only sees syntax errors.
+    assert!(
+        parsed > 100,
+        "only {parsed} of 3000 mutated sweep files parsed"
+    );
+}
