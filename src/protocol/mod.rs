@@ -218,10 +218,18 @@ pub fn protocol_control(world: &mut World) {
 
 fn generate_step(world: &mut World) {
     let step = world.resource::<Clock>().step;
-    let mut st = world.resource::<ProtocolState>().clone();
-    let Some(exp) = st.expansion.as_mut() else {
-        return;
+    // The full-size shapes are moved out for the step rather than cloned
+    // with the state: a clone per step of every polygon was most of a
+    // hexagon generation step.
+    let full = match world.resource_mut::<ProtocolState>().expansion.as_mut() {
+        Some(e) => std::mem::take(&mut e.full),
+        None => return,
     };
+    let mut st = world.resource::<ProtocolState>().clone();
+    let exp = st
+        .expansion
+        .as_mut()
+        .expect("the expansion was there a moment ago");
     if exp.steps_done == 0 {
         let gen_mu = match &st.protocol {
             Protocol::Biaxial(b) => b.generation_friction,
@@ -229,7 +237,7 @@ fn generate_step(world: &mut World) {
         };
         let n = st.friction.len();
         set_friction(world, &vec![gen_mu; n]);
-        apply_scale(world, &exp.full, exp.scale);
+        apply_scale(world, &full, exp.scale);
     }
     exp.steps_done += 1;
     let s0 = exp.spec.initial_scale;
@@ -238,8 +246,9 @@ fn generate_step(world: &mut World) {
     if exp.steps_done % 10 == 0 || exp.steps_done >= total {
         let f = (exp.steps_done as f64 / total as f64).min(1.0);
         exp.scale = s0 + (1.0 - s0) * f;
-        apply_scale(world, &exp.full, exp.scale);
+        apply_scale(world, &full, exp.scale);
     }
+    exp.full = full;
     let finished = exp.steps_done >= total;
     if finished {
         st.set_phase(Phase::Settle, step, "particles at full size".into());
