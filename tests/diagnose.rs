@@ -574,3 +574,37 @@ fn users_register_their_own_extension() {
         .to_string();
     assert!(err.contains("known extensions"), "{err}");
 }
+
+/// Hidden measurement convention: the "measured" stresses are read as the means of opposite
+/// walls (`AllWalls`), the model reads them as the apparatus does (`Apparatus`: the lateral
+/// stress from the servo wall alone). With wall friction the fixed and the servo wall carry
+/// different loads, so the readings differ; the simulation itself is the same, so the right
+/// reading gives the truth's numbers exactly and must beat the physical candidates.
+#[test]
+fn hidden_stress_reading_is_found() {
+    let data = temp_dir("reading-data");
+    make_data(
+        "diagnose_model.ron",
+        &["protocol.stress_source=AllWalls"],
+        &data,
+    );
+    tiny_sample_dataset(&data, 39200.0);
+    let out = temp_dir("reading-out");
+    let d = run_diag(
+        &data,
+        &out,
+        &opts(&["stress_reading", "wall_friction", "interparticle_friction"]),
+    );
+    // Index 2 of `STRESS_READINGS` is AllWalls.
+    assert_eq!(
+        grainbox::diagnose::extensions::STRESS_READINGS[2],
+        grainbox::scene::StressSource::AllWalls
+    );
+    check_first(&d, "stress_reading", "stress_source", 2.0, 2.0);
+    let first = d.causes.iter().find(|c| c.rank == 1).unwrap();
+    assert!(
+        first.misfit_after < 1e-9,
+        "the truth's reading reproduces the truth: misfit {}",
+        first.misfit_after
+    );
+}

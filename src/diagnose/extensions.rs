@@ -1,8 +1,9 @@
 //! Candidate model extensions: named scene transformations with bounded parameters.
 //!
 //! Built in: `rolling_resistance`, `particle_shape` (slow, excluded unless asked for),
-//! `contact_law`, `contact_stiffness`, `interparticle_friction`, `wall_friction`, `damping`,
-//! `initial_density`. Users register their own:
+//! `contact_law`, `contact_stiffness`, `interparticle_friction`, `wall_friction`,
+//! `stress_reading` (which walls the stresses are read from: a measurement convention),
+//! `damping`, `initial_density`. Users register their own:
 //!
 //! ```
 //! use grainbox::diagnose::{DiagnoseOptions, Extension, Param};
@@ -23,7 +24,7 @@ use serde::Serialize;
 
 use super::error::DiagnoseError;
 
-use crate::scene::{ParticleSource, Protocol, Scene, ShapeSpec, WallsSpec};
+use crate::scene::{ParticleSource, Protocol, Scene, ShapeSpec, StressSource, WallsSpec};
 use crate::shape::OverlapMeasure;
 
 /// Polygon overlap measure of the shapes `particle_shape` makes. The one place it is named:
@@ -459,6 +460,12 @@ pub fn builtins() -> Vec<Extension> {
             |s, p| set_friction(s, true, p[0]),
         ),
         Extension::new(
+            "stress_reading",
+            "which walls σ1 and σ3 are read from (a convention of the measurement, not of the physics): 0 Apparatus (axial = mean of top and bottom, lateral = right), 1 MovingWalls (top, right), 2 AllWalls (means of opposite walls)",
+            vec![Param::integer("stress_source", 0.0, 2.0)],
+            with_stress_reading,
+        ),
+        Extension::new(
             "damping",
             "Cundall local damping coefficient α",
             vec![Param::linear("local_damping", 0.02, 0.8)],
@@ -475,6 +482,28 @@ pub fn builtins() -> Vec<Extension> {
             with_porosity,
         ),
     ]
+}
+
+/// The readings `stress_reading` tries, by its parameter's value.
+pub const STRESS_READINGS: [StressSource; 3] = [
+    StressSource::Apparatus,
+    StressSource::MovingWalls,
+    StressSource::AllWalls,
+];
+
+/// `stress_reading`: the biaxial test's stresses read as `STRESS_READINGS[p[0]]`. The
+/// simulation is the same; only the reported σ1 and σ3 change.
+fn with_stress_reading(s: &Scene, p: &[f64]) -> Result<Scene, String> {
+    let mut s = s.clone();
+    let Protocol::Biaxial(b) = &mut s.protocol else {
+        return Err("stress_reading needs a Biaxial protocol".into());
+    };
+    let k = p[0].round();
+    b.stress_source = *STRESS_READINGS
+        .get(k as usize)
+        .filter(|_| k >= 0.0)
+        .ok_or_else(|| format!("stress_source index {k} outside 0..=2"))?;
+    Ok(s)
 }
 
 /// `rolling_resistance`: rolling friction `p[0]` on every particle–particle law.
