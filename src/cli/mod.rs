@@ -10,6 +10,8 @@ mod run;
 
 mod sweep;
 
+mod study;
+
 #[derive(Parser)]
 #[command(
     name = "grainbox",
@@ -99,6 +101,8 @@ enum Command {
     List,
     /// Run every point of a sweep file (scenes × overrides × seeds) and write DIR/sweep.csv.
     Sweep(sweep::SweepArgs),
+    /// Put a sweep's results beside the seed study's table: DIR/study.csv and DIR/study.html.
+    Study(study::StudyArgs),
 }
 
 /// A build for x86-64-v3 (`.cargo/config.toml`) on a CPU without AVX2 or FMA would stop at
@@ -147,6 +151,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Sweep(args) => sweep::run_sweep(args),
+        Command::Study(args) => study::run_study(args),
         Command::List => list(&registry),
         Command::Check { scene, sets } => check(&registry, &scene, &sets),
         Command::Diagnose {

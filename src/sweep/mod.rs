@@ -12,6 +12,8 @@
 pub mod exec;
 pub mod points;
 pub mod spec;
+pub mod study;
+pub mod study_html;
 pub mod table;
 
 use std::path::{Path, PathBuf};

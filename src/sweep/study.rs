@@ -1,0 +1,578 @@
+//! `grainbox study DIR`: a sweep's results beside the seed study's table.
+//!
+//! Reads `DIR/sweep.csv` (which points ran, their scene, seed, status and
+//! σ3) and each finished point's `DIR/runs/<name>/summary.json`; groups the
+//! runs by the study's model (from the scene name: `quick_`/`biaxial_` +
+//! `disks`/`hexagons` + `hertz`/`linear`/`rolling`) and by σ3; writes
+//! `DIR/study.csv` (one row per model and pressure, plus the mean over the
+//! pressures) and, through [`super::study_html`], `DIR/study.html` with the
+//! stress-ratio figures in `DIR/plots_study/`.
+//!
+//! Statistics: per pressure, the mean and sample standard deviation of the
+//! runs (the seeds) at that pressure; for the mean row, the mean of the
+//! per-pressure means, and the standard deviation over the seeds that ran
+//! at every pressure of the model of each seed's mean over the pressures.
+//! The study reports its numbers for the pressures together, so the
+//! experiment and PFC columns (and grainbox's difference to the experiment)
+//! are filled in the mean row only.
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::post::analysis::table::Table;
+
+/// The five models of the seed study.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Model {
+    /// Disks, Hertz–Mindlin (Table 1).
+    DisksHertz,
+    /// Hexagons, Hertz–Mindlin (Table 1).
+    HexagonsHertz,
+    /// Disks, linear, μr = 0 (Table 2).
+    DisksLinear,
+    /// Disks, linear with rolling resistance μr = 0.2 imitating hexagons (Table 2).
+    DisksRolling,
+    /// Hexagons, linear (Appendix A).
+    HexagonsLinear,
+}
+
+impl Model {
+    /// The models in the study's order.
+    pub const ALL: [Model; 5] = [
+        Model::DisksHertz,
+        Model::HexagonsHertz,
+        Model::DisksLinear,
+        Model::DisksRolling,
+        Model::HexagonsLinear,
+    ];
+
+    /// Short name (the `model` column, plot file names).
+    pub fn key(self) -> &'static str {
+        match self {
+            Model::DisksHertz => "disks_hertz",
+            Model::HexagonsHertz => "hexagons_hertz",
+            Model::DisksLinear => "disks_linear",
+            Model::DisksRolling => "disks_rolling",
+            Model::HexagonsLinear => "hexagons_linear",
+        }
+    }
+
+    /// Readable name.
+    pub fn label(self) -> &'static str {
+        match self {
+            Model::DisksHertz => "disks, Hertz–Mindlin",
+            Model::HexagonsHertz => "hexagons, Hertz–Mindlin",
+            Model::DisksLinear => "disks, linear, μr = 0",
+            Model::DisksRolling => "disks, linear, μr = 0.2 (rolling resistance)",
+            Model::HexagonsLinear => "hexagons, linear",
+        }
+    }
+
+    /// The model of a scene name such as `quick_disks_hertz` or
+    /// `biaxial_hexagons_linear` (None for a scene outside the study).
+    pub fn of_scene(name: &str) -> Option<Model> {
+        let rest = name
+            .strip_prefix("quick_")
+            .or_else(|| name.strip_prefix("biaxial_"))?;
+        Model::ALL.into_iter().find(|m| {
+            rest == m.key()
+                || rest
+                    .strip_prefix(m.key())
+                    .is_some_and(|tail| tail.starts_with('_'))
+        })
+    }
+
+    /// The study's numbers for this model.
+    pub fn reference(self) -> &'static Reference {
+        &REFERENCES[self as usize]
+    }
+}
+
+/// One quantity of the table.
+#[derive(Clone, Copy, Debug)]
+pub struct Quantity {
+    /// Column prefix in `study.csv`.
+    pub key: &'static str,
+    /// The `summary.json` key that holds grainbox's value.
+    pub summary: &'static str,
+    /// Readable name.
+    pub label: &'static str,
+}
+
+/// The table's quantities, in column order.
+pub const QUANTITIES: [Quantity; 5] = [
+    Quantity {
+        key: "cs_ratio",
+        summary: "critical_stress_ratio",
+        label: "(σ1/σ3)cs",
+    },
+    Quantity {
+        key: "rm_all",
+        summary: "rm_total_deg",
+        label: "r_m all (°)",
+    },
+    Quantity {
+        key: "rm_inside",
+        summary: "rm_inside_band_deg",
+        label: "r_m inside band (°)",
+    },
+    Quantity {
+        key: "rm_outside",
+        summary: "rm_outside_band_deg",
+        label: "r_m outside band (°)",
+    },
+    Quantity {
+        key: "rm_small_big",
+        summary: "rotation_ratio_small_big",
+        label: "r_m small / r_m big",
+    },
+];
+
+/// The numbers one model is compared with, in [`QUANTITIES`] order; None
+/// where the study reports none.
+#[derive(Clone, Copy, Debug)]
+pub struct Reference {
+    pub model: Model,
+    /// The experiment (aluminium rods) the model is compared with.
+    pub experiment: [Option<f64>; 5],
+    /// The study's PFC model.
+    pub pfc: [Option<f64>; 5],
+}
+
+/// The circle experiment: (σ1/σ3)cs as the mean of the three pressures,
+/// r_m at εs ≈ 20 % (all, inside, outside the band), r_m small / big.
+const CIRCLES_EXPERIMENT: [Option<f64>; 5] =
+    [Some(1.80), Some(18.6), Some(26.6), Some(15.4), Some(1.7)];
+/// The hexagon experiment (r_m outside the band not reported).
+const HEXAGONS_EXPERIMENT: [Option<f64>; 5] = [Some(2.54), Some(9.7), Some(11.9), None, Some(1.1)];
+
+/// The numbers reported by the seed study (experiment / PFC), as gathered
+/// in `PHYSICS.md`, "Reference numbers reported by the seed study" and the
+/// lines after it on the linear model: Table 1 (Hertz–Mindlin disks and
+/// hexagons), Table 2 (linear disks with μr = 0 and μr = 0.2) and
+/// Appendix A (linear hexagons). The disks with rolling resistance imitate
+/// hexagons and are compared, as in the study, with the hexagon experiment;
+/// for them and for the linear hexagons the study gives (σ1/σ3)cs only
+/// (their rotations are described, not quantified).
+pub const REFERENCES: [Reference; 5] = [
+    Reference {
+        model: Model::DisksHertz,
+        experiment: CIRCLES_EXPERIMENT,
+        pfc: [Some(1.76), Some(21.6), Some(29.2), None, Some(1.8)],
+    },
+    Reference {
+        model: Model::HexagonsHertz,
+        experiment: HEXAGONS_EXPERIMENT,
+        pfc: [Some(2.52), Some(10.5), Some(15.8), None, Some(1.3)],
+    },
+    Reference {
+        model: Model::DisksLinear,
+        experiment: CIRCLES_EXPERIMENT,
+        pfc: [Some(1.83), Some(22.1), Some(32.6), Some(15.1), None],
+    },
+    Reference {
+        model: Model::DisksRolling,
+        experiment: HEXAGONS_EXPERIMENT,
+        pfc: [Some(2.49), None, None, None, None],
+    },
+    Reference {
+        model: Model::HexagonsLinear,
+        experiment: HEXAGONS_EXPERIMENT,
+        pfc: [Some(2.80), None, None, None, None],
+    },
+];
+
+/// Which model a run is: one of the study's or another scene (by name).
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Group {
+    Study(Model),
+    Other(String),
+}
+
+impl Group {
+    fn of_scene(scene: &str) -> Group {
+        Model::of_scene(scene).map_or_else(|| Group::Other(scene.to_string()), Group::Study)
+    }
+    /// The `model` column (a study model's key or the scene name).
+    pub fn key(&self) -> &str {
+        match self {
+            Group::Study(m) => m.key(),
+            Group::Other(s) => s,
+        }
+    }
+    /// Readable name.
+    pub fn label(&self) -> String {
+        match self {
+            Group::Study(m) => m.label().to_string(),
+            Group::Other(s) => format!("{s} (not a model of the study)"),
+        }
+    }
+    /// The study's numbers, when the group is one of its models.
+    pub fn reference(&self) -> Option<&'static Reference> {
+        match self {
+            Group::Study(m) => Some(m.reference()),
+            Group::Other(_) => None,
+        }
+    }
+}
+
+/// One finished point of the sweep.
+#[derive(Clone, Debug)]
+pub struct StudyRun {
+    /// The point's name (its folder under `DIR/runs/`).
+    pub name: String,
+    pub scene: String,
+    pub group: Group,
+    /// The seed as `sweep.csv` gives it.
+    pub seed: String,
+    /// σ3 (Pa), when known.
+    pub sigma3: Option<f64>,
+    /// The summary's values in [`QUANTITIES`] order.
+    pub values: [Option<f64>; 5],
+    /// The run directory.
+    pub dir: PathBuf,
+}
+
+/// A table row's pressure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Pressure {
+    /// σ3 (Pa).
+    At(f64),
+    /// A run whose σ3 neither sweep.csv nor its scene.ron gives.
+    Unknown,
+    /// The mean over the pressures.
+    Mean,
+}
+
+impl Pressure {
+    /// The `sigma3_kpa` column.
+    pub fn text(self) -> String {
+        match self {
+            Pressure::At(p) => format!("{}", p / 1000.0),
+            Pressure::Unknown => "unknown".into(),
+            Pressure::Mean => "mean".into(),
+        }
+    }
+}
+
+/// Mean and sample standard deviation (None for fewer than two values).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stat {
+    pub mean: Option<f64>,
+    pub sd: Option<f64>,
+}
+
+impl Stat {
+    /// The statistic of the finite values.
+    pub fn of(values: impl IntoIterator<Item = f64>) -> Stat {
+        let v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
+        if v.is_empty() {
+            return Stat::default();
+        }
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let sd = (v.len() > 1)
+            .then(|| (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt());
+        Stat {
+            mean: Some(mean),
+            sd,
+        }
+    }
+}
+
+/// One row of the table: a model at one pressure, or its mean row.
+#[derive(Clone, Debug)]
+pub struct StudyRow {
+    pub group: Group,
+    pub pressure: Pressure,
+    /// Runs at this pressure; for the mean row, the seeds that ran at every pressure.
+    pub seeds: usize,
+    pub experiment: [Option<f64>; 5],
+    pub pfc: [Option<f64>; 5],
+    pub grainbox: [Stat; 5],
+}
+
+impl StudyRow {
+    /// (grainbox − experiment) / experiment, in %, for quantity `q`.
+    pub fn vs_experiment_pct(&self, q: usize) -> Option<f64> {
+        let (g, e) = (self.grainbox[q].mean?, self.experiment[q]?);
+        (e != 0.0).then(|| 100.0 * (g - e) / e)
+    }
+}
+
+/// A sweep directory read for the study.
+#[derive(Clone, Debug)]
+pub struct Study {
+    pub dir: PathBuf,
+    pub runs: Vec<StudyRun>,
+    pub rows: Vec<StudyRow>,
+    /// What was left out and why.
+    pub notes: Vec<String>,
+}
+
+/// What `write_study` wrote.
+#[derive(Clone, Debug)]
+pub struct StudyFiles {
+    pub csv: PathBuf,
+    pub html: PathBuf,
+    pub notes: Vec<String>,
+}
+
+/// A number of `summary.json`, when present and numeric.
+fn summary_value(v: &serde_json::Value, key: &str) -> Option<f64> {
+    v.get(key)?.as_f64().filter(|x| x.is_finite())
+}
+
+/// σ3 of a run from its `scene.ron` (a biaxial protocol's confining stress).
+fn sigma3_of_scene(run_dir: &Path) -> Option<f64> {
+    let path = run_dir.join("scene.ron");
+    let text = std::fs::read_to_string(&path).ok()?;
+    let scene = crate::scene::parse(&text, &path.display().to_string()).ok()?;
+    match scene.protocol {
+        crate::scene::Protocol::Biaxial(b) => Some(b.confining_stress),
+        _ => None,
+    }
+}
+
+/// Read `DIR/sweep.csv` and the summaries of its finished points.
+pub fn read_runs(dir: &Path) -> Result<(Vec<StudyRun>, Vec<String>), String> {
+    if !dir.is_dir() {
+        return Err(format!("{} is not a directory", dir.display()));
+    }
+    let csv = dir.join("sweep.csv");
+    if !csv.is_file() {
+        return Err(format!(
+            "{} not found: {} is not a sweep directory (make one with `grainbox sweep SPEC --out DIR`)",
+            csv.display(),
+            dir.display()
+        ));
+    }
+    let t = Table::read(&csv).map_err(|e| e.to_string())?;
+    let (c_name, c_scene, c_status) = (
+        t.require("name").map_err(|e| e.to_string())?,
+        t.require("scene").map_err(|e| e.to_string())?,
+        t.require("status").map_err(|e| e.to_string())?,
+    );
+    let (c_seed, c_sigma3) = (t.col("seed"), t.col("protocol.confining_stress"));
+    let mut runs = Vec::new();
+    let mut notes = Vec::new();
+    for r in 0..t.rows.len() {
+        let name = t.cell(r, c_name).to_string();
+        let status = t.cell(r, c_status);
+        if status != "done" {
+            notes.push(format!("{name}: status {status:?}, left out"));
+            continue;
+        }
+        let run_dir = dir.join("runs").join(&name);
+        let summary_path = run_dir.join("summary.json");
+        let summary = match std::fs::read_to_string(&summary_path)
+            .map_err(|e| e.to_string())
+            .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).map_err(|e| e.to_string()))
+        {
+            Ok(v) => v,
+            Err(e) => {
+                notes.push(format!("{name}: {}: {e}, left out", summary_path.display()));
+                continue;
+            }
+        };
+        let mut scene = t.cell(r, c_scene).to_string();
+        if scene.is_empty() {
+            scene = summary
+                .get("scene")
+                .and_then(|s| s.as_str())
+                .unwrap_or(&name)
+                .to_string();
+        }
+        let sigma3 = c_sigma3
+            .and_then(|c| t.cell(r, c).parse::<f64>().ok())
+            .filter(|p| p.is_finite())
+            .or_else(|| sigma3_of_scene(&run_dir));
+        runs.push(StudyRun {
+            group: Group::of_scene(&scene),
+            seed: c_seed.map_or(String::new(), |c| t.cell(r, c).to_string()),
+            values: QUANTITIES.map(|q| summary_value(&summary, q.summary)),
+            name,
+            scene,
+            sigma3,
+            dir: run_dir,
+        });
+    }
+    Ok((runs, notes))
+}
+
+/// The pressures of a group's runs, ascending (unknown last).
+fn pressures_of(runs: &[&StudyRun]) -> Vec<Pressure> {
+    let mut known: Vec<f64> = runs.iter().filter_map(|r| r.sigma3).collect();
+    known.sort_by(f64::total_cmp);
+    known.dedup();
+    let mut out: Vec<Pressure> = known.into_iter().map(Pressure::At).collect();
+    if runs.iter().any(|r| r.sigma3.is_none()) {
+        out.push(Pressure::Unknown);
+    }
+    out
+}
+
+fn at(run: &StudyRun, p: Pressure) -> bool {
+    match p {
+        Pressure::At(x) => run.sigma3 == Some(x),
+        Pressure::Unknown => run.sigma3.is_none(),
+        Pressure::Mean => true,
+    }
+}
+
+/// The mean row of a group: mean of the per-pressure means; sd over the
+/// seeds that ran at every pressure, of each seed's mean over the pressures.
+fn mean_row(group: &Group, runs: &[&StudyRun], rows: &[StudyRow]) -> StudyRow {
+    let pressures: Vec<Pressure> = rows.iter().map(|r| r.pressure).collect();
+    let mut seeds: Vec<&str> = runs.iter().map(|r| r.seed.as_str()).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let complete: Vec<Vec<&StudyRun>> = seeds
+        .iter()
+        .map(|s| {
+            runs.iter()
+                .copied()
+                .filter(|r| r.seed == *s)
+                .collect::<Vec<_>>()
+        })
+        .filter(|rs: &Vec<&StudyRun>| pressures.iter().all(|p| rs.iter().any(|r| at(r, *p))))
+        .collect();
+    let grainbox = std::array::from_fn(|q| {
+        let mean = Stat::of(rows.iter().filter_map(|r| r.grainbox[q].mean)).mean;
+        let per_seed = complete.iter().filter_map(|rs| {
+            let means: Vec<f64> = pressures
+                .iter()
+                .filter_map(|p| {
+                    Stat::of(rs.iter().filter(|r| at(r, *p)).filter_map(|r| r.values[q])).mean
+                })
+                .collect();
+            (means.len() == pressures.len()).then(|| Stat::of(means).mean)?
+        });
+        Stat {
+            mean,
+            sd: Stat::of(per_seed).sd,
+        }
+    });
+    let reference = group.reference();
+    StudyRow {
+        group: group.clone(),
+        pressure: Pressure::Mean,
+        seeds: complete.len(),
+        experiment: reference.map_or([None; 5], |r| r.experiment),
+        pfc: reference.map_or([None; 5], |r| r.pfc),
+        grainbox,
+    }
+}
+
+/// The table: per group (study models first, in the study's order), a row
+/// per pressure and the mean row.
+pub fn table(runs: &[StudyRun]) -> Vec<StudyRow> {
+    let mut groups: Vec<Group> = runs.iter().map(|r| r.group.clone()).collect();
+    groups.sort();
+    groups.dedup();
+    let mut rows = Vec::new();
+    for g in groups {
+        let mine: Vec<&StudyRun> = runs.iter().filter(|r| r.group == g).collect();
+        let per: Vec<StudyRow> = pressures_of(&mine)
+            .into_iter()
+            .map(|p| {
+                let at_p: Vec<&&StudyRun> = mine.iter().filter(|r| at(r, p)).collect();
+                StudyRow {
+                    group: g.clone(),
+                    pressure: p,
+                    seeds: at_p.len(),
+                    experiment: [None; 5],
+                    pfc: [None; 5],
+                    grainbox: std::array::from_fn(|q| {
+                        Stat::of(at_p.iter().filter_map(|r| r.values[q]))
+                    }),
+                }
+            })
+            .collect();
+        let mean = mean_row(&g, &mine, &per);
+        rows.extend(per);
+        rows.push(mean);
+    }
+    rows
+}
+
+/// A cell: the number, or "—" when there is none.
+fn cell(v: Option<f64>) -> String {
+    v.map_or_else(|| "—".to_string(), |x| format!("{x}"))
+}
+
+/// `study.csv`: `model,sigma3_kpa,seeds`, then per quantity
+/// `_experiment,_pfc,_grainbox,_grainbox_sd,_vs_experiment_pct`; "—" where
+/// there is no value.
+pub fn render_csv(rows: &[StudyRow]) -> String {
+    let mut s = String::from("model,sigma3_kpa,seeds");
+    for q in QUANTITIES {
+        for c in [
+            "experiment",
+            "pfc",
+            "grainbox",
+            "grainbox_sd",
+            "vs_experiment_pct",
+        ] {
+            let _ = write!(s, ",{}_{c}", q.key);
+        }
+    }
+    s.push('\n');
+    for r in rows {
+        let key = r.group.key();
+        let key = if key.contains([',', '"', '\n']) {
+            format!("\"{}\"", key.replace('"', "\"\""))
+        } else {
+            key.to_string()
+        };
+        let _ = write!(s, "{key},{},{}", r.pressure.text(), r.seeds);
+        for q in 0..QUANTITIES.len() {
+            let _ = write!(
+                s,
+                ",{},{},{},{},{}",
+                cell(r.experiment[q]),
+                cell(r.pfc[q]),
+                cell(r.grainbox[q].mean),
+                cell(r.grainbox[q].sd),
+                cell(r.vs_experiment_pct(q))
+            );
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Read the sweep directory and build its table.
+pub fn study(dir: &Path) -> Result<Study, String> {
+    let (runs, notes) = read_runs(dir)?;
+    if runs.is_empty() {
+        return Err(format!(
+            "{}: no finished point with a summary.json ({})",
+            dir.join("sweep.csv").display(),
+            if notes.is_empty() {
+                "the table has no rows".to_string()
+            } else {
+                notes.join("; ")
+            }
+        ));
+    }
+    let rows = table(&runs);
+    Ok(Study {
+        dir: dir.to_path_buf(),
+        runs,
+        rows,
+        notes,
+    })
+}
+
+/// Write `DIR/study.csv`, `DIR/study.html` and `DIR/plots_study/`.
+pub fn write_study(dir: &Path) -> Result<StudyFiles, String> {
+    let mut s = study(dir)?;
+    let csv = dir.join("study.csv");
+    crate::core::output::write_atomic(&csv, render_csv(&s.rows).as_bytes())?;
+    let html = super::study_html::write_html(&mut s)?;
+    Ok(StudyFiles {
+        csv,
+        html,
+        notes: s.notes,
+    })
+}
