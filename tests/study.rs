@@ -151,3 +151,22 @@ fn folder_without_sweep_csv_is_bad_input() {
     assert!(!dir.join("study.csv").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn scene_names_give_the_study_models() {
+    use grainbox::sweep::study::Model;
+    assert_eq!(
+        Model::of_scene("quick_disks_hertz"),
+        Some(Model::DisksHertz)
+    );
+    assert_eq!(
+        Model::of_scene("biaxial_hexagons_linear"),
+        Some(Model::HexagonsLinear)
+    );
+    assert_eq!(
+        Model::of_scene("quick_disks_rolling_fine"),
+        Some(Model::DisksRolling)
+    );
+    assert_eq!(Model::of_scene("quick_disks_hertzian"), None);
+    assert_eq!(Model::of_scene("quick_gas"), None);
+}

@@ -132,7 +132,9 @@ pub const QUANTITIES: [Quantity; 5] = [
 #[derive(Clone, Copy, Debug)]
 pub struct Reference {
     pub model: Model,
-    /// The experiment (aluminium rods) the model is compared with.
+    /// Which experiment (aluminium rods) the model is compared with.
+    pub experiment_name: &'static str,
+    /// That experiment's numbers.
     pub experiment: [Option<f64>; 5],
     /// The study's PFC model.
     pub pfc: [Option<f64>; 5],
@@ -156,26 +158,31 @@ const HEXAGONS_EXPERIMENT: [Option<f64>; 5] = [Some(2.54), Some(9.7), Some(11.9)
 pub const REFERENCES: [Reference; 5] = [
     Reference {
         model: Model::DisksHertz,
+        experiment_name: "circle rods",
         experiment: CIRCLES_EXPERIMENT,
         pfc: [Some(1.76), Some(21.6), Some(29.2), None, Some(1.8)],
     },
     Reference {
         model: Model::HexagonsHertz,
+        experiment_name: "hexagon rods",
         experiment: HEXAGONS_EXPERIMENT,
         pfc: [Some(2.52), Some(10.5), Some(15.8), None, Some(1.3)],
     },
     Reference {
         model: Model::DisksLinear,
+        experiment_name: "circle rods",
         experiment: CIRCLES_EXPERIMENT,
         pfc: [Some(1.83), Some(22.1), Some(32.6), Some(15.1), None],
     },
     Reference {
         model: Model::DisksRolling,
+        experiment_name: "hexagon rods",
         experiment: HEXAGONS_EXPERIMENT,
         pfc: [Some(2.49), None, None, None, None],
     },
     Reference {
         model: Model::HexagonsLinear,
+        experiment_name: "hexagon rods",
         experiment: HEXAGONS_EXPERIMENT,
         pfc: [Some(2.80), None, None, None, None],
     },

@@ -27,6 +27,11 @@ fn num(v: Option<f64>) -> String {
     }
 }
 
+/// A reference number as the study gives it, "—" for none.
+fn given(v: Option<f64>) -> String {
+    v.map_or_else(|| "—".into(), |x| format!("{x}"))
+}
+
 fn stat(s: &Stat) -> String {
     match (s.mean, s.sd) {
         (Some(_), Some(sd)) => format!("{} ± {}", num(s.mean), num(Some(sd))),
@@ -71,8 +76,8 @@ fn model_table(h: &mut String, rows: &[&StudyRow]) {
             h,
             "<tr><td>{}</td><td>{}</td><td>{}</td>",
             esc(quantity.label),
-            num(mean.experiment[q]),
-            num(mean.pfc[q])
+            given(mean.experiment[q]),
+            given(mean.pfc[q])
         );
         for r in rows {
             let _ = write!(h, "<td>{}</td>", stat(&r.grainbox[q]));
@@ -172,6 +177,13 @@ pub fn write_html(s: &mut Study) -> Result<PathBuf, String> {
         let rows: Vec<&StudyRow> = s.rows.iter().filter(|r| &r.group == g).collect();
         let runs: Vec<&StudyRun> = s.runs.iter().filter(|r| &r.group == g).collect();
         let _ = writeln!(h, "<h2>{}</h2>", esc(&g.label()));
+        if let Some(r) = g.reference() {
+            let _ = writeln!(
+                h,
+                "<p>Experiment: the {} of the study.</p>",
+                r.experiment_name
+            );
+        }
         model_table(&mut h, &rows);
         match model_figure(&s.dir, g, &runs) {
             Ok(Some(stem)) => {
