@@ -243,7 +243,7 @@ fn generate_step(world: &mut World) {
     let s0 = exp.spec.initial_scale;
     let total = exp.spec.expand_steps.max(1);
     // Grow every 10 steps (each growth rebuilds the Verlet list).
-    if exp.steps_done % 10 == 0 || exp.steps_done >= total {
+    if exp.steps_done.is_multiple_of(10) || exp.steps_done >= total {
         let f = (exp.steps_done as f64 / total as f64).min(1.0);
         exp.scale = s0 + (1.0 - s0) * f;
         apply_scale(world, &full, exp.scale);
