@@ -406,11 +406,18 @@ fn rm_plots(fig: &mut Figures, history: &RmHistory) -> Result<(), ReportError> {
             "rm_history",
             "Mean absolute cumulative rotation rm",
             history,
+            plot::RM_BAND_SETS,
         ),
         "rm = Σ|θ|/N versus εs for all particles and inside/outside the shear band (membership from the final pair of frames).",
     )?;
     fig.add(
-        plot::rm_size_plot(&fig.dir, "rm_history_size", "rm by particle size", history),
+        plot::rm_history_plot(
+            &fig.dir,
+            "rm_history_size",
+            "rm by particle size",
+            history,
+            plot::RM_SIZE_SETS,
+        ),
         "rm versus εs for small and big particles.",
     )
 }

@@ -235,7 +235,7 @@ pub fn volumetric_plot(
 }
 
 /// Picks one set's r_m out of an [`crate::post::analysis::RmSets`].
-type RmGetter = fn(&crate::post::analysis::RmSets) -> Option<f64>;
+pub type RmGetter = fn(&crate::post::analysis::RmSets) -> Option<f64>;
 
 fn rm_curves(h: &RmHistory, sets: &[(&str, RmGetter)]) -> Vec<Curve> {
     sets.iter()
@@ -249,55 +249,34 @@ fn rm_curves(h: &RmHistory, sets: &[(&str, RmGetter)]) -> Vec<Curve> {
         .collect()
 }
 
-/// r_m history: all particles, inside and outside the shear band, versus εs (%).
+/// The r_m sets of [`rm_history_plot`]: all particles, inside and outside the shear band.
+pub const RM_BAND_SETS: &[(&str, RmGetter)] = &[
+    ("all", |s| s.all),
+    ("inside band", |s| s.inside),
+    ("outside band", |s| s.outside),
+];
+
+/// The r_m sets by size class: all, small and big particles.
+pub const RM_SIZE_SETS: &[(&str, RmGetter)] = &[
+    ("all", |s| s.all),
+    ("small", |s| s.small),
+    ("big", |s| s.big),
+];
+
+/// r_m history of the chosen sets ([`RM_BAND_SETS`], [`RM_SIZE_SETS`]) versus εs (%).
 pub fn rm_history_plot(
     dir: &Path,
     name: &str,
     title: &str,
     h: &RmHistory,
+    sets: &[(&str, RmGetter)],
 ) -> Result<Vec<PathBuf>, PlotError> {
-    let c = rm_curves(
-        h,
-        &[
-            ("all", |s| s.all),
-            ("inside band", |s| s.inside),
-            ("outside band", |s| s.outside),
-        ],
-    );
     render(
         &LineFig {
             title,
             xl: "deviatoric strain εs (%)",
             yl: "mean |cumulative rotation| rm (°)",
-            curves: &c,
-            y_from_zero: true,
-        },
-        dir,
-        name,
-    )
-}
-
-/// r_m history by size class (small, big) and all, versus εs (%).
-pub fn rm_size_plot(
-    dir: &Path,
-    name: &str,
-    title: &str,
-    h: &RmHistory,
-) -> Result<Vec<PathBuf>, PlotError> {
-    let c = rm_curves(
-        h,
-        &[
-            ("all", |s| s.all),
-            ("small", |s| s.small),
-            ("big", |s| s.big),
-        ],
-    );
-    render(
-        &LineFig {
-            title,
-            xl: "deviatoric strain εs (%)",
-            yl: "mean |cumulative rotation| rm (°)",
-            curves: &c,
+            curves: &rm_curves(h, sets),
             y_from_zero: true,
         },
         dir,

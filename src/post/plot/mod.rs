@@ -15,7 +15,8 @@ pub mod map;
 pub mod rose;
 
 pub use curves::{
-    Curve, line_plot, rm_history_plot, rm_size_plot, stress_ratio_plot, volumetric_plot,
+    Curve, RM_BAND_SETS, RM_SIZE_SETS, line_plot, rm_history_plot, stress_ratio_plot,
+    volumetric_plot,
 };
 pub use histogram::histogram_plot;
 pub use map::{band_map, rotation_map};
