@@ -39,11 +39,18 @@ fn write_run(dir: &Path, f: &Fake) {
         f.cs, f.rm[0], f.rm[1], f.rm[2], f.rm[3]
     );
     std::fs::write(run.join("summary.json"), summary).unwrap();
-    let mut h = String::from("step,phase,deviatoric_strain,sigma1,sigma3,stress_ratio\n");
+    let mut h = String::from(
+        "step,phase,deviatoric_strain,volumetric_strain,sigma1,sigma3,stress_ratio,rm_deg\n",
+    );
     for i in 0..=20 {
         let e = i as f64 * 0.01;
         let r = 1.0 + (f.cs - 1.0) * (1.0 - (-e * 40.0).exp());
-        h.push_str(&format!("{i},shear,{e},{},19600,{r}\n", r * 19600.0));
+        h.push_str(&format!(
+            "{i},shear,{e},{},{},19600,{r},{}\n",
+            0.01 - e,
+            r * 19600.0,
+            100.0 * e
+        ));
     }
     std::fs::write(run.join("history.csv"), h).unwrap();
 }
@@ -169,4 +176,79 @@ fn scene_names_give_the_study_models() {
     );
     assert_eq!(Model::of_scene("quick_disks_hertzian"), None);
     assert_eq!(Model::of_scene("quick_gas"), None);
+}
+
+#[test]
+fn runs_at_another_inertial_number_are_their_own_row() {
+    let dir = temp_dir("variant");
+    let mut csv = String::from(
+        "name,scene,seed,protocol.confining_stress,protocol.inertial_number,status,error\n",
+    );
+    for (name, seed, inertial, cs) in [
+        ("quick_disks_hertz_19.6kPa_s1", 1, "1e-3", 2.0),
+        ("quick_disks_hertz_19.6kPa_s2", 2, "1e-3", 2.2),
+        ("quick_disks_hertz_19.6kPa_I1e-4_s1", 1, "1e-4", 1.9),
+    ] {
+        write_run(
+            &dir,
+            &Fake {
+                name,
+                seed,
+                cs,
+                rm: [20.0, 28.0, 16.0, 1.5],
+            },
+        );
+        csv.push_str(&format!(
+            "{name},quick_disks_hertz,{seed},19600,{inertial},done,\n"
+        ));
+    }
+    std::fs::write(dir.join("sweep.csv"), csv).unwrap();
+    let o = grainbox(&["study", dir.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let rows = read_table(&dir.join("study.csv"));
+    let keys: Vec<(&str, &str, &str)> = rows
+        .iter()
+        .map(|r| {
+            (
+                r["model"].as_str(),
+                r["sigma3_kpa"].as_str(),
+                r["seeds"].as_str(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        keys,
+        [
+            ("disks_hertz", "19.6", "2"),
+            ("disks_hertz", "mean", "2"),
+            ("disks_hertz_I1e-4", "19.6", "1"),
+            ("disks_hertz_I1e-4", "mean", "1"),
+        ]
+    );
+    assert!((num(&rows[2], "cs_ratio_grainbox") - 1.9).abs() < 1e-12);
+    // The figures per model, per pressure (the models overlaid), and the
+    // Markdown table with the seed scatter row.
+    for f in [
+        "stress_ratio_disks_hertz_I1e-4.png",
+        "volumetric_strain_disks_hertz.png",
+        "rm_disks_hertz.svg",
+        "stress_ratio_19.6kPa.png",
+    ] {
+        assert!(dir.join("plots_study").join(f).is_file(), "{f} missing");
+    }
+    let md = std::fs::read_to_string(dir.join("study.md")).unwrap();
+    assert!(
+        md.contains("| disks_hertz | 19.6 | 2 | 2.10 ± 0.14 (— · —) |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| disks_hertz_I1e-4 | mean of all | 1 | 1.90 (1.80 · 1.76) |"),
+        "{md}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

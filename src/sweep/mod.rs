@@ -13,7 +13,9 @@ pub mod exec;
 pub mod points;
 pub mod spec;
 pub mod study;
+pub mod study_figures;
 pub mod study_html;
+pub mod study_markdown;
 pub mod table;
 
 use std::path::{Path, PathBuf};

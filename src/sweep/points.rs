@@ -54,6 +54,21 @@ fn split(a: &str) -> (String, String) {
 struct Variant {
     sets: Vec<(String, String)>,
     labels: Vec<String>,
+    /// The base scenes it runs on (by name or file stem); empty: all.
+    scenes: Vec<String>,
+    /// Its own seeds, instead of the sweep's.
+    seeds: Option<Vec<u64>>,
+}
+
+impl Variant {
+    fn runs_on(&self, scene_name: &str, file: &std::path::Path) -> bool {
+        let stem = file.file_stem().map(|s| s.to_string_lossy());
+        self.scenes.is_empty()
+            || self
+                .scenes
+                .iter()
+                .any(|s| s == scene_name || stem.as_deref() == Some(s.as_str()))
+    }
 }
 
 /// The grid's combinations (first key slowest), then the listed points; a
@@ -62,6 +77,8 @@ fn variants(l: &LoadedSweep) -> Vec<Variant> {
     let mut out = vec![Variant {
         sets: Vec::new(),
         labels: Vec::new(),
+        scenes: Vec::new(),
+        seeds: None,
     }];
     if l.spec.grid.is_empty() && !l.spec.points.is_empty() {
         out.clear();
@@ -76,7 +93,12 @@ fn variants(l: &LoadedSweep) -> Vec<Variant> {
                 let mut labels = v.labels.clone();
                 labels.push(short_form(&path, &x));
                 sets.push((path.clone(), x));
-                next.push(Variant { sets, labels });
+                next.push(Variant {
+                    sets,
+                    labels,
+                    scenes: Vec::new(),
+                    seeds: None,
+                });
             }
         }
         out = next;
@@ -84,8 +106,31 @@ fn variants(l: &LoadedSweep) -> Vec<Variant> {
     out.extend(l.spec.points.iter().map(|p| Variant {
         sets: p.set.iter().map(|a| split(a)).collect(),
         labels: vec![p.name.clone()],
+        scenes: p.scenes.iter().map(|s| s.trim().to_string()).collect(),
+        seeds: p.seeds.clone(),
     }));
     out
+}
+
+/// A point's `scenes` entry that names none of the base scenes.
+fn unknown_scene(variants: &[Variant], known: &[(String, PathBuf)]) -> Option<String> {
+    for v in variants {
+        for s in &v.scenes {
+            if !known.iter().any(|(n, p)| {
+                n == s
+                    || p.file_stem()
+                        .is_some_and(|f| f.to_string_lossy() == s.as_str())
+            }) {
+                let names: Vec<&str> = known.iter().map(|(n, _)| n.as_str()).collect();
+                return Some(format!(
+                    "point `{}`: scene `{s}` is not one of the sweep's scenes (known: {})",
+                    v.labels.join("_"),
+                    names.join(", ")
+                ));
+            }
+        }
+    }
+    None
 }
 
 /// The points of a sweep. Reads each base scene (for its name and seed);
@@ -94,16 +139,26 @@ pub fn expand(l: &LoadedSweep) -> Result<Vec<Point>, String> {
     let common: Vec<(String, String)> = l.spec.set.iter().map(|a| split(a)).collect();
     let seeds = l.seeds();
     let variants = variants(l);
-    let mut points = Vec::new();
-    let mut taken = BTreeSet::new();
+    let mut scenes = Vec::new();
     for scene in l.scene_paths() {
         let loaded = crate::scene::load(&scene, &[])?;
-        let scene_name = loaded.scene.name.clone();
-        let (seed_list, seed_set) = match &seeds {
-            Some(s) => (s.clone(), true),
-            None => (vec![loaded.scene.seed], false),
-        };
-        for v in &variants {
+        scenes.push((loaded.scene.name.clone(), loaded.scene.seed, scene));
+    }
+    let known: Vec<(String, PathBuf)> = scenes
+        .iter()
+        .map(|(n, _, p)| (n.clone(), p.clone()))
+        .collect();
+    if let Some(e) = unknown_scene(&variants, &known) {
+        return Err(format!("{}: {e}", l.path.display()));
+    }
+    let mut points = Vec::new();
+    let mut taken = BTreeSet::new();
+    for (scene_name, own_seed, scene) in scenes {
+        for v in variants.iter().filter(|v| v.runs_on(&scene_name, &scene)) {
+            let (seed_list, seed_set) = match (&v.seeds, &seeds) {
+                (Some(s), _) | (None, Some(s)) => (s.clone(), true),
+                (None, None) => (vec![own_seed], false),
+            };
             for &seed in &seed_list {
                 let mut parts = vec![scene_name.clone()];
                 parts.extend(v.labels.iter().cloned());
@@ -194,6 +249,48 @@ mod tests {
         assert_eq!(short_form("protocol.steps", "3000"), "steps3000");
         assert_eq!(safe_name("a/b c"), "a_b_c");
         assert_eq!(safe_name(".."), "_..");
+    }
+
+    fn sweep_of(text: &str) -> LoadedSweep {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/study");
+        LoadedSweep {
+            spec: super::super::spec::parse(text, "test.ron").unwrap(),
+            path: dir.join("test.ron"),
+            base_dir: dir,
+        }
+    }
+
+    #[test]
+    fn a_point_runs_on_its_scenes_with_its_seeds() {
+        let l = sweep_of(
+            r#"(scenes: ["../quick_disks_hertz.ron", "../quick_disks_linear.ron"],
+                grid: {"protocol.confining_stress": [19600, 39200]}, seeds: [1],
+                points: [(name: "39.2kPa", scenes: ["quick_disks_hertz"], seeds: [2, 3],
+                          set: ["protocol.confining_stress=39200"])])"#,
+        );
+        let names: Vec<String> = expand(&l).unwrap().into_iter().map(|p| p.name).collect();
+        assert_eq!(
+            names,
+            [
+                "quick_disks_hertz_19.6kPa_s1",
+                "quick_disks_hertz_39.2kPa_s1",
+                "quick_disks_hertz_39.2kPa_s2",
+                "quick_disks_hertz_39.2kPa_s3",
+                "quick_disks_linear_19.6kPa_s1",
+                "quick_disks_linear_39.2kPa_s1",
+            ]
+        );
+    }
+
+    #[test]
+    fn a_point_naming_an_unknown_scene_lists_the_known_ones() {
+        let l = sweep_of(
+            r#"(scenes: ["../quick_disks_hertz.ron"],
+                points: [(name: "p", scenes: ["quick_disk_hertz"])])"#,
+        );
+        let e = expand(&l).unwrap_err();
+        assert!(e.contains("`quick_disk_hertz`"), "{e}");
+        assert!(e.contains("known: quick_disks_hertz"), "{e}");
     }
 
     #[test]

@@ -10,6 +10,8 @@
 //!     set: ["protocol.inertial_number=1e-3"],         // on every point
 //!     grid: {"protocol.confining_stress": [19600, 39200, 58800]},
 //!     points: [(name: "mu0.3", set: ["interactions.0.params.friction=0.3"])],
+//!     // a point may name the base scenes it runs on and its own seeds:
+//!     // (name: "39.2kPa", scenes: ["quick_disks_hertz"], seeds: [2, 3], set: [..])
 //!     seeds: [1, 2],                                  // or seed_count: 2
 //! )
 //! ```
@@ -53,6 +55,13 @@ pub struct PointSpec {
     pub name: String,
     #[serde(default)]
     pub set: Vec<String>,
+    /// The base scenes this point runs on, by scene `name` or file stem
+    /// (default: all of them).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub scenes: Vec<String>,
+    /// The seeds of this point, instead of the sweep's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seeds: Option<Vec<u64>>,
 }
 
 /// A grid value: a number, a bool or a text, passed on as `--set`'s value.
@@ -220,6 +229,12 @@ pub fn validate(spec: &SweepSpec) -> Result<(), String> {
         }
         for a in &p.set {
             check_assignment(a, &format!("point `{}`", p.name))?;
+        }
+        if p.seeds.as_ref().is_some_and(Vec::is_empty) {
+            return Err(format!("point `{}`: `seeds` is empty", p.name));
+        }
+        if p.scenes.iter().any(|s| s.trim().is_empty()) {
+            return Err(format!("point `{}`: `scenes` has an empty name", p.name));
         }
     }
     Ok(())

@@ -188,10 +188,14 @@ pub const REFERENCES: [Reference; 5] = [
     },
 ];
 
-/// Which model a run is: one of the study's or another scene (by name).
+/// Which model a run is: one of the study's, one of the study's run with a
+/// different setting than most of its runs (e.g. another inertial number),
+/// or another scene (by name).
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Group {
     Study(Model),
+    /// A study model with a setting of its own, as a short label (`I1e-4`).
+    Variant(Model, String),
     Other(String),
 }
 
@@ -199,25 +203,63 @@ impl Group {
     fn of_scene(scene: &str) -> Group {
         Model::of_scene(scene).map_or_else(|| Group::Other(scene.to_string()), Group::Study)
     }
-    /// The `model` column (a study model's key or the scene name).
-    pub fn key(&self) -> &str {
+    /// The `model` column (a study model's key, with a variant's label, or
+    /// the scene name).
+    pub fn key(&self) -> String {
         match self {
-            Group::Study(m) => m.key(),
-            Group::Other(s) => s,
+            Group::Study(m) => m.key().to_string(),
+            Group::Variant(m, v) => format!("{}_{v}", m.key()),
+            Group::Other(s) => s.clone(),
         }
     }
     /// Readable name.
     pub fn label(&self) -> String {
         match self {
             Group::Study(m) => m.label().to_string(),
+            Group::Variant(m, v) => format!("{}, {}", m.label(), variant_text(v)),
             Group::Other(s) => format!("{s} (not a model of the study)"),
         }
     }
     /// The study's numbers, when the group is one of its models.
     pub fn reference(&self) -> Option<&'static Reference> {
         match self {
-            Group::Study(m) => Some(m.reference()),
+            Group::Study(m) | Group::Variant(m, _) => Some(m.reference()),
             Group::Other(_) => None,
+        }
+    }
+}
+
+/// A variant's label for people: `I1e-4` → `I = 1e-4`.
+fn variant_text(v: &str) -> String {
+    v.strip_prefix('I')
+        .map_or_else(|| v.to_string(), |i| format!("I = {i}"))
+}
+
+/// The inertial-number label of a run whose I differs from the one most
+/// runs of its model used (ties: the larger I is the main one).
+fn mark_variants(runs: &mut [StudyRun]) {
+    for m in Model::ALL {
+        let mine: Vec<usize> = (0..runs.len())
+            .filter(|&i| runs[i].group == Group::Study(m))
+            .collect();
+        let mut counts: Vec<(f64, usize)> = Vec::new();
+        for &i in &mine {
+            let Some(x) = runs[i].inertial else { continue };
+            match counts.iter_mut().find(|(v, _)| *v == x) {
+                Some(c) => c.1 += 1,
+                None => counts.push((x, 1)),
+            }
+        }
+        let Some(&(main, _)) = counts
+            .iter()
+            .max_by(|a, b| a.1.cmp(&b.1).then(a.0.total_cmp(&b.0)))
+        else {
+            continue;
+        };
+        for &i in &mine {
+            if let Some(x) = runs[i].inertial.filter(|&x| x != main) {
+                runs[i].group = Group::Variant(m, format!("I{x:e}"));
+            }
         }
     }
 }
@@ -233,6 +275,8 @@ pub struct StudyRun {
     pub seed: String,
     /// σ3 (Pa), when known.
     pub sigma3: Option<f64>,
+    /// The inertial number of the shear, when known.
+    pub inertial: Option<f64>,
     /// The summary's values in [`QUANTITIES`] order.
     pub values: [Option<f64>; 5],
     /// The run directory.
@@ -329,14 +373,34 @@ fn summary_value(v: &serde_json::Value, key: &str) -> Option<f64> {
     v.get(key)?.as_f64().filter(|x| x.is_finite())
 }
 
-/// σ3 of a run from its `scene.ron` (a biaxial protocol's confining stress).
-fn sigma3_of_scene(run_dir: &Path) -> Option<f64> {
+/// A run's numbers in [`QUANTITIES`] order: the band and rotation numbers
+/// recomputed from `tracks.csv` with the current band convention (the
+/// same analysis as `grainbox report`), the rest from `summary.json`.
+fn run_values(summary: &serde_json::Value, run_dir: &Path) -> [Option<f64>; 5] {
+    let analysis = crate::post::report::analyse_run(run_dir)
+        .ok()
+        .and_then(|a| serde_json::to_value(a).ok());
+    QUANTITIES.map(|q| {
+        analysis
+            .as_ref()
+            .and_then(|a| summary_value(a, q.summary))
+            .or_else(|| summary_value(summary, q.summary))
+    })
+}
+
+/// σ3 and the inertial number of a run from its `scene.ron` (a biaxial
+/// protocol's confining stress and shear rate).
+fn biaxial_of_scene(run_dir: &Path) -> (Option<f64>, Option<f64>) {
     let path = run_dir.join("scene.ron");
-    let text = std::fs::read_to_string(&path).ok()?;
-    let scene = crate::scene::parse(&text, &path.display().to_string()).ok()?;
+    let Some(scene) = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|text| crate::scene::parse(&text, &path.display().to_string()).ok())
+    else {
+        return (None, None);
+    };
     match scene.protocol {
-        crate::scene::Protocol::Biaxial(b) => Some(b.confining_stress),
-        _ => None,
+        crate::scene::Protocol::Biaxial(b) => (Some(b.confining_stress), b.inertial_number),
+        _ => (None, None),
     }
 }
 
@@ -359,7 +423,11 @@ pub fn read_runs(dir: &Path) -> Result<(Vec<StudyRun>, Vec<String>), String> {
         t.require("scene").map_err(|e| e.to_string())?,
         t.require("status").map_err(|e| e.to_string())?,
     );
-    let (c_seed, c_sigma3) = (t.col("seed"), t.col("protocol.confining_stress"));
+    let (c_seed, c_sigma3, c_inertial) = (
+        t.col("seed"),
+        t.col("protocol.confining_stress"),
+        t.col("protocol.inertial_number"),
+    );
     let mut runs = Vec::new();
     let mut notes = Vec::new();
     for r in 0..t.rows.len() {
@@ -389,20 +457,25 @@ pub fn read_runs(dir: &Path) -> Result<(Vec<StudyRun>, Vec<String>), String> {
                 .unwrap_or(&name)
                 .to_string();
         }
-        let sigma3 = c_sigma3
-            .and_then(|c| t.cell(r, c).parse::<f64>().ok())
-            .filter(|p| p.is_finite())
-            .or_else(|| sigma3_of_scene(&run_dir));
+        let number = |c: Option<usize>| {
+            c.and_then(|c| t.cell(r, c).parse::<f64>().ok())
+                .filter(|p| p.is_finite())
+        };
+        let (scene_sigma3, scene_inertial) = biaxial_of_scene(&run_dir);
+        let sigma3 = number(c_sigma3).or(scene_sigma3);
+        let inertial = number(c_inertial).or(scene_inertial);
         runs.push(StudyRun {
             group: Group::of_scene(&scene),
             seed: c_seed.map_or(String::new(), |c| t.cell(r, c).to_string()),
-            values: QUANTITIES.map(|q| summary_value(&summary, q.summary)),
+            values: run_values(&summary, &run_dir),
             name,
             scene,
             sigma3,
+            inertial,
             dir: run_dir,
         });
     }
+    mark_variants(&mut runs);
     Ok((runs, notes))
 }
 
@@ -571,11 +644,15 @@ pub fn study(dir: &Path) -> Result<Study, String> {
     })
 }
 
-/// Write `DIR/study.csv`, `DIR/study.html` and `DIR/plots_study/`.
+/// Write `DIR/study.csv`, `DIR/study.md` (the table in Markdown),
+/// `DIR/study.html` and `DIR/plots_study/`.
 pub fn write_study(dir: &Path) -> Result<StudyFiles, String> {
     let mut s = study(dir)?;
     let csv = dir.join("study.csv");
-    crate::core::output::write_atomic(&csv, render_csv(&s.rows).as_bytes())?;
+    let csv_text = render_csv(&s.rows);
+    crate::core::output::write_atomic(&csv, csv_text.as_bytes())?;
+    let md = super::study_markdown::markdown(&csv_text, &csv.display().to_string())?;
+    crate::core::output::write_atomic(&dir.join("study.md"), md.as_bytes())?;
     let html = super::study_html::write_html(&mut s)?;
     Ok(StudyFiles {
         csv,

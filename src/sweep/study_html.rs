@@ -4,11 +4,10 @@
 //! drawn with [`crate::post::plot::line_plot`] into `DIR/plots_study/`
 //! (PNG and SVG).
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use super::study::{Group, Pressure, QUANTITIES, Stat, Study, StudyRow, StudyRun};
-use crate::post::analysis::load_history;
-use crate::post::plot::{Curve, line_plot};
+use super::study_figures::{Plotted, model_figure, pressure_figure};
 
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -41,14 +40,6 @@ fn stat(s: &Stat) -> String {
 
 fn pct(v: Option<f64>) -> String {
     v.map_or_else(|| "—".into(), |x| format!("{x:+.1} %"))
-}
-
-/// A file-name-safe form of a group's key.
-fn file_key(g: &Group) -> String {
-    g.key()
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect()
 }
 
 /// The table of one model: a row per quantity; experiment, PFC, grainbox
@@ -87,70 +78,111 @@ fn model_table(h: &mut String, rows: &[&StudyRow]) {
     h.push_str("</table>\n");
 }
 
-/// The σ1/σ3–εs figure of one model; None when no run has a usable history.
-fn model_figure(dir: &Path, group: &Group, runs: &[&StudyRun]) -> Result<Option<String>, String> {
-    let several_seeds = {
-        let mut s: Vec<&str> = runs.iter().map(|r| r.seed.as_str()).collect();
-        s.sort_unstable();
-        s.dedup();
-        s.len() > 1
-    };
+/// A figure with its caption and SVG link.
+fn figure(h: &mut String, stem: &str, caption: &str) {
+    let _ = writeln!(
+        h,
+        "<figure><img src=\"plots_study/{s}.png\" alt=\"{s}\"><figcaption>{c} (<a href=\"plots_study/{s}.svg\">SVG</a>)</figcaption></figure>",
+        s = esc(stem),
+        c = esc(caption)
+    );
+}
+
+/// A model's figures: σ1/σ3, εv and r_m against εs.
+fn model_figures(
+    h: &mut String,
+    s: &Study,
+    g: &Group,
+    runs: &[&StudyRun],
+    notes: &mut Vec<String>,
+) {
+    h.push_str("<div class=\"figs\">\n");
+    for what in [Plotted::StressRatio, Plotted::Volumetric, Plotted::Rotation] {
+        let extra = match what {
+            Plotted::StressRatio => "; dashed: the study's (σ1/σ3)cs over εs = 15–20 %",
+            Plotted::Rotation => "; markers: the study's r_m at εs = 20 %",
+            Plotted::Volumetric => "",
+        };
+        match model_figure(&s.dir, g, runs, what) {
+            Ok(Some(stem)) => figure(
+                h,
+                &stem,
+                &format!("{} against εs, {}{extra}", what.what(), g.label()),
+            ),
+            Ok(None) => notes.push(format!("{}: no history.csv with {}", g.key(), what.what())),
+            Err(e) => notes.push(format!("{}: figure not drawn: {e}", g.key())),
+        }
+    }
+    h.push_str("</div>\n");
+}
+
+/// Links to each run's own band map and rotation histograms, a row per run.
+fn run_gallery(h: &mut String, runs: &[&StudyRun]) {
+    const PLOTS: [(&str, &str); 4] = [
+        ("band_map", "band map"),
+        ("rotation_hist", "rotation histogram"),
+        ("rotation_hist_size", "rotation histogram by size class"),
+        ("rm_history", "r_m inside / outside the band"),
+    ];
     let mut sorted: Vec<&&StudyRun> = runs.iter().collect();
     sorted.sort_by(|a, b| {
         let key = |r: &StudyRun| r.sigma3.unwrap_or(f64::INFINITY);
         key(a).total_cmp(&key(b)).then(a.seed.cmp(&b.seed))
     });
-    let mut curves = Vec::new();
-    let mut x_max: f64 = 0.0;
+    h.push_str("<table class=\"gallery\"><tr><th>run</th>");
+    for (_, label) in PLOTS {
+        let _ = write!(h, "<th>{label}</th>");
+    }
+    h.push_str("</tr>\n");
     for r in sorted {
-        let path = r.dir.join("history.csv");
-        if !path.is_file() {
-            continue;
-        }
-        let h = load_history(&path).map_err(|e| e.to_string())?;
-        let Some((x, y)) = h.stress_ratio().and_then(|y| h.xy("deviatoric_strain", &y)) else {
-            continue;
-        };
-        let x: Vec<f64> = x.iter().map(|v| v * 100.0).collect();
-        x_max = x.iter().copied().fold(x_max, f64::max);
-        let mut label = r
-            .sigma3
-            .map_or_else(|| r.name.clone(), |p| format!("σ3 = {} kPa", p / 1000.0));
-        if several_seeds {
-            let _ = write!(label, ", seed {}", r.seed);
-        }
-        curves.push(Curve::line(label, x, y));
-    }
-    if curves.is_empty() {
-        return Ok(None);
-    }
-    if let Some(reference) = group.reference() {
-        for (who, v) in [
-            ("experiment", reference.experiment[0]),
-            ("study PFC", reference.pfc[0]),
-        ] {
-            if let Some(v) = v {
-                let mut c = Curve::line(
-                    format!("{who} (σ1/σ3)cs = {v}"),
-                    vec![0.0, x_max],
-                    vec![v, v],
+        let _ = write!(
+            h,
+            "<tr><td><a href=\"runs/{n}/report.html\">{n}</a></td>",
+            n = esc(&r.name)
+        );
+        for (stem, label) in PLOTS {
+            if r.dir.join("plots").join(format!("{stem}.png")).is_file() {
+                let _ = write!(
+                    h,
+                    "<td><a href=\"runs/{n}/plots/{stem}.png\"><img class=\"thumb\" src=\"runs/{n}/plots/{stem}.png\" alt=\"{label}\"></a></td>",
+                    n = esc(&r.name)
                 );
-                c.dashed = true;
-                curves.push(c);
+            } else {
+                h.push_str("<td>—</td>");
+            }
+        }
+        h.push_str("</tr>\n");
+    }
+    h.push_str("</table>\n");
+}
+
+/// The figures per pressure with the models overlaid.
+fn pressure_figures(h: &mut String, s: &Study, notes: &mut Vec<String>) {
+    let mut pressures: Vec<f64> = s.runs.iter().filter_map(|r| r.sigma3).collect();
+    pressures.sort_by(f64::total_cmp);
+    pressures.dedup();
+    if pressures.is_empty() {
+        return;
+    }
+    h.push_str("<h2>The models side by side, per pressure</h2>\n<div class=\"figs\">\n");
+    for p in pressures {
+        for what in [Plotted::StressRatio, Plotted::Volumetric] {
+            match pressure_figure(&s.dir, p, &s.runs, what) {
+                Ok(Some(stem)) => figure(
+                    h,
+                    &stem,
+                    &format!(
+                        "{} against εs at σ3 = {} kPa, every model (first seed)",
+                        what.what(),
+                        p / 1000.0
+                    ),
+                ),
+                Ok(None) => {}
+                Err(e) => notes.push(format!("σ3 = {} kPa: figure not drawn: {e}", p / 1000.0)),
             }
         }
     }
-    let name = format!("stress_ratio_{}", file_key(group));
-    line_plot(
-        &dir.join("plots_study"),
-        &name,
-        &format!("σ1/σ3 during shear: {}", group.label()),
-        "deviatoric strain εs (%)",
-        "stress ratio σ1/σ3 (–)",
-        &curves,
-    )
-    .map_err(String::from)?;
-    Ok(Some(name))
+    h.push_str("</div>\n");
 }
 
 /// Write `DIR/study.html` (and its figures); a figure that cannot be drawn
@@ -159,7 +191,7 @@ pub fn write_html(s: &mut Study) -> Result<PathBuf, String> {
     let mut h = String::new();
     let _ = write!(
         h,
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>grainbox study: {t}</title>\n<style>body{{font-family:sans-serif;max-width:1200px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 10px;text-align:left}}th{{background:#f3f3f3}}img{{max-width:100%;border:1px solid #ddd}}figure{{margin:2em 0}}</style></head><body>\n<h1>Study table: {t}</h1>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>grainbox study: {t}</title>\n<style>body{{font-family:sans-serif;max-width:1200px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 10px;text-align:left}}th{{background:#f3f3f3}}img{{max-width:100%;border:1px solid #ddd}}figure{{margin:1em 0}}.figs{{display:grid;grid-template-columns:repeat(auto-fill,minmax(380px,1fr));gap:1em}}img.thumb{{max-width:220px}}</style></head><body>\n<h1>Study table: {t}</h1>\n",
         t = esc(&s.dir.display().to_string())
     );
     h.push_str(
@@ -185,19 +217,16 @@ pub fn write_html(s: &mut Study) -> Result<PathBuf, String> {
             );
         }
         model_table(&mut h, &rows);
-        match model_figure(&s.dir, g, &runs) {
-            Ok(Some(stem)) => {
-                let _ = writeln!(
-                    h,
-                    "<figure><img src=\"plots_study/{s}.png\" alt=\"{s}\"><figcaption>σ1/σ3 against εs, {c}; dashed: the study's (σ1/σ3)cs (<a href=\"plots_study/{s}.svg\">SVG</a>)</figcaption></figure>",
-                    s = esc(&stem),
-                    c = esc(&g.label())
-                );
-            }
-            Ok(None) => notes.push(format!("{}: no history.csv with σ1/σ3 and εs", g.key())),
-            Err(e) => notes.push(format!("{}: figure not drawn: {e}", g.key())),
-        }
+        model_figures(&mut h, s, g, &runs, &mut notes);
+        let _ = writeln!(
+            h,
+            "<details><summary>Each run's band map and rotation histograms ({} runs)</summary>",
+            runs.len()
+        );
+        run_gallery(&mut h, &runs);
+        h.push_str("</details>\n");
     }
+    pressure_figures(&mut h, s, &mut notes);
     s.notes.extend(notes);
     if !s.notes.is_empty() {
         h.push_str("<h2>Notes</h2>\n<ul>\n");
