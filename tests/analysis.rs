@@ -1,5 +1,6 @@
 //! Offline analysis layer: micro-strain, shear band, rotation statistics, fabric, VTK, report.
 use grainbox::post::analysis::BandOptions;
+use grainbox::post::analysis::microstrain::Reference;
 use grainbox::post::analysis::{
     Frame, MicrostrainOptions, StrainConvention, fabric_tensor, load_tracks, microstrain, rm_deg,
     rm_sets, rose, rotation_histogram, shear_band, shear_band_from_frames,
@@ -96,7 +97,12 @@ fn homogeneous_strain_is_recovered_exactly() {
             [p[0] + ux + 0.01, p[1] + uy - 0.02]
         })
         .collect();
-    let m = microstrain(&x, &y, &MicrostrainOptions::default()).unwrap();
+    let opts = MicrostrainOptions {
+        convention: StrainConvention::PrincipalDifference,
+        reference: Reference::Earlier,
+        ..Default::default()
+    };
+    let m = microstrain(&x, &y, &opts).unwrap();
     let with = m.strain.iter().filter(|s| s.is_some()).count();
     assert!(
         with as f64 > 0.95 * x.len() as f64,
@@ -128,6 +134,73 @@ fn homogeneous_strain_is_recovered_exactly() {
     );
 }
 
+/// A triangular lattice of `n × n` points with spacing `h`.
+fn lattice(n: usize, h: f64) -> Vec<[f64; 2]> {
+    let mut p = Vec::with_capacity(n * n);
+    for j in 0..n {
+        for i in 0..n {
+            let shift = if j % 2 == 1 { 0.5 } else { 0.0 };
+            p.push([(i as f64 + shift) * h, j as f64 * h * 0.75f64.sqrt()]);
+        }
+    }
+    p
+}
+
+#[test]
+fn band_defaults_are_the_studys_yade_convention() {
+    let d = BandOptions::default();
+    assert_eq!(
+        d.micro.convention,
+        StrainConvention::PlaneStrainDeviatorNorm
+    );
+    assert_eq!(d.micro.reference, Reference::Later);
+    assert_eq!(
+        (d.from_strain, d.to_strain, d.threshold),
+        (0.16, 0.20, 0.05)
+    );
+}
+
+#[test]
+fn yade_deviator_norm_of_a_homogeneous_pure_shear() {
+    // Biaxial-like pure shear of a lattice: x stretched by (1 + a), y shortened by (1 − b).
+    let (a, b) = (0.02, 0.03);
+    let x = lattice(20, 1.0);
+    let y: Vec<[f64; 2]> = x
+        .iter()
+        .map(|p| [p[0] * (1.0 + a), p[1] * (1.0 - b)])
+        .collect();
+    // On the later configuration the gradient is H·F⁻¹ with H = diag(a, −b), F = I + H;
+    // compression positive: ε11 = −a/(1+a), ε22 = b/(1−b), ε12 = 0, ε33 = 0 (plane strain).
+    let (e11, e22) = (-a / (1.0 + a), b / (1.0 - b));
+    let mean = (e11 + e22) / 3.0;
+    let yade = ((e11 - mean).powi(2) + (e22 - mean).powi(2) + mean * mean).sqrt();
+    let m = microstrain(&x, &y, &MicrostrainOptions::default()).unwrap();
+    assert!(m.deviatoric.iter().flatten().count() > 300);
+    for (s, d) in m.strain.iter().zip(&m.deviatoric) {
+        if let (Some(s), Some(d)) = (s, d) {
+            assert!((s[0] - e11).abs() < 1e-12 && (s[1] - e22).abs() < 1e-12 && s[2].abs() < 1e-12);
+            assert!((d - yade).abs() < 1e-12, "{d} vs {yade}");
+        }
+    }
+    // On the earlier configuration: ε11 = −a, ε22 = b; the 2D form √((2/3)(ε11²+ε22²−ε11ε22)).
+    let opts = MicrostrainOptions {
+        reference: Reference::Earlier,
+        ..Default::default()
+    };
+    let m = microstrain(&x, &y, &opts).unwrap();
+    let lagrange = ((2.0 / 3.0) * (a * a + b * b + a * b)).sqrt();
+    for d in m.deviatoric.iter().flatten() {
+        assert!((d - lagrange).abs() < 1e-12, "{d} vs {lagrange}");
+    }
+    // Isochoric simple shear γ: YADE's value is γ/√2, the principal difference γ.
+    let g = 0.04;
+    let y: Vec<[f64; 2]> = x.iter().map(|p| [p[0] + g * p[1], p[1]]).collect();
+    let m = microstrain(&x, &y, &opts).unwrap();
+    for d in m.deviatoric.iter().flatten() {
+        assert!((d - g / 2f64.sqrt()).abs() < 1e-12, "{d}");
+    }
+}
+
 #[test]
 fn microstrain_rejects_bad_input() {
     let a = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
@@ -152,7 +225,8 @@ fn in_true_band(p: [f64; 2], centre: f64, half: f64) -> bool {
 fn diagonal_shear_band_is_detected() {
     let mut rng = Rng(11);
     let x = packing(60, 1.0, &mut rng);
-    let (half, gamma) = (0.15, 0.1); // local ε1−ε2 = γ inside, 0 outside; threshold 0.05
+    // Local ε1−ε2 = γ inside, 0 outside; the default (YADE) value is γ/√2; threshold 0.05.
+    let (half, gamma) = (0.15, 0.1);
     let y: Vec<[f64; 2]> = x
         .iter()
         .map(|&p| {
@@ -200,13 +274,25 @@ fn diagonal_shear_band_is_detected() {
         "band: precision {precision:.4}, recall {recall:.4}, fraction {:.4} (truth {truth_fraction:.4})",
         band.fraction
     );
-    // The max-shear convention is half the default: the same band needs half the threshold.
-    let opts = MicrostrainOptions {
-        convention: StrainConvention::MaxShear,
+    // The max-shear convention is half the principal difference: the same band needs half
+    // the threshold.
+    let with = |convention| MicrostrainOptions {
+        convention,
         ..Default::default()
     };
-    let half_band = shear_band(&frames[0], &frames[1], 0.025, &opts).unwrap();
-    assert_eq!(half_band.in_band, band.in_band);
+    let pd = shear_band(
+        &frames[0],
+        &frames[1],
+        0.05,
+        &with(StrainConvention::PrincipalDifference),
+    );
+    let half_band = shear_band(
+        &frames[0],
+        &frames[1],
+        0.025,
+        &with(StrainConvention::MaxShear),
+    );
+    assert_eq!(half_band.unwrap().in_band, pd.unwrap().in_band);
     cleanup(&dir);
 }
 
@@ -420,7 +506,8 @@ fn synthetic_run(dir: &Path, sides: u32) {
         let eps = k as f64 / 100.0;
         for i in 0..np {
             let p = x0[i];
-            let u = band_field(p, 0.5 * size, 0.12 * size, 0.025 * k as f64);
+            // Slip in the sense that shortens the sample axially, like the loading.
+            let u = band_field(p, 0.5 * size, 0.12 * size, -0.025 * k as f64);
             // Homogeneous pure shear: axial (y) compression εs/2, lateral (x) extension εs/2.
             let (hx, hy) = (
                 0.5 * eps * (p[0] - 0.5 * size),
@@ -560,4 +647,48 @@ fn report_with_partial_data() {
     );
     assert!(grainbox::post::report::write_report(&dir.join("nope")).is_err());
     cleanup(&dir);
+}
+
+/// Band fraction and r_m inside/outside under every convention and reference, for the run
+/// directories in `GRAINBOX_BAND_RUNS` (`:`-separated; read only). Prints a Markdown table.
+/// Run with `cargo test --release --test analysis -- --ignored --nocapture band_conventions`.
+#[test]
+#[ignore]
+fn band_conventions_of_run_dirs() {
+    let Some(dirs) = std::env::var_os("GRAINBOX_BAND_RUNS") else {
+        eprintln!("GRAINBOX_BAND_RUNS not set");
+        return;
+    };
+    let conventions = [
+        StrainConvention::PlaneStrainDeviatorNorm,
+        StrainConvention::PrincipalDifference,
+        StrainConvention::MaxShear,
+        StrainConvention::DeviatoricNorm,
+    ];
+    println!(
+        "| run | convention | reference | band fraction | r_m inside | r_m outside | r_m all |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for dir in std::env::split_paths(&dirs) {
+        let frames = load_tracks(&dir.join("tracks.csv")).unwrap();
+        let name = dir.file_name().unwrap().to_string_lossy().to_string();
+        for convention in conventions {
+            for reference in [Reference::Later, Reference::Earlier] {
+                let mut opts = BandOptions::default();
+                opts.micro.convention = convention;
+                opts.micro.reference = reference;
+                let band = shear_band_from_frames(&frames, &opts).unwrap();
+                let f = frames.iter().find(|f| f.frame == band.frames[1]).unwrap();
+                let s = rm_sets(f, Some(&band.membership()));
+                let show = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.1}"));
+                println!(
+                    "| {name} | {convention:?} | {reference:?} | {:.3} | {} | {} | {} |",
+                    band.fraction,
+                    show(s.inside),
+                    show(s.outside),
+                    show(s.all)
+                );
+            }
+        }
+    }
 }

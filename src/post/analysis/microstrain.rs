@@ -1,25 +1,35 @@
 //! Delaunay micro-strain (Catalano et al. 2014, 2D) and shear band membership.
 //!
-//! Centres at the earlier state are triangulated (Delaunay, `spade`). In each triangle the
-//! displacement field to the later state is interpolated linearly, so its gradient G = ∂u/∂X is
-//! constant: G = [u1−u0, u2−u0]·[X1−X0, X2−X0]⁻¹. The small strain is the symmetric part of G,
-//! reported **compression positive** like `history.csv`: ε = −(G + Gᵀ)/2. Each particle gets the
-//! area-weighted mean of the strains of its kept triangles. Sliver rule: see [`SliverRule`].
+//! The centres of the reference state ([`Reference`]: by default the later state, as YADE's
+//! `TesselationWrapper` does) are triangulated (Delaunay, `spade`). In each triangle the
+//! displacement field between the two states is interpolated linearly, so its gradient
+//! G = ∂u/∂X is constant: G = [u1−u0, u2−u0]·[X1−X0, X2−X0]⁻¹ with X the reference positions.
+//! The small strain is the symmetric part of G, reported **compression positive** like
+//! `history.csv`: ε = −(G + Gᵀ)/2. Each particle gets the area-weighted mean of the strains of
+//! its kept triangles. Sliver rule: see [`SliverRule`].
 use super::tracks::Frame;
 use crate::post::AnalysisError;
 use serde::Serialize;
 use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
 
 /// How a 2D strain tensor (ε11, ε22, ε12) is reduced to one local deviatoric strain.
+/// With ε1, ε2 the principal strains, d = ε1 − ε2 and εv = ε1 + ε2.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub enum StrainConvention {
-    /// ε1 − ε2 = 2·√(((ε11−ε22)/2)² + ε12²): consistent with the macroscopic εs = ε1 − ε3
-    /// (default; a homogeneous sample then has local strain = macroscopic Δεs).
+    /// YADE's "Strain_deviator" (`KinematicLocalisationAnalyser::DefToFile`, used by
+    /// `TesselationWrapper.defToVtk*` and hence by the study): the Frobenius norm of the
+    /// deviator of the 3×3 strain, deviator taken with tr/3. A 2D field is plane strain
+    /// (ε33 = ε13 = ε23 = 0), so √(e:e) = √((2/3)(ε11² + ε22² − ε11ε22) + 2ε12²)
+    /// = √(d²/2 + εv²/6): (ε1 − ε2)/√2 for isochoric shear, plus a volumetric part because
+    /// ε33 = 0 is not deviatoric in 3D. Default: the study's convention.
     #[default]
+    PlaneStrainDeviatorNorm,
+    /// ε1 − ε2 = 2·√(((ε11−ε22)/2)² + ε12²): consistent with the macroscopic εs = ε1 − ε3
+    /// (a homogeneous sample then has local strain = macroscopic Δεs).
     PrincipalDifference,
     /// Maximum shear strain (ε1 − ε2)/2 = √(((ε11−ε22)/2)² + ε12²) (= √J2 in 2D).
     MaxShear,
-    /// Norm of the deviatoric tensor √(e:e) = √(2·J2) = (ε1 − ε2)/√2.
+    /// Norm of the 2D deviatoric tensor (tr/2) √(e:e) = √(2·J2) = (ε1 − ε2)/√2.
     DeviatoricNorm,
 }
 
@@ -28,6 +38,10 @@ impl StrainConvention {
     pub fn apply(self, e: [f64; 3]) -> f64 {
         let q = (0.5 * (e[0] - e[1])).hypot(e[2]);
         match self {
+            StrainConvention::PlaneStrainDeviatorNorm => {
+                let v = e[0] + e[1];
+                (2.0 * q * q + v * v / 6.0).sqrt()
+            }
             StrainConvention::PrincipalDifference => 2.0 * q,
             StrainConvention::MaxShear => q,
             StrainConvention::DeviatoricNorm => std::f64::consts::SQRT_2 * q,
@@ -35,7 +49,19 @@ impl StrainConvention {
     }
 }
 
-/// Which triangles are dropped before averaging (all tests are on the earlier state).
+/// The configuration the triangulation, the gradient and the area weights refer to.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub enum Reference {
+    /// The later state: ε = −sym(∂u/∂x) with x the later positions (Eulerian). YADE
+    /// triangulates its state 1, the deformed one (`computeParticlesDeformation` works on
+    /// `TS1->tesselation()`), so this is the study's choice and the default.
+    #[default]
+    Later,
+    /// The earlier state: ε = −sym(∂u/∂X) with X the earlier positions (Lagrangian).
+    Earlier,
+}
+
+/// Which triangles are dropped before averaging (all tests are on the reference state).
 /// A triangle is dropped if any holds:
 /// - `drop_hull` and it has an edge on the convex hull (the long, flat triangles along walls);
 /// - its quality q = 4√3·A/(a²+b²+c²) (1 for equilateral, → 0 for flat) is below `min_quality`;
@@ -69,6 +95,8 @@ impl Default for SliverRule {
 pub struct MicrostrainOptions {
     /// Reduction to a scalar deviatoric strain.
     pub convention: StrainConvention,
+    /// Configuration of the triangulation and the gradient.
+    pub reference: Reference,
     /// Sliver rule.
     pub sliver: SliverRule,
 }
@@ -105,7 +133,8 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Micro-strain from positions `earlier` to `later` (same particles, same order).
+/// Micro-strain from positions `earlier` to `later` (same particles, same order), on the
+/// configuration `opts.reference`.
 /// Errors on length mismatch, non-finite coordinates, or fewer than 3 points.
 pub fn microstrain(
     earlier: &[[f64; 2]],
@@ -113,12 +142,38 @@ pub fn microstrain(
     opts: &MicrostrainOptions,
 ) -> Result<Microstrain, AnalysisError> {
     check_points(earlier, later)?;
+    let mut m = match opts.reference {
+        Reference::Earlier => microstrain_on(earlier, later, &opts.sliver)?,
+        Reference::Later => {
+            // Triangulated on the later state with the reverse displacement −u: its gradient
+            // is −∂u/∂x, so the strain changes sign.
+            let mut m = microstrain_on(later, earlier, &opts.sliver)?;
+            for e in m.strain.iter_mut().flatten() {
+                *e = e.map(|c| -c);
+            }
+            m
+        }
+    };
+    m.deviatoric = m
+        .strain
+        .iter()
+        .map(|e| e.map(|e| opts.convention.apply(e)))
+        .collect();
+    Ok(m)
+}
+
+/// Micro-strain triangulated on `earlier` (the reference), displacements to `later`; the
+/// deviatoric values are left empty.
+fn microstrain_on(
+    earlier: &[[f64; 2]],
+    later: &[[f64; 2]],
+    rule: &SliverRule,
+) -> Result<Microstrain, AnalysisError> {
     let n = earlier.len();
     let tris = triangles(earlier)?;
     let edges: Vec<f64> = tris.iter().flat_map(|t| t.edges).collect();
     let med_edge = median(edges);
     let med_area = median(tris.iter().map(|t| t.area).collect());
-    let rule = &opts.sliver;
     let mut sum = vec![[0.0f64; 3]; n];
     let mut wsum = vec![0.0f64; n];
     let mut kept = 0;
@@ -145,13 +200,9 @@ pub fn microstrain(
     let strain: Vec<Option<[f64; 3]>> = (0..n)
         .map(|i| (wsum[i] > 0.0).then(|| sum[i].map(|s| s / wsum[i])))
         .collect();
-    let deviatoric = strain
-        .iter()
-        .map(|e| e.map(|e| opts.convention.apply(e)))
-        .collect();
     Ok(Microstrain {
         strain,
-        deviatoric,
+        deviatoric: Vec::new(),
         triangles: tris.len(),
         triangles_kept: kept,
     })
@@ -184,7 +235,7 @@ fn check_points(earlier: &[[f64; 2]], later: &[[f64; 2]]) -> Result<(), Analysis
     Ok(())
 }
 
-/// A Delaunay triangle of the earlier positions with the geometry the sliver rule needs.
+/// A Delaunay triangle of the reference positions with the geometry the sliver rule needs.
 struct Triangle {
     /// Particle indices of the corners.
     v: [usize; 3],
@@ -265,7 +316,11 @@ fn triangle_strain(t: &Triangle, earlier: &[[f64; 2]], later: &[[f64; 2]]) -> Op
     Some([-g(0, 0), -g(1, 1), -0.5 * (g(0, 1) + g(1, 0))])
 }
 
-/// Options of the shear band identification.
+/// Options of the shear band identification. The defaults are the study's: the strain is
+/// incremental between the frames nearest εs = 16 % and 20 % (the two states given to YADE;
+/// not the total strain since the start of shear), reduced with YADE's deviator norm
+/// ([`StrainConvention::PlaneStrainDeviatorNorm`]) on the later configuration
+/// ([`Reference::Later`]), and a particle is in the band above 5 %.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct BandOptions {
     /// εs of the earlier frame (nearest frame is used), default 0.16.
@@ -274,7 +329,7 @@ pub struct BandOptions {
     pub to_strain: f64,
     /// Local deviatoric strain threshold for band membership, default 0.05.
     pub threshold: f64,
-    /// Micro-strain options.
+    /// Micro-strain options (convention, reference configuration, sliver rule).
     pub micro: MicrostrainOptions,
 }
 
@@ -304,6 +359,8 @@ pub struct ShearBand {
     pub threshold: f64,
     /// Convention used.
     pub convention: StrainConvention,
+    /// Configuration the strain was computed on.
+    pub reference: Reference,
     /// εs of the earlier and later frames.
     pub strains: [f64; 2],
     /// Frame numbers of the earlier and later frames.
@@ -362,6 +419,7 @@ pub fn shear_band(
         fraction,
         threshold,
         convention: opts.convention,
+        reference: opts.reference,
         strains: [earlier.deviatoric_strain, later.deviatoric_strain],
         frames: [earlier.frame, later.frame],
         triangles: [m.triangles, m.triangles_kept],
@@ -430,5 +488,9 @@ mod tests {
         let e = [0.03, -0.01, 0.0];
         assert!((StrainConvention::PrincipalDifference.apply(e) - 0.04).abs() < 1e-15);
         assert!((StrainConvention::MaxShear.apply(e) - 0.02).abs() < 1e-15);
+        // 3D deviator of diag(0.03, −0.01, 0): mean 0.02/3, √Σ(εi − mean)².
+        let m = 0.02 / 3.0;
+        let yade = ((0.03 - m).powi(2) + (-0.01 - m).powi(2) + m * m).sqrt();
+        assert!((StrainConvention::PlaneStrainDeviatorNorm.apply(e) - yade).abs() < 1e-15);
     }
 }
