@@ -128,7 +128,8 @@ fn analyse_frames(frames: &[Frame], opts: &BandOptions) -> Result<RunAnalysis, A
 }
 
 /// Band fraction and rotation statistics of a run directory (needs `DIR/tracks.csv`), with the
-/// default [`BandOptions`] (frames nearest εs = 16 % and 20 %, threshold 0.05).
+/// default [`BandOptions`], the study's: strain between the frames nearest εs = 16 % and 20 %,
+/// YADE's plane-strain deviator norm on the later configuration, threshold 0.05.
 pub fn analyse_run(dir: &Path) -> Result<AnalysisSummary, AnalysisError> {
     let frames = load_tracks(&dir.join("tracks.csv"))?;
     Ok(analyse_frames(&frames, &BandOptions::default())?.summary)

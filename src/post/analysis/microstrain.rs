@@ -489,7 +489,7 @@ mod tests {
         assert!((StrainConvention::PrincipalDifference.apply(e) - 0.04).abs() < 1e-15);
         assert!((StrainConvention::MaxShear.apply(e) - 0.02).abs() < 1e-15);
         // 3D deviator of diag(0.03, −0.01, 0): mean 0.02/3, √Σ(εi − mean)².
-        let m = 0.02 / 3.0;
+        let m: f64 = 0.02 / 3.0;
         let yade = ((0.03 - m).powi(2) + (-0.01 - m).powi(2) + m * m).sqrt();
         assert!((StrainConvention::PlaneStrainDeviatorNorm.apply(e) - yade).abs() < 1e-15);
     }
