@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 mod run;
 
 mod sweep;
+mod sweep_progress;
 
 mod study;
 

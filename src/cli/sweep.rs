@@ -75,6 +75,24 @@ fn progress(quiet: bool) -> (ProgressBar, bool) {
     (bar, show)
 }
 
+/// A thread that refreshes the bar's message with each running point's
+/// phase every second, until the returned flag is set.
+fn phase_ticker(
+    bar: ProgressBar,
+    running: Arc<std::sync::Mutex<Vec<(String, PathBuf)>>>,
+) -> (Arc<AtomicBool>, std::thread::JoinHandle<()>) {
+    let done = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&done);
+    let handle = std::thread::spawn(move || {
+        while !flag.load(std::sync::atomic::Ordering::Relaxed) {
+            let list = running.lock().map(|r| r.clone()).unwrap_or_default();
+            bar.set_message(super::sweep_progress::message(&list));
+            std::thread::sleep(std::time::Duration::from_millis(500));
+        }
+    });
+    (done, handle)
+}
+
 pub fn run_sweep(args: SweepArgs) -> ExitCode {
     let out = args
         .out
@@ -100,13 +118,16 @@ pub fn run_sweep(args: SweepArgs) -> ExitCode {
         exe,
     };
     let (bar, show) = progress(args.quiet);
-    let mut running: Vec<String> = Vec::new();
+    let running = Arc::new(std::sync::Mutex::new(Vec::<(String, PathBuf)>::new()));
+    let ticker = show.then(|| phase_ticker(bar.clone(), Arc::clone(&running)));
+    let runs_dir = out.join("runs");
     let result = crate::sweep::run(&args.spec, &opts, &stop, |ev, all| {
         bar.set_length(all.len() as u64);
+        let mut running = running.lock().unwrap_or_else(|e| e.into_inner());
         match ev {
-            Event::Started(_, p) => running.push(p.name.clone()),
+            Event::Started(_, p) => running.push((p.name.clone(), runs_dir.join(&p.name))),
             Event::Finished(_, p, o) => {
-                running.retain(|n| n != &p.name);
+                running.retain(|(n, _)| n != &p.name);
                 bar.inc(1);
                 if !show && !args.quiet {
                     let done = all.iter().filter(|o| o.status != Status::Pending).count();
@@ -123,8 +144,12 @@ pub fn run_sweep(args: SweepArgs) -> ExitCode {
                 }
             }
         }
-        bar.set_message(running.join(", "));
+        bar.set_message(super::sweep_progress::message(&running));
     });
+    if let Some((done, handle)) = ticker {
+        done.store(true, std::sync::atomic::Ordering::Relaxed);
+        let _ = handle.join();
+    }
     bar.finish_and_clear();
     let report = match result {
         Ok(r) => r,
