@@ -11,6 +11,9 @@ use serde::{Deserialize, Serialize};
 
 use super::error::DatasetError;
 use crate::post::AnalysisError;
+use crate::post::analysis::history::load_history_as;
+use crate::post::analysis::table::{Quantity, Units};
+use crate::post::analysis::tracks::load_tracks_as;
 use crate::post::analysis::{Frame, History, load_history, load_tracks};
 
 /// A reported scalar with its uncertainty and where it comes from.
@@ -46,6 +49,36 @@ pub struct TestSpec {
     /// Scalars reported for this test alone.
     #[serde(default)]
     pub scalars: BTreeMap<String, Scalar>,
+    /// `Pa` (default), `kPa`, `MPa`, `GPa`, `psi`: `confining_stress` and the stress columns (overrides the dataset's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stress_unit: Option<String>,
+    /// `fraction` (default) or `%`: the strain columns and `at_deviatoric_strain` (overrides the dataset's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain_unit: Option<String>,
+    /// `rad` (default) or `deg`: the `rotation` and `angle` columns of `tracks.csv` (overrides the dataset's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle_unit: Option<String>,
+}
+
+/// Factors to grainbox's units of the unit names `stress`, `strain`, `angle` (a test's or the
+/// dataset's), each falling back to `outer`; an unknown name is an error of `origin`. A
+/// header that names its own unit (`sigma1 [kPa]`, `theta_deg`) wins over these.
+fn resolve_units(
+    names: [&Option<String>; 3],
+    outer: &Units,
+    origin: &str,
+) -> Result<Units, DatasetError> {
+    let one = |name: &Option<String>, field: &str, q: Quantity, dflt: f64| match name {
+        None => Ok(dflt),
+        Some(u) => q.factor(u).ok_or_else(|| {
+            DatasetError::field(origin, format!("`{field}: \"{u}\"` is not {}", q.accepted()))
+        }),
+    };
+    Ok(Units {
+        stress: one(names[0], "stress_unit", Quantity::Stress, outer.stress)?,
+        strain: one(names[1], "strain_unit", Quantity::Strain, outer.strain)?,
+        angle: one(names[2], "angle_unit", Quantity::Angle, outer.angle)?,
+    })
 }
 
 /// `dataset.ron`.
@@ -66,6 +99,15 @@ pub struct DatasetSpec {
     /// `initial_stiffness` as a fraction of the value).
     #[serde(default)]
     pub uncertainties: BTreeMap<String, f64>,
+    /// `Pa` (default), `kPa`, `MPa`, `GPa`, `psi`: `confining_stress` and the stress columns.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stress_unit: Option<String>,
+    /// `fraction` (default) or `%`: the strain columns and `at_deviatoric_strain`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain_unit: Option<String>,
+    /// `rad` (default) or `deg`: the `rotation` and `angle` columns of `tracks.csv`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle_unit: Option<String>,
 }
 
 /// Shear-phase curves, sorted by deviatoric strain.
@@ -186,7 +228,8 @@ fn check_scalars(origin: &str, m: &BTreeMap<String, Scalar>) -> Result<(), Datas
     Ok(())
 }
 
-/// The dataset `spec` of folder `dir`: its scalars and uncertainties checked, each test loaded.
+/// The dataset `spec` of folder `dir`: its units, scalars and uncertainties checked, each
+/// test loaded.
 fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, DatasetError> {
     let origin = dir.join("dataset.ron").display().to_string();
     if spec.tests.is_empty() {
@@ -195,6 +238,11 @@ fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, DatasetError> {
             "`tests` is empty; list at least one test",
         ));
     }
+    let units = resolve_units(
+        [&spec.stress_unit, &spec.strain_unit, &spec.angle_unit],
+        &Units::default(),
+        &origin,
+    )?;
     check_scalars(&origin, &spec.scalars)?;
     for (k, u) in &spec.uncertainties {
         if !(*u > 0.0 && u.is_finite()) {
@@ -207,68 +255,111 @@ fn from_spec(dir: &Path, spec: DatasetSpec) -> Result<Dataset, DatasetError> {
     let single = spec.tests.len() == 1;
     let mut tests = Vec::new();
     for t in &spec.tests {
-        tests.push(load_test(dir, &origin, t, single, spec.scalars.is_empty())?);
+        tests.push(load_test(
+            dir,
+            &origin,
+            t,
+            single,
+            spec.scalars.is_empty(),
+            &units,
+        )?);
     }
     Ok(Dataset {
         name: spec.name,
         source: spec.source,
         dir: dir.to_path_buf(),
         tests,
-        scalars: spec.scalars,
+        scalars: in_strain_unit(spec.scalars, units.strain),
         uncertainties: spec.uncertainties,
         from_run: false,
     })
 }
 
-/// One test of `dataset.ron` (`origin`): its confining stress and scalars checked, its
-/// history (curves) and tracks loaded (by default the folder's own when it is the
-/// `single` test); an error when it has nothing to compare.
+/// `v` times `f`, exactly `v` when `f` is 1.
+fn scaled(v: f64, f: f64) -> f64 {
+    if f == 1.0 { v } else { v * f }
+}
+
+/// Scalars with their `at_deviatoric_strain` converted by `strain` to a fraction.
+fn in_strain_unit(mut m: BTreeMap<String, Scalar>, strain: f64) -> BTreeMap<String, Scalar> {
+    for s in m.values_mut() {
+        s.at_deviatoric_strain = s.at_deviatoric_strain.map(|e| scaled(e, strain));
+    }
+    m
+}
+
+/// A data file of test `t` of `dataset.ron` (`origin`): the one it names, else `default`
+/// when it is the folder's `single` test and the file exists.
+fn pick_file(
+    dir: &Path,
+    origin: &str,
+    t: &TestSpec,
+    given: &Option<String>,
+    default: &str,
+    single: bool,
+) -> Result<Option<PathBuf>, DatasetError> {
+    match given {
+        Some(f) => {
+            let p = dir.join(f);
+            if p.is_file() {
+                Ok(Some(p))
+            } else {
+                Err(DatasetError::field(
+                    origin,
+                    format!(
+                        "test `{}` names {} which does not exist",
+                        t.name,
+                        p.display()
+                    ),
+                ))
+            }
+        }
+        None if single && dir.join(default).is_file() => Ok(Some(dir.join(default))),
+        None => Ok(None),
+    }
+}
+
+/// One test of `dataset.ron` (`origin`): its units (over the dataset's `outer`), confining
+/// stress and scalars checked, its history (curves) and tracks loaded (by default the
+/// folder's own when it is the `single` test); an error when it has nothing to compare.
 fn load_test(
     dir: &Path,
     origin: &str,
     t: &TestSpec,
     single: bool,
     no_dataset_scalars: bool,
+    outer: &Units,
 ) -> Result<TestData, DatasetError> {
+    let test_origin = format!("{origin}: test `{}`", t.name);
+    let units = resolve_units(
+        [&t.stress_unit, &t.strain_unit, &t.angle_unit],
+        outer,
+        &test_origin,
+    )?;
     if !(t.confining_stress > 0.0 && t.confining_stress.is_finite()) {
         return Err(DatasetError::field(
             origin,
             format!(
-                "test `{}` has confining_stress {}; it must be > 0 (Pa)",
+                "test `{}` has confining_stress {}; it must be > 0 (Pa, or the stress_unit)",
                 t.name, t.confining_stress
             ),
         ));
     }
-    check_scalars(&format!("{origin}: test `{}`", t.name), &t.scalars)?;
-    let pick = |given: &Option<String>, default: &str| -> Result<Option<PathBuf>, DatasetError> {
-        match given {
-            Some(f) => {
-                let p = dir.join(f);
-                if p.is_file() {
-                    Ok(Some(p))
-                } else {
-                    Err(DatasetError::field(
-                        origin,
-                        format!(
-                            "test `{}` names {} which does not exist",
-                            t.name,
-                            p.display()
-                        ),
-                    ))
-                }
-            }
-            None if single && dir.join(default).is_file() => Ok(Some(dir.join(default))),
-            None => Ok(None),
-        }
-    };
-    let hp = pick(&t.history, "history.csv")?;
-    let tp = pick(&t.tracks, "tracks.csv")?;
+    let confining = scaled(t.confining_stress, units.stress);
+    check_scalars(&test_origin, &t.scalars)?;
+    let hp = pick_file(dir, origin, t, &t.history, "history.csv", single)?;
+    let tp = pick_file(dir, origin, t, &t.tracks, "tracks.csv", single)?;
     let curves = match &hp {
-        Some(p) => Some(load_curves(p)?),
+        Some(p) => {
+            let h = load_history_as(p, &units)?;
+            let c = curves_from_history(&h, &p.display().to_string())?;
+            check_confining(&test_origin, confining, &h, p)?;
+            Some(c)
+        }
         None => None,
     };
     let frames = match &tp {
-        Some(p) => Some(load_tracks(p)?),
+        Some(p) => Some(load_tracks_as(p, &units)?),
         None => None,
     };
     if curves.is_none() && frames.is_none() && t.scalars.is_empty() && no_dataset_scalars {
@@ -282,12 +373,50 @@ fn load_test(
     }
     Ok(TestData {
         name: t.name.clone(),
-        confining_stress: Some(t.confining_stress),
+        confining_stress: Some(confining),
         curves,
         frames,
-        scalars: t.scalars.clone(),
+        scalars: in_strain_unit(t.scalars.clone(), units.strain),
         history_path: hp,
     })
+}
+
+/// Largest factor between a test's `confining_stress` and the median |σ3| of its shear rows.
+pub const CONFINING_MISMATCH: f64 = 3.0;
+
+/// An error when the σ3 column of history `h` (file `path`) and the test's confining stress
+/// (both in Pa) differ by more than [`CONFINING_MISMATCH`]: a stress unit given wrong.
+fn check_confining(
+    origin: &str,
+    confining: f64,
+    h: &History,
+    path: &Path,
+) -> Result<(), DatasetError> {
+    let Some(s3) = h.col("sigma3") else {
+        return Ok(());
+    };
+    let mut v: Vec<f64> = h
+        .shear_rows()
+        .iter()
+        .map(|&r| s3[r].abs())
+        .filter(|x| x.is_finite())
+        .collect();
+    if v.is_empty() {
+        return Ok(());
+    }
+    v.sort_by(f64::total_cmp);
+    let median = v[v.len() / 2];
+    let ratio = median / confining;
+    if (1.0 / CONFINING_MISMATCH..=CONFINING_MISMATCH).contains(&ratio) {
+        return Ok(());
+    }
+    Err(DatasetError::field(
+        origin,
+        format!(
+            "confining_stress is {confining:e} Pa but σ3 in {} is {median:e} Pa (median over the shear rows), {ratio:.3e} times it; check stress_unit (it applies to confining_stress and to the stress columns) or a unit in the header",
+            path.display()
+        ),
+    ))
 }
 
 /// A run directory read as a dataset of one test.
@@ -390,17 +519,42 @@ pub fn load_curves(path: &Path) -> Result<Curves, DatasetError> {
     curves_from_history(&h, &path.display().to_string())
 }
 
-/// Line number (1-based, header = line 1) of data row `r`.
-fn line(r: usize) -> usize {
-    r + 2
+/// `origin:line:field` of row `r` of column `name` of `h` (the field of the cell that is not a
+/// number when `name` was derived from several).
+fn at(h: &History, origin: &str, name: &str, r: usize) -> String {
+    match h.field_of(name, r) {
+        Some(f) => format!("{origin}:{}:{}", h.line(r), f + 1),
+        None => format!("{origin}:{}", h.line(r)),
+    }
 }
 
+/// The error for the cell of column `name` at row `r` that is not a finite number.
+fn not_finite(h: &History, origin: &str, name: &str, r: usize) -> DatasetError {
+    let field = h.field_of(name, r);
+    let header = field
+        .and_then(|f| h.columns.get(f))
+        .map(String::as_str)
+        .unwrap_or(name);
+    let found = match field.and_then(|f| h.unparsed.get(&(f, r))) {
+        Some(text) => format!("'{text}'"),
+        None => "NaN or empty".to_string(),
+    };
+    DatasetError::field(
+        at(h, origin, name, r),
+        format!(
+            "`{name}` is NaN or not a number ({found} in column '{header}'); expected a finite number"
+        ),
+    )
+}
+
+/// Shear-phase curves of history `h` read from `origin` (see [`load_curves`]). Errors name
+/// the file, line and column.
 pub fn curves_from_history(h: &History, origin: &str) -> Result<Curves, DatasetError> {
     let Some(es) = h.col("deviatoric_strain") else {
         return Err(DatasetError::field(
             origin,
             format!(
-                "missing column `deviatoric_strain` (εs = ε1 − ε3 as a fraction); columns present: {}",
+                "missing column `deviatoric_strain` (εs = ε1 − ε3 as a fraction; or `axial_strain` and `lateral_strain`); columns present: {}",
                 h.columns.join(", ")
             ),
         ));
@@ -425,49 +579,41 @@ pub fn curves_from_history(h: &History, origin: &str) -> Result<Curves, DatasetE
             format!("{} shear rows; need at least 3", rows.len()),
         ));
     }
-    let check = |name: &str, col: &[f64]| -> Result<(), DatasetError> {
+    let check = |names: &[&str], col: &[f64]| -> Result<(), DatasetError> {
         for &r in &rows {
             if !col[r].is_finite() {
-                return Err(DatasetError::field(
-                    format!("{origin}:{}", line(r)),
-                    format!("`{name}` is NaN or not a number"),
-                ));
+                let name = names
+                    .iter()
+                    .copied()
+                    .find(|n| h.col(n).is_some_and(|c| !c[r].is_finite()))
+                    .unwrap_or(names[names.len() - 1]);
+                return Err(not_finite(h, origin, name, r));
             }
         }
         Ok(())
     };
-    check("deviatoric_strain", es)?;
+    check(&["deviatoric_strain"], es)?;
     let ratio = if has_ratio {
-        let name = if h.col("stress_ratio").is_some() {
-            "stress_ratio"
-        } else {
-            "sigma1/sigma3"
-        };
         let v = ratio.unwrap_or_default();
-        check(name, &v)?;
+        let from_ratio = h
+            .col("stress_ratio")
+            .is_some_and(|c| c.iter().any(|v| v.is_finite()));
+        if from_ratio {
+            check(&["stress_ratio"], &v)?;
+        } else {
+            check(&["sigma1", "sigma3"], &v)?;
+        }
         Some(v)
     } else {
         None
     };
     if let Some(ev) = ev {
-        check("volumetric_strain", ev)?;
+        check(&["volumetric_strain"], ev)?;
     }
     let coordination = h
         .col("coordination")
         .filter(|c| rows.iter().all(|&r| c[r].is_finite()));
-    let mut run_max = f64::NEG_INFINITY;
-    for &r in &rows {
-        if es[r] < run_max - STRAIN_JITTER {
-            return Err(DatasetError::field(
-                format!("{origin}:{}", line(r)),
-                format!(
-                    "deviatoric_strain decreases from {:.6} to {:.6}; the shear rows must be ordered by increasing strain",
-                    run_max, es[r]
-                ),
-            ));
-        }
-        run_max = run_max.max(es[r]);
-    }
+    check_increasing(h, origin, es, &rows)?;
     // Stable sort by strain (jitter only reorders neighbours).
     let mut order = rows.clone();
     order.sort_by(|a, b| es[*a].total_cmp(&es[*b]));
@@ -478,4 +624,33 @@ pub fn curves_from_history(h: &History, origin: &str) -> Result<Curves, DatasetE
         volumetric_strain: ev.map(pick),
         coordination: coordination.map(pick),
     })
+}
+
+/// An error at the first of `rows` where εs `es` falls more than [`STRAIN_JITTER`] below
+/// its running maximum.
+fn check_increasing(
+    h: &History,
+    origin: &str,
+    es: &[f64],
+    rows: &[usize],
+) -> Result<(), DatasetError> {
+    let mut run_max = f64::NEG_INFINITY;
+    for &r in rows {
+        if es[r] < run_max - STRAIN_JITTER {
+            let hint = if rows.iter().all(|&k| es[k] <= STRAIN_JITTER) {
+                " (grainbox counts compression positive, εs = ε1 − ε3 ≥ 0: negate the strains of a tension-positive code)"
+            } else {
+                ""
+            };
+            return Err(DatasetError::field(
+                at(h, origin, "deviatoric_strain", r),
+                format!(
+                    "deviatoric_strain decreases from {:.6} to {:.6}; the shear rows must be ordered by increasing strain{hint}",
+                    run_max, es[r]
+                ),
+            ));
+        }
+        run_max = run_max.max(es[r]);
+    }
+    Ok(())
 }

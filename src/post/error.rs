@@ -37,6 +37,15 @@ pub enum AnalysisError {
         expected: &'static str,
         column: String,
     },
+    /// A cell or a header that reads but cannot be used (what was expected in `message`).
+    #[error("{}:{line}:{field}: {message}", path.display())]
+    Invalid {
+        path: PathBuf,
+        line: u64,
+        /// 1-based field number.
+        field: usize,
+        message: String,
+    },
     /// A negative particle id in `tracks.csv`.
     #[error("{}:{line}:{field}: negative particle id {id}", path.display())]
     NegativeId {

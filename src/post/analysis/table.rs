@@ -128,3 +128,206 @@ impl Table {
         }
     }
 }
+
+/// What a column holds, for the units its header or the dataset may name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// Pa.
+    Stress,
+    /// Fraction.
+    Strain,
+    /// m (pixels accepted as they are: nothing computed depends on the length scale).
+    Length,
+    /// rad.
+    Angle,
+    /// A pure number (ratio, count, label): no unit.
+    Number,
+}
+
+impl Quantity {
+    /// The units accepted for this quantity, as a message lists them.
+    pub fn accepted(self) -> &'static str {
+        match self {
+            Quantity::Stress => "a stress unit (Pa, kPa, MPa, GPa, psi)",
+            Quantity::Strain => "a strain unit (fraction, %)",
+            Quantity::Length => "a length unit (m, mm, cm, um, px)",
+            Quantity::Angle => "an angle unit (rad, deg)",
+            Quantity::Number => "a plain number (no unit)",
+        }
+    }
+
+    /// Factor from `unit` (case-insensitive) to grainbox's unit of this quantity; None when
+    /// `unit` is not one of it.
+    pub fn factor(self, unit: &str) -> Option<f64> {
+        let u = unit.trim().to_lowercase();
+        let f = match (self, u.as_str()) {
+            (Quantity::Stress, "pa" | "n/m2" | "n/m^2") => 1.0,
+            (Quantity::Stress, "kpa") => 1e3,
+            (Quantity::Stress, "mpa") => 1e6,
+            (Quantity::Stress, "gpa") => 1e9,
+            (Quantity::Stress, "psi") => 6894.757293168361,
+            (Quantity::Strain, "" | "1" | "-" | "fraction") => 1.0,
+            (Quantity::Strain, "%" | "pct" | "percent") => 0.01,
+            (Quantity::Length, "m") => 1.0,
+            (Quantity::Length, "mm") => 1e-3,
+            (Quantity::Length, "cm") => 1e-2,
+            (Quantity::Length, "um" | "µm" | "μm" | "micron") => 1e-6,
+            (Quantity::Length, "px" | "pixel" | "pixels") => 1.0,
+            (Quantity::Angle, "rad" | "radian" | "radians") => 1.0,
+            (Quantity::Angle, "deg" | "degree" | "degrees" | "°") => std::f64::consts::PI / 180.0,
+            (Quantity::Number, "" | "1" | "-") => 1.0,
+            _ => return None,
+        };
+        Some(f)
+    }
+}
+
+/// Factors to grainbox's units (Pa, fraction, rad) for the columns whose header names no
+/// unit of its own (the dataset's `stress_unit`, `strain_unit`, `angle_unit`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Units {
+    pub stress: f64,
+    pub strain: f64,
+    pub angle: f64,
+}
+
+impl Default for Units {
+    fn default() -> Self {
+        Units {
+            stress: 1.0,
+            strain: 1.0,
+            angle: 1.0,
+        }
+    }
+}
+
+impl Units {
+    /// The factor for a column of quantity `q` whose header names no unit.
+    pub fn of(&self, q: Quantity) -> f64 {
+        match q {
+            Quantity::Stress => self.stress,
+            Quantity::Strain => self.strain,
+            Quantity::Angle => self.angle,
+            Quantity::Length | Quantity::Number => 1.0,
+        }
+    }
+}
+
+/// Unit suffixes recognised after a last `_` of a header (`x_mm`, `sigma1_kpa`, `theta_deg`).
+const SUFFIX_UNITS: &[&str] = &[
+    "m", "mm", "cm", "um", "px", "pa", "kpa", "mpa", "gpa", "rad", "deg", "pct", "percent",
+];
+
+/// A header split into its normalised name and the unit it names, if any: lower case, Greek
+/// σ ε θ φ spelled out (`sigma`, `eps`, `theta`, `phi`), every run of characters other than
+/// letters, digits and `/` made one `_`; the unit is the text of a trailing `[…]` or `(…)`,
+/// a trailing `%`, or a last `_` part among `m, mm, cm, um, px, pa, kpa, mpa, gpa, rad, deg,
+/// pct, percent`. `"Sigma1 [kPa]"` → (`sigma1`, `kPa`); `"x_m"` → (`x`, `m`).
+pub fn split_header(header: &str) -> (String, Option<String>) {
+    let h = header.trim();
+    let mut unit = None;
+    let mut base = h;
+    for (open, close) in [('[', ']'), ('(', ')')] {
+        if h.ends_with(close)
+            && let Some(i) = h.rfind(open)
+        {
+            unit = Some(h[i + 1..h.len() - close.len_utf8()].trim().to_string());
+            base = h[..i].trim();
+            break;
+        }
+    }
+    if unit.is_none()
+        && let Some(b) = base.strip_suffix('%')
+    {
+        unit = Some("%".to_string());
+        base = b;
+    }
+    let mut name = String::new();
+    for ch in base.to_lowercase().chars() {
+        let spelled = match ch {
+            'σ' | 'ς' => Some("sigma"),
+            'ε' | 'ϵ' => Some("eps"),
+            'θ' => Some("theta"),
+            'φ' | 'ϕ' => Some("phi"),
+            _ => None,
+        };
+        if let Some(s) = spelled {
+            name.push_str(s);
+        } else if ch.is_ascii_alphanumeric() || ch == '/' {
+            name.push(ch);
+        } else if !name.ends_with('_') {
+            name.push('_');
+        }
+    }
+    let mut name = name.trim_matches('_').to_string();
+    if unit.is_none()
+        && let Some(i) = name.rfind('_')
+        && SUFFIX_UNITS.contains(&&name[i + 1..])
+        && i > 0
+    {
+        unit = Some(name[i + 1..].to_string());
+        name.truncate(i);
+        name = name.trim_end_matches('_').to_string();
+    }
+    (name, unit)
+}
+
+/// A column found by [`Table::find`]: its index and the unit its header names, if any.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Found {
+    pub index: usize,
+    pub unit: Option<String>,
+}
+
+impl Table {
+    /// The column `name` (exactly, as grainbox writes it), else the first header whose
+    /// normalised name ([`split_header`]) is `name` or one of `aliases`, in that order.
+    pub fn find(&self, name: &str, aliases: &[&str]) -> Option<Found> {
+        if let Some(index) = self.col(name) {
+            return Some(Found { index, unit: None });
+        }
+        let split: Vec<(String, Option<String>)> =
+            self.headers.iter().map(|h| split_header(h)).collect();
+        std::iter::once(name)
+            .chain(aliases.iter().copied())
+            .find_map(|want| {
+                split.iter().position(|(n, _)| n == want).map(|index| Found {
+                    index,
+                    unit: split[index].1.clone(),
+                })
+            })
+    }
+
+    /// The factor to grainbox's unit of found column `f` holding `q`: from the unit its header
+    /// names, else `units`. A unit of another quantity is an error at line 1, that field.
+    pub fn factor(&self, f: &Found, q: Quantity, units: &Units) -> Result<f64, AnalysisError> {
+        match &f.unit {
+            None => Ok(units.of(q)),
+            Some(u) => q.factor(u).ok_or_else(|| AnalysisError::Invalid {
+                path: self.path.clone(),
+                line: 1,
+                field: f.index + 1,
+                message: format!(
+                    "unit '{u}' of column '{}' is not {}",
+                    self.headers[f.index],
+                    q.accepted()
+                ),
+            }),
+        }
+    }
+
+    /// Line number of data row `row` in the file.
+    pub fn line(&self, row: usize) -> u64 {
+        self.rows[row].0
+    }
+
+    /// An [`AnalysisError::Invalid`] at data row `row`, column `col`.
+    pub fn invalid(&self, row: usize, col: usize, message: impl Into<String>) -> AnalysisError {
+        AnalysisError::Invalid {
+            path: self.path.clone(),
+            line: self.rows[row].0,
+            field: col + 1,
+            message: message.into(),
+        }
+    }
+}
