@@ -185,6 +185,7 @@ fn another_codes_dataset_gives_the_observables_of_the_original() {
         "max_dilatancy_rate",
     ] {
         let (a, b) = (scalar(&o, k), scalar(&c, k));
+        eprintln!("{k}: original {a}, converted {b}");
         assert!(
             (a - b).abs() <= 1e-9 * a.abs().max(1e-9),
             "{k}: original {a}, converted {b}"
@@ -199,7 +200,10 @@ fn another_codes_dataset_gives_the_observables_of_the_original() {
             assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "{k}: {x} vs {y}");
         }
     }
-    let stiff = (scalar(&o, "initial_stiffness"), scalar(&c, "initial_stiffness"));
+    let stiff = (
+        scalar(&o, "initial_stiffness"),
+        scalar(&c, "initial_stiffness"),
+    );
     assert!((stiff.0 / stiff.1 - 1.0).abs() < 1e-3, "{stiff:?}");
 }
 
@@ -224,7 +228,11 @@ fn history_from_principal_strains_with_units_in_headers_and_a_stage_column() {
     );
     let ds = diagnose::load_dataset(&d).unwrap();
     let c = ds.tests[0].curves.as_ref().unwrap();
-    assert_eq!(c.deviatoric_strain.len(), 3, "the stage column picks the shear rows");
+    assert_eq!(
+        c.deviatoric_strain.len(),
+        3,
+        "the stage column picks the shear rows"
+    );
     assert!((c.deviatoric_strain[1] - 0.032).abs() < 1e-12);
     assert!((c.volumetric_strain.as_ref().unwrap()[2] - 0.01).abs() < 1e-12);
     assert_eq!(c.stress_ratio.as_ref().unwrap(), &vec![1.5, 1.8, 1.9]);
@@ -237,6 +245,15 @@ fn history_from_principal_strains_with_units_in_headers_and_a_stage_column() {
     let ds = diagnose::load_dataset(&d).unwrap();
     let c = ds.tests[0].curves.as_ref().unwrap();
     assert_eq!(c.deviatoric_strain[0], 0.0);
+    assert_eq!(c.stress_ratio.as_ref().unwrap(), &vec![1.0, 1.5, 1.8]);
+    // σ1 from the deviator stress q and σ3.
+    write(
+        &d,
+        "history.csv",
+        "eps_s,q [kPa],sigma_3 [kPa]\n0,0,40\n0.01,20,40\n0.02,32,40\n",
+    );
+    let ds = diagnose::load_dataset(&d).unwrap();
+    let c = ds.tests[0].curves.as_ref().unwrap();
     assert_eq!(c.stress_ratio.as_ref().unwrap(), &vec![1.0, 1.5, 1.8]);
 }
 
@@ -258,7 +275,10 @@ fn strain_unit_and_test_units_override_the_dataset() {
     let ds = diagnose::load_dataset(&d).unwrap();
     let t = &ds.tests[0];
     assert_eq!(t.confining_stress, Some(40000.0));
-    assert_eq!(t.curves.as_ref().unwrap().deviatoric_strain, vec![0.0, 0.05, 0.1]);
+    assert_eq!(
+        t.curves.as_ref().unwrap().deviatoric_strain,
+        vec![0.0, 0.05, 0.1]
+    );
     assert!((t.scalars["rm_total_deg"].at_deviatoric_strain.unwrap() - 0.1).abs() < 1e-15);
 }
 
@@ -341,33 +361,57 @@ fn tracks_error(d: &Path, text: &str) -> String {
 fn unusable_tracks_get_file_line_and_column() {
     let d = temp_dir("bad_tracks");
     let head = "frame,id,size_class,deviatoric_strain,x,y,radius,rotation\n";
-    let e = tracks_error(&d, &format!("{head}0,1001,fine,0,0,0,1,0\n0,1001,coarse,0,1,0,2,0\n"));
-    assert!(e.contains("tracks.csv:3:2") && e.contains("appears twice"), "{e}");
+    let e = tracks_error(
+        &d,
+        &format!("{head}0,1001,fine,0,0,0,1,0\n0,1001,coarse,0,1,0,2,0\n"),
+    );
+    assert!(
+        e.contains("tracks.csv:3:2") && e.contains("appears twice"),
+        "{e}"
+    );
     assert!(e.contains("line 2"), "{e}");
     let e = tracks_error(&d, &format!("{head}0,1,a,0,0,0,1,0\n0,2,b,0,1,0,1,0\n"));
-    assert!(e.contains("tracks.csv:3:3") && e.contains("same mean radius"), "{e}");
-    let e = tracks_error(&d, &format!("{head}0,1,coarse,0,0,0,1,0\n0,2,fine,0,1,0,2,0\n"));
-    assert!(e.contains("tracks.csv:2:3") && e.contains("opposite"), "{e}");
+    assert!(
+        e.contains("tracks.csv:3:3") && e.contains("same mean radius"),
+        "{e}"
+    );
+    let e = tracks_error(
+        &d,
+        &format!("{head}0,1,coarse,0,0,0,1,0\n0,2,fine,0,1,0,2,0\n"),
+    );
+    assert!(
+        e.contains("tracks.csv:2:3") && e.contains("opposite"),
+        "{e}"
+    );
     let e = tracks_error(
         &d,
         "frame,id,grade,deviatoric_strain,x,y,rotation\n0,1,A,0,0,0,0\n0,2,B,0,1,0,0\n",
     );
     assert!(e.contains("tracks.csv:2:3") && e.contains("radius"), "{e}");
-    let e = tracks_error(
-        &d,
-        "frame,id,deviatoric_strain,x,y,rotation\n0,1,0,0,0,0\n",
+    let e = tracks_error(&d, "frame,id,deviatoric_strain,x,y,rotation\n0,1,0,0,0,0\n");
+    assert!(
+        e.contains("tracks.csv:1:") && e.contains("neither a size_class nor a radius"),
+        "{e}"
     );
-    assert!(e.contains("tracks.csv:1:") && e.contains("neither a size_class nor a radius"), "{e}");
     let e = tracks_error(&d, &format!("{head}0,1,0,0,0,0,1,0\n0,,1,0,1,0,1,0\n"));
-    assert!(e.contains("tracks.csv:3:2") && e.contains("expected a particle id"), "{e}");
+    assert!(
+        e.contains("tracks.csv:3:2") && e.contains("expected a particle id"),
+        "{e}"
+    );
     let e = tracks_error(&d, &format!("{head}0,1,0,0,0,0,1,0\n0,2,1,0,1,0,1,spin\n"));
     assert!(e.contains("tracks.csv:3:8") && e.contains("'spin'"), "{e}");
     let e = tracks_error(
         &d,
         "frame,id,size_class,deviatoric_strain,x [kPa],y,radius,rotation\n0,1,0,0,0,0,1,0\n",
     );
-    assert!(e.contains("tracks.csv:1:5") && e.contains("not a length unit"), "{e}");
-    let e = tracks_error(&d, "frame,id,size_class,deviatoric_strain,x,y,radius\n0,1,0,0,0,0,1\n");
+    assert!(
+        e.contains("tracks.csv:1:5") && e.contains("not a length unit"),
+        "{e}"
+    );
+    let e = tracks_error(
+        &d,
+        "frame,id,size_class,deviatoric_strain,x,y,radius\n0,1,0,0,0,0,1\n",
+    );
     assert!(e.contains("missing column 'rotation'"), "{e}");
 }
 
@@ -387,19 +431,28 @@ fn unusable_histories_and_units_get_file_line_and_column() {
         "# from the lab\nstep,eps_s,sigma1,sigma3\n1,0,40,40\n2,0.01,55,40\n3,0.02,n/a,40\n",
     );
     assert!(e.contains("history.csv:5:3") && e.contains("'n/a'"), "{e}");
-    assert!(e.contains("column 'sigma1'") && e.contains("expected a finite number"), "{e}");
+    assert!(
+        e.contains("column 'sigma1'") && e.contains("expected a finite number"),
+        "{e}"
+    );
     let e = dataset_error(
         &d,
         ron,
         "eps_s,sigma1 [deg],sigma3\n0,40,40\n0.01,55,40\n0.02,60,40\n",
     );
-    assert!(e.contains("history.csv:1:2") && e.contains("not a stress unit"), "{e}");
+    assert!(
+        e.contains("history.csv:1:2") && e.contains("not a stress unit"),
+        "{e}"
+    );
     let e = dataset_error(
         &d,
         r#"(name: "b", stress_unit: "kpascal", tests: [(name: "a", confining_stress: 40.0)])"#,
         "eps_s,sigma1,sigma3\n0,40,40\n0.01,55,40\n0.02,60,40\n",
     );
-    assert!(e.contains("dataset.ron") && e.contains("stress_unit") && e.contains("kpascal"), "{e}");
+    assert!(
+        e.contains("dataset.ron") && e.contains("stress_unit") && e.contains("kpascal"),
+        "{e}"
+    );
     let e = dataset_error(
         &d,
         r#"(name: "b", tests: [(name: "a", confining_stress: 40.0, angle_unit: "grad")])"#,
@@ -419,7 +472,10 @@ fn unusable_histories_and_units_get_file_line_and_column() {
         ron,
         "eps_s,sigma1,sigma3\n0,40,40\n-0.01,55,40\n-0.02,60,40\n-0.03,61,40\n",
     );
-    assert!(e.contains("history.csv:3:1") && e.contains("compression positive"), "{e}");
+    assert!(
+        e.contains("history.csv:3:1") && e.contains("compression positive"),
+        "{e}"
+    );
     let e = dataset_error(
         &d,
         r#"(name: "b", tests: [(name: "a", confining_stress: 40.0, units: "kPa")])"#,

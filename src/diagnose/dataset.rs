@@ -71,7 +71,10 @@ fn resolve_units(
     let one = |name: &Option<String>, field: &str, q: Quantity, dflt: f64| match name {
         None => Ok(dflt),
         Some(u) => q.factor(u).ok_or_else(|| {
-            DatasetError::field(origin, format!("`{field}: \"{u}\"` is not {}", q.accepted()))
+            DatasetError::field(
+                origin,
+                format!("`{field}: \"{u}\"` is not {}", q.accepted()),
+            )
         }),
     };
     Ok(Units {

@@ -291,10 +291,13 @@ impl Table {
         std::iter::once(name)
             .chain(aliases.iter().copied())
             .find_map(|want| {
-                split.iter().position(|(n, _)| n == want).map(|index| Found {
-                    index,
-                    unit: split[index].1.clone(),
-                })
+                split
+                    .iter()
+                    .position(|(n, _)| n == want)
+                    .map(|index| Found {
+                        index,
+                        unit: split[index].1.clone(),
+                    })
             })
     }
 

@@ -60,27 +60,80 @@ impl Frame {
 pub const TRACK_ALIASES: &[(&str, &[&str])] = &[
     (
         "frame",
-        &["frame_id", "frame_no", "frame_number", "image", "snapshot", "step", "timestep"],
+        &[
+            "frame_id",
+            "frame_no",
+            "frame_number",
+            "image",
+            "snapshot",
+            "step",
+            "timestep",
+        ],
     ),
     (
         "deviatoric_strain",
-        &["eps_s", "epsilon_s", "es", "eps_d", "epsilon_d", "shear_strain"],
+        &[
+            "eps_s",
+            "epsilon_s",
+            "es",
+            "eps_d",
+            "epsilon_d",
+            "shear_strain",
+        ],
     ),
     (
         "id",
-        &["particle_id", "particle", "pid", "grain_id", "grain", "track_id", "track"],
+        &[
+            "particle_id",
+            "particle",
+            "pid",
+            "grain_id",
+            "grain",
+            "track_id",
+            "track",
+        ],
     ),
     (
         "size_class",
         &["class", "size_label", "species", "type", "grade"],
     ),
-    ("x", &["pos_x", "position_x", "px", "cx", "xc", "x_c", "center_x", "centre_x"]),
-    ("y", &["pos_y", "position_y", "py", "cy", "yc", "y_c", "center_y", "centre_y"]),
+    (
+        "x",
+        &[
+            "pos_x",
+            "position_x",
+            "px",
+            "cx",
+            "xc",
+            "x_c",
+            "center_x",
+            "centre_x",
+        ],
+    ),
+    (
+        "y",
+        &[
+            "pos_y",
+            "position_y",
+            "py",
+            "cy",
+            "yc",
+            "y_c",
+            "center_y",
+            "centre_y",
+        ],
+    ),
     ("radius", &["r"]),
     ("diameter", &["d", "diam"]),
     (
         "rotation",
-        &["theta", "rot", "cumulative_rotation", "total_rotation", "rotation_angle"],
+        &[
+            "theta",
+            "rot",
+            "cumulative_rotation",
+            "total_rotation",
+            "rotation_angle",
+        ],
     ),
     ("sides", &["n_sides", "nsides", "vertices", "n_vertices"]),
     ("angle", &["orientation", "phi"]),
@@ -364,7 +417,13 @@ fn size_classes(
     let class_of = rank_labels(t, col, &labels, radius.is_some())?;
     Ok(keys
         .iter()
-        .map(|k| class_of.iter().find(|c| &c.0 == k).map(|c| c.1).unwrap_or(0))
+        .map(|k| {
+            class_of
+                .iter()
+                .find(|c| &c.0 == k)
+                .map(|c| c.1)
+                .unwrap_or(0)
+        })
         .collect())
 }
 
