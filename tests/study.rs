@@ -252,3 +252,29 @@ fn runs_at_another_inertial_number_are_their_own_row() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn readme_validation_table_is_generated_from_the_committed_results() {
+    use grainbox::sweep::study_markdown::{block_of, markdown};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let csv_path = root.join("scenes/study/results/study.csv");
+    let csv = std::fs::read_to_string(&csv_path).expect("scenes/study/results/study.csv");
+    let table = markdown(&csv, "study.csv").unwrap();
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let block = block_of(&readme).expect("README.md has no study-table block");
+    assert_eq!(
+        block, table,
+        "README's validation table differs from scenes/study/results/study.csv: run \
+         `grainbox study scenes/study/results --readme README.md`"
+    );
+    // The full matrix: the five models at three pressures each.
+    for model in [
+        "disks_hertz",
+        "hexagons_hertz",
+        "disks_linear",
+        "disks_rolling",
+        "hexagons_linear",
+    ] {
+        assert!(table.contains(&format!("| {model} | mean of all | ")), "{model}: {table}");
+    }
+}
