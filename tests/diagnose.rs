@@ -66,7 +66,6 @@ fn tiny_sample_dataset(dir: &Path, confining: f64) {
 fn opts(candidates: &[&str]) -> DiagnoseOptions {
     DiagnoseOptions {
         candidates: Some(candidates.iter().map(|s| s.to_string()).collect()),
-        runs_per_parameter: 6,
         ..DiagnoseOptions::default()
     }
 }
@@ -143,7 +142,7 @@ fn hidden_rolling_resistance_is_found_with_tracks() {
             "contact_stiffness",
         ]),
     );
-    check_first(&d, "rolling_resistance", "rolling_friction", 0.13, 0.27);
+    check_first(&d, "rolling_resistance", "rolling_friction", 0.18, 0.22);
     assert!(d.ambiguities.is_empty(), "{:?}", d.ambiguities);
     // The worst mismatch is phrased in plain words.
     assert!(!d.summary.is_empty());
@@ -178,14 +177,8 @@ fn hidden_contact_stiffness_is_found() {
         ]),
     );
     // The weakest signal: a tiny sample decorrelates when the stiffness (hence the time step
-    // and the generated packing) changes; the scale is recovered within a factor 1.5.
-    check_first(
-        &d,
-        "contact_stiffness",
-        "stiffness_scale",
-        3.0 / 1.5,
-        3.0 * 1.5,
-    );
+    // and the generated packing) changes; the scale is still recovered within 10 %.
+    check_first(&d, "contact_stiffness", "stiffness_scale", 2.7, 3.3);
 }
 
 /// Hidden interparticle friction μ = 0.35 (model 0.2), with two confining pressures: one
@@ -231,7 +224,7 @@ fn hidden_friction_is_found_and_gain_holds_out() {
         ])
     };
     let d = run_diag(&data, &out, &o);
-    check_first(&d, "interparticle_friction", "friction", 0.28, 0.42);
+    check_first(&d, "interparticle_friction", "friction", 0.315, 0.385);
     let held = d
         .gain
         .as_ref()

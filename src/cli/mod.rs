@@ -90,6 +90,10 @@ enum Command {
         /// Calibration runs per free parameter of a candidate.
         #[arg(long)]
         runs_per_parameter: Option<usize>,
+        /// Sample realisations per evaluation (the scene's seed, +1, …): misfits become
+        /// means with a seed-to-seed standard error, which decides separability.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+        seeds: u64,
         /// Simulations at a time.
         #[arg(long)]
         jobs: Option<usize>,
@@ -162,6 +166,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
             include_slow,
             sets,
             runs_per_parameter,
+            seeds,
             jobs,
             quiet,
         } => {
@@ -171,6 +176,8 @@ pub fn main_with(registry: Registry) -> ExitCode {
                 include_slow,
                 sets,
                 runs_per_parameter: runs_per_parameter.unwrap_or(d.runs_per_parameter),
+                seeds: seeds as usize,
+                exe: std::env::current_exe().ok(),
                 jobs: jobs.unwrap_or(d.jobs),
                 quiet,
                 registry: registry.clone(),

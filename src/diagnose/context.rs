@@ -1,18 +1,28 @@
-//! The shared state of a diagnosis ([`Ctx`]): model runs on the dataset's tests, their
-//! observables and their misfit.
+//! The shared state of a diagnosis ([`Ctx`]): model runs on the dataset's tests and seeds,
+//! their observables and their misfit.
+//!
+//! Every run goes through the sweep executor ([`crate::sweep::exec::execute`]): the scene of
+//! each run is written as `<dir>/<run>.ron` beside its run directory `<dir>/<run>/`, and the
+//! runs of one evaluation (tests × seeds) are that executor's points, each a child
+//! `grainbox run`. So a run directory that holds a finished run of the same scene is not run
+//! again (a diagnosis run again in the same folder resumes), a failed run leaves its
+//! `sweep_point.json`, and another executor of the sweep module serves diagnose too.
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Condvar, Mutex};
 
 use super::dataset::{self, Dataset, Scalar, TestData};
 use super::error::DiagnoseError;
 use super::misfit::{self, Misfit, Mismatch, Uncertainties};
 use super::observables::{self, ObsMap, Spec, Value};
 use super::{DiagnoseOptions, GainPart, ObservableGain};
-use crate::scene::{LoadedScene, Protocol, Scene};
-use crate::sim::Simulation;
+use crate::scene::{LoadedScene, ParticleSource, Protocol, Scene};
+use crate::sweep::exec::{self, Event, ExecOptions, Status};
+use crate::sweep::points::Point;
+
+/// The observables of one test, one map per seed run.
+pub(super) type TestObs = Vec<ObsMap>;
 
 /// What every step of a diagnosis shares: the model, the data and its observables,
 /// the options, and the count of runs so far.
@@ -28,14 +38,22 @@ pub(super) struct Ctx<'a> {
     pub(super) unc: Uncertainties,
     pub(super) runs: AtomicUsize,
     pub(super) log: Mutex<()>,
+    /// Child processes that may still start (at most `opts.jobs` over every caller).
+    slots: (Mutex<usize>, Condvar),
 }
 
-/// One model evaluation over some tests.
+/// One model evaluation over some tests and seeds.
 pub(super) struct Eval {
+    /// Mean over the seeds, with its standard error.
     pub(super) misfit: Misfit,
-    pub(super) obs: Vec<ObsMap>,
+    /// Per test, per seed.
+    pub(super) obs: Vec<TestObs>,
+    /// Per test, the run directory of the first seed.
     pub(super) dirs: Vec<String>,
 }
+
+/// Never set: a diagnosis is not stopped by a signal through the executor.
+static NO_STOP: AtomicBool = AtomicBool::new(false);
 
 impl<'a> Ctx<'a> {
     /// The context of a diagnosis of `loaded` against `data` with the data's
@@ -63,6 +81,7 @@ impl<'a> Ctx<'a> {
             unc,
             runs: AtomicUsize::new(0),
             log: Mutex::new(()),
+            slots: (Mutex::new(opts.jobs.max(1)), Condvar::new()),
         }
     }
 
@@ -74,83 +93,210 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    /// `scene` at the confining stress of test `test`.
-    fn scene_for(&self, scene: &Scene, test: usize) -> Scene {
+    /// The seeds every scene is run with: the scene's seed, +1, … (`opts.seeds` of them).
+    pub(super) fn seeds(&self, scene: &Scene) -> Vec<u64> {
+        (0..self.opts.seeds.max(1) as u64)
+            .map(|k| scene.seed.wrapping_add(k))
+            .collect()
+    }
+
+    /// `scene` at the confining stress of test `test`, with `seed`, its packing file (if
+    /// any) made absolute so that the scene can be written elsewhere.
+    fn scene_for(&self, scene: &Scene, test: usize, seed: u64) -> Scene {
         let mut s = scene.clone();
         if let (Some(p), Protocol::Biaxial(b)) =
             (self.data.tests[test].confining_stress, &mut s.protocol)
         {
             b.confining_stress = p;
         }
+        if let ParticleSource::Packing { file, .. } = &mut s.particles
+            && Path::new(file.as_str()).is_relative()
+        {
+            let abs = std::path::absolute(self.base_dir.join(&*file))
+                .unwrap_or_else(|_| self.base_dir.join(&*file));
+            *file = abs.display().to_string();
+        }
+        s.seed = seed;
         s
     }
 
-    /// Run `scene` into `dir` and read it back as a test.
-    fn run(&self, scene: &Scene, dir: &Path) -> Result<TestData, DiagnoseError> {
-        let t = Instant::now();
-        let _ = std::fs::remove_dir_all(dir);
-        let loaded = LoadedScene {
-            scene: scene.clone(),
-            base_dir: self.base_dir.clone(),
-        };
-        let run_error = |e: String| DiagnoseError::Run(e);
-        let mut sim =
-            Simulation::new(&loaded, &self.opts.registry).map_err(|e| run_error(e.to_string()))?;
-        sim.attach_output(dir)
-            .map_err(|e| run_error(e.to_string()))?;
-        let rep = sim.run(Some(self.opts.max_steps), |_| {});
-        self.runs.fetch_add(1, Ordering::Relaxed);
-        crate::sim::write_summary(dir, &rep.summary).map_err(|e| run_error(e.to_string()))?;
-        if rep.failed || sim.phase() != crate::protocol::Phase::Done {
-            return Err(DiagnoseError::Unfinished {
-                dir: dir.to_path_buf(),
-                stop: rep.stop,
-            });
+    /// Wait for a free child-process slot and take up to `want` of them.
+    fn take_slots(&self, want: usize) -> usize {
+        let (m, cv) = &self.slots;
+        let mut free = m.lock().unwrap_or_else(|e| e.into_inner());
+        while *free == 0 {
+            free = cv.wait(free).unwrap_or_else(|e| e.into_inner());
         }
-        let td = dataset::load_run_test(dir)?;
-        self.say(&format!(
-            "  ran {} ({} steps, {:.1} s)",
-            dir.strip_prefix(self.out).unwrap_or(dir).display(),
-            rep.steps,
-            t.elapsed().as_secs_f64()
-        ));
-        Ok(td)
+        let n = want.clamp(1, *free);
+        *free -= n;
+        n
     }
 
-    /// Run `scene` on `tests` (in parallel when `parallel`), runs under `dir`; observables
-    /// and run directories per test.
+    fn give_slots(&self, n: usize) {
+        let (m, cv) = &self.slots;
+        *m.lock().unwrap_or_else(|e| e.into_inner()) += n;
+        cv.notify_all();
+    }
+
+    /// Run `runs` (name, scene) into `dir/<name>/` through the sweep executor, up to `want`
+    /// at a time (as the free slots allow); each run's
+    /// test read back, or why not. A scene file that differs from the one an earlier
+    /// diagnosis wrote clears its run directory first (so only runs of the same scene are
+    /// reused). Reads and writes `dir`.
+    fn run_scenes(
+        &self,
+        dir: &Path,
+        runs: &[(String, Scene)],
+        want: usize,
+    ) -> Vec<Result<TestData, DiagnoseError>> {
+        let mut points = Vec::new();
+        let mut errors: Vec<Option<DiagnoseError>> = Vec::new();
+        for (name, scene) in runs {
+            let (point, err) = self.prepare(dir, name, scene);
+            points.push(point);
+            errors.push(err);
+        }
+        let exe = match grainbox_exe(self.opts) {
+            Ok(e) => e,
+            Err(e) => {
+                return runs
+                    .iter()
+                    .map(|_| Err(DiagnoseError::Run(e.clone())))
+                    .collect();
+            }
+        };
+        let jobs = self.take_slots(want.min(points.len()));
+        let opts = ExecOptions { exe, jobs };
+        let outcomes = exec::execute(&points, dir, &opts, None, &NO_STOP, |ev, _| match ev {
+            Event::Started(..) => {
+                self.runs.fetch_add(1, Ordering::Relaxed);
+            }
+            Event::Finished(_, p, o) => {
+                let cpu = o
+                    .cpu_seconds
+                    .map_or(String::new(), |c| format!(", {c:.1} s CPU"));
+                let shown = dir.join(&p.name);
+                let shown = shown.strip_prefix(self.out).unwrap_or(&shown);
+                self.say(&format!(
+                    "  ran {} ({}{cpu})",
+                    shown.display(),
+                    o.status.word()
+                ));
+            }
+        });
+        self.give_slots(jobs);
+        points
+            .iter()
+            .zip(outcomes)
+            .zip(errors)
+            .map(|((p, o), err)| {
+                if let Some(e) = err {
+                    return Err(e);
+                }
+                let d = dir.join(&p.name);
+                match o.status {
+                    Status::Done => Ok(dataset::load_run_test(&d)?),
+                    s => Err(DiagnoseError::Unfinished {
+                        dir: d,
+                        stop: match s.error() {
+                            e if e.is_empty() => s.word().to_string(),
+                            e => e,
+                        },
+                    }),
+                }
+            })
+            .collect()
+    }
+
+    /// The executor's point of run `name` of `scene` under `dir`: the scene written to
+    /// `dir/<name>.ron` (a different earlier one clears `dir/<name>/`).
+    fn prepare(&self, dir: &Path, name: &str, scene: &Scene) -> (Point, Option<DiagnoseError>) {
+        let file = dir.join(format!("{name}.ron"));
+        let text = crate::scene::to_ron(scene);
+        let mut err = None;
+        if std::fs::read_to_string(&file).ok().as_deref() != Some(text.as_str()) {
+            let _ = std::fs::remove_dir_all(dir.join(name));
+            let written = std::fs::create_dir_all(dir)
+                .map_err(|e| e.to_string())
+                .and_then(|_| crate::core::output::write_atomic(&file, text.as_bytes()));
+            if let Err(e) = written {
+                err = Some(DiagnoseError::Run(format!(
+                    "cannot write {}: {e}",
+                    file.display()
+                )));
+            }
+        }
+        let point = Point {
+            name: name.to_string(),
+            scene: file,
+            scene_name: scene.name.clone(),
+            sets: Vec::new(),
+            seed: scene.seed,
+            seed_set: false,
+        };
+        (point, err)
+    }
+
+    /// Run `scene` on `tests` and every seed (as many at a time as the free slots allow
+    /// when `parallel`, else one at a time), runs under `dir` (`dir/<test>/`, or `dir/<test>_s<seed>/`
+    /// with several seeds); observables per test and seed, and the run directory of the
+    /// first seed per test.
     pub(super) fn run_tests(
         &self,
         scene: &Scene,
         tests: &[usize],
         dir: &Path,
         parallel: bool,
-    ) -> Result<(Vec<ObsMap>, Vec<String>), DiagnoseError> {
-        let job = |&t: &usize| -> Result<(ObsMap, String), DiagnoseError> {
-            let d = dir.join(sanitize(&self.data.tests[t].name));
-            let td = self.run(&self.scene_for(scene, t), &d)?;
-            Ok((
-                observables::compute(&td, &self.specs[t]),
-                d.display().to_string(),
-            ))
+    ) -> Result<(Vec<TestObs>, Vec<String>), DiagnoseError> {
+        let seeds = self.seeds(scene);
+        let name = |t: usize, seed: u64| {
+            let n = sanitize(&self.data.tests[t].name);
+            if seeds.len() > 1 {
+                format!("{n}_s{seed}")
+            } else {
+                n
+            }
         };
-        let res: Vec<Result<(ObsMap, String), DiagnoseError>> = if parallel {
-            par_map(tests, self.opts.jobs, job)
-        } else {
-            tests.iter().map(job).collect()
-        };
+        let mut runs = Vec::new();
+        for &t in tests {
+            for &seed in &seeds {
+                runs.push((name(t, seed), self.scene_for(scene, t, seed)));
+            }
+        }
+        let want = if parallel { runs.len() } else { 1 };
+        let mut res = self.run_scenes(dir, &runs, want).into_iter();
         let (mut obs, mut dirs) = (Vec::new(), Vec::new());
-        for r in res {
-            let (o, d) = r?;
-            obs.push(o);
-            dirs.push(d);
+        for &t in tests {
+            let mut per_seed = Vec::new();
+            for _ in &seeds {
+                let td = res.next().ok_or(DiagnoseError::NoEvaluation)??;
+                per_seed.push(observables::compute(&td, &self.specs[t]));
+            }
+            obs.push(per_seed);
+            dirs.push(dir.join(name(t, seeds[0])).display().to_string());
         }
         Ok((obs, dirs))
     }
 
-    /// Misfit of model observables `obs` of `tests`; dataset-level scalars against the mean
-    /// over these tests.
-    pub(super) fn score(&self, tests: &[usize], obs: &[ObsMap]) -> Misfit {
+    /// Misfit of model observables `obs` (per test, per seed) of `tests`: on each seed,
+    /// the tests' observables and the dataset-level scalars against the mean over these
+    /// tests; then the mean over the seeds with its standard error.
+    pub(super) fn score(&self, tests: &[usize], obs: &[TestObs]) -> Misfit {
+        let k = obs.iter().map(Vec::len).min().unwrap_or(0).max(1);
+        let per_seed: Vec<Misfit> = (0..k)
+            .map(|s| {
+                let o: Vec<ObsMap> = obs
+                    .iter()
+                    .map(|t| t.get(s).cloned().unwrap_or_default())
+                    .collect();
+                self.score_one(tests, &o)
+            })
+            .collect();
+        misfit::mean_over_seeds(per_seed)
+    }
+
+    /// [`Ctx::score`] of one seed: `obs` per test.
+    fn score_one(&self, tests: &[usize], obs: &[ObsMap]) -> Misfit {
         let mut misfit = Misfit::default();
         for (k, o) in obs.iter().enumerate() {
             let t = tests[k];
@@ -200,6 +346,32 @@ impl<'a> Ctx<'a> {
             dirs,
         })
     }
+}
+
+/// The `grainbox` binary the runs are made with: `opts.exe`, else this process's own
+/// executable when it is `grainbox`, else a `grainbox` beside it or one folder up (a test
+/// binary in `target/<profile>/deps/`).
+fn grainbox_exe(opts: &DiagnoseOptions) -> Result<PathBuf, String> {
+    if let Some(e) = &opts.exe {
+        return Ok(e.clone());
+    }
+    let me =
+        std::env::current_exe().map_err(|e| format!("cannot find the grainbox binary: {e}"))?;
+    let name = format!("grainbox{}", std::env::consts::EXE_SUFFIX);
+    if me.file_name().is_some_and(|n| n == name.as_str()) {
+        return Ok(me);
+    }
+    me.ancestors()
+        .skip(1)
+        .take(2)
+        .map(|d| d.join(&name))
+        .find(|p| p.is_file())
+        .ok_or_else(|| {
+            format!(
+                "no grainbox binary beside {} to run the scenes with: set DiagnoseOptions::exe",
+                me.display()
+            )
+        })
 }
 
 /// The uncertainties given with the scalars.
@@ -270,7 +442,9 @@ pub(super) fn gain_part(tests: Vec<String>, before: &Misfit, after: &Misfit) -> 
     GainPart {
         tests,
         before: before.total,
+        before_se: before.se,
         after: after.total,
+        after_se: after.se,
         reduction: if before.total > 0.0 {
             1.0 - after.total / before.total
         } else {
@@ -288,15 +462,22 @@ pub(super) fn restrict(m: &Misfit, tests: &[String], global: bool) -> Misfit {
         .filter(|i| tests.contains(&i.test) || (global && i.test == "all tests"))
         .cloned()
         .collect();
-    Misfit {
-        total: items.iter().map(|i| i.z * i.z).sum(),
-        items,
-    }
+    Misfit::from_items(items)
 }
 
-/// The scalar observables of `o`.
-pub(super) fn scalars_of(o: &ObsMap) -> BTreeMap<String, f64> {
-    o.iter()
-        .filter_map(|(k, v)| v.scalar().map(|x| (k.clone(), x)))
+/// The scalar observables of one test: the mean over its seeds of those every seed has.
+pub(super) fn scalars_of(o: &TestObs) -> BTreeMap<String, f64> {
+    let Some(first) = o.first() else {
+        return BTreeMap::new();
+    };
+    first
+        .keys()
+        .filter_map(|k| {
+            let v: Vec<f64> = o
+                .iter()
+                .filter_map(|m| m.get(k).and_then(Value::scalar))
+                .collect();
+            (v.len() == o.len()).then(|| (k.clone(), v.iter().sum::<f64>() / v.len() as f64))
+        })
         .collect()
 }

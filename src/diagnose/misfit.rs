@@ -1,6 +1,8 @@
 //! Normalised misfit: z = (model − data)/uncertainty per observable (curves: the root mean
 //! square of the pointwise z on the grid, signed by the mean difference), and the total
-//! χ² = Σ z² over the observables compared.
+//! χ² = Σ z² over the observables compared. Over several seeds (sample realisations) each
+//! observable's z² is the mean over the seeds ([`mean_over_seeds`]), so the total is the
+//! mean χ², with its seed-to-seed standard error.
 use std::collections::BTreeMap;
 
 use serde::Serialize;
@@ -26,14 +28,19 @@ pub struct Mismatch {
     pub points: usize,
     /// A plain sentence.
     pub sentence: String,
+    /// z² on each seed run (one entry with one seed).
+    #[serde(skip)]
+    pub seed_z2: Vec<f64>,
 }
 
 /// The misfit of one model against the data.
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
 pub struct Misfit {
     pub items: Vec<Mismatch>,
-    /// χ² = Σ z².
+    /// χ² = Σ z² (over several seeds: the mean χ²).
     pub total: f64,
+    /// Seed-to-seed standard error of `total` (None with one seed).
+    pub se: Option<f64>,
 }
 
 impl Misfit {
@@ -51,9 +58,80 @@ impl Misfit {
         v
     }
     pub fn merge(&mut self, other: Misfit) {
-        self.total += other.total;
         self.items.extend(other.items);
+        *self = Misfit::from_items(std::mem::take(&mut self.items));
     }
+    /// The misfit of `items`: total Σ z² and its standard error from their per-seed z².
+    pub fn from_items(items: Vec<Mismatch>) -> Misfit {
+        Misfit {
+            total: items.iter().map(|i| i.z * i.z).sum(),
+            se: seed_se(&items),
+            items,
+        }
+    }
+}
+
+/// Standard error of the mean over seeds of Σ z²: the per-seed totals' standard deviation
+/// over √K (None unless every item has the same K ≥ 2 seeds).
+fn seed_se(items: &[Mismatch]) -> Option<f64> {
+    let k = items.first()?.seed_z2.len();
+    if k < 2 || items.iter().any(|i| i.seed_z2.len() != k) {
+        return None;
+    }
+    let totals: Vec<f64> = (0..k)
+        .map(|s| items.iter().map(|i| i.seed_z2[s]).sum())
+        .collect();
+    let mean = totals.iter().sum::<f64>() / k as f64;
+    let var = totals.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / (k - 1) as f64;
+    Some((var / k as f64).sqrt())
+}
+
+/// The misfits of one model on several seeds as one: per observable (and test) compared on
+/// every seed, the mean model value and the mean z² (z keeps the sign of the mean z), the
+/// per-seed z² kept for the standard error. With one seed, that seed's misfit.
+pub fn mean_over_seeds(seeds: Vec<Misfit>) -> Misfit {
+    let k = seeds.len();
+    let mut it = seeds.into_iter();
+    let Some(first) = it.next() else {
+        return Misfit::default();
+    };
+    if k == 1 {
+        return first;
+    }
+    let rest: Vec<Misfit> = it.collect();
+    let mut items = Vec::new();
+    for m in first.items {
+        let others: Vec<&Mismatch> = rest
+            .iter()
+            .filter_map(|r| {
+                r.items
+                    .iter()
+                    .find(|o| o.observable == m.observable && o.test == m.test)
+            })
+            .collect();
+        if others.len() + 1 != k {
+            continue;
+        }
+        let all: Vec<&Mismatch> = std::iter::once(&m).chain(others).collect();
+        let n = k as f64;
+        let model = all.iter().map(|o| o.model).sum::<f64>() / n;
+        let z2: Vec<f64> = all.iter().map(|o| o.z * o.z).collect();
+        let zmean = all.iter().map(|o| o.z).sum::<f64>() / n;
+        let z = (z2.iter().sum::<f64>() / n).sqrt().copysign(zmean);
+        let sentence = if m.observable.ends_with("_curve") {
+            curve_sentence(&m.observable, m.data, model, z.abs())
+        } else {
+            sentence(&m.observable, m.data, model, z)
+        };
+        items.push(Mismatch {
+            model,
+            z,
+            sentence: format!("{sentence}, mean over {k} seeds"),
+            seed_z2: z2,
+            ..m.clone()
+        });
+    }
+    Misfit::from_items(items)
 }
 
 /// Uncertainties per observable: the dataset's, or the defaults; per-scalar ones win.
@@ -106,6 +184,7 @@ pub fn compare(
                     z,
                     points: 1,
                     sentence: sentence(name, *d, *v, z),
+                    seed_z2: Vec::new(),
                 })
             }
             (Value::Curve(d), Value::Curve(v)) => {
@@ -134,14 +213,16 @@ pub fn compare(
                         z,
                         points: pairs.len(),
                         sentence: curve_sentence(name, md, mm, rms),
+                        seed_z2: Vec::new(),
                     })
                 }
             }
             _ => None,
         };
-        if let Some(i) = item
+        if let Some(mut i) = item
             && i.z.is_finite()
         {
+            i.seed_z2 = vec![i.z * i.z];
             m.total += i.z * i.z;
             m.items.push(i);
         }
@@ -209,4 +290,50 @@ fn curve_sentence(name: &str, data_mean: f64, model_mean: f64, rms: f64) -> Stri
     format!(
         "the model's {lbl} lies {dir} the data's (mean {model_mean:.4} vs {data_mean:.4}, rms z = {rms:.1})"
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn item(obs: &str, model: f64, z: f64) -> Mismatch {
+        Mismatch {
+            observable: obs.into(),
+            test: "t".into(),
+            data: 1.0,
+            model,
+            uncertainty: 0.1,
+            z,
+            points: 1,
+            sentence: String::new(),
+            seed_z2: vec![z * z],
+        }
+    }
+
+    #[test]
+    fn seeds_average_z2_and_give_a_standard_error() {
+        let one = Misfit::from_items(vec![item("peak_stress_ratio", 1.2, 2.0)]);
+        assert_eq!(one.se, None);
+        assert_eq!(mean_over_seeds(vec![one.clone()]), one);
+        let m = mean_over_seeds(vec![
+            Misfit::from_items(vec![
+                item("peak_stress_ratio", 1.2, 2.0),
+                item("a", 0.0, 1.0),
+            ]),
+            Misfit::from_items(vec![
+                item("peak_stress_ratio", 1.0, 0.0),
+                item("a", 0.0, 1.0),
+            ]),
+            Misfit::from_items(vec![item("peak_stress_ratio", 1.1, -1.0)]),
+        ]);
+        // `a` is not compared on every seed: left out.
+        assert_eq!(m.items.len(), 1);
+        let i = &m.items[0];
+        assert!((i.model - 1.1).abs() < 1e-12);
+        assert!((i.z - (5.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert!((m.total - 5.0 / 3.0).abs() < 1e-12);
+        // Totals 4, 0, 1: mean 5/3, sd √(13/3), se = sd/√3.
+        let se = ((13.0f64 / 3.0) / 3.0).sqrt();
+        assert!((m.se.unwrap() - se).abs() < 1e-12, "{m:?}");
+    }
 }

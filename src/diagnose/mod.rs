@@ -22,14 +22,13 @@ pub mod rank;
 pub mod report;
 
 use std::collections::BTreeMap;
-use std::path::Path;
-use std::sync::Mutex;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use serde::Serialize;
 
-pub use calibrate::{Calibration, Evaluation, minimise};
+pub use calibrate::{Calibration, Evaluation, Score, minimise};
 pub use context::par_map;
 pub use dataset::{Dataset, Scalar, TestData, load_dataset};
 pub use error::{DatasetError, DiagnoseError};
@@ -40,7 +39,7 @@ pub use rank::{Ambiguity, Cause};
 
 use crate::registry::Registry;
 use crate::scene::{self, LoadedScene, Protocol};
-use context::{Ctx, Eval, gain_part, restrict, sanitize, scalars_of};
+use context::{Ctx, Eval, TestObs, gain_part, restrict, sanitize, scalars_of};
 
 /// Options of [`diagnose`].
 #[derive(Clone)]
@@ -55,6 +54,11 @@ pub struct DiagnoseOptions {
     pub registry: Registry,
     /// Calibration runs per free parameter of a candidate (one run for none).
     pub runs_per_parameter: usize,
+    /// Sample realisations each evaluation runs on (the scene's seed, +1, …): misfits are
+    /// means over them with a seed-to-seed standard error (systems_docs/diagnose.md §5).
+    pub seeds: usize,
+    /// The `grainbox` binary that runs the scenes (None: this one, or one beside it).
+    pub exe: Option<PathBuf>,
     /// Upper bound on the number of simulations in total (None: no bound).
     pub max_runs: Option<usize>,
     /// Simulations at a time.
@@ -88,7 +92,9 @@ impl Default for DiagnoseOptions {
             include_slow: false,
             extensions: ExtensionRegistry::default(),
             registry: Registry::default(),
-            runs_per_parameter: 6,
+            runs_per_parameter: 10,
+            seeds: 1,
+            exe: None,
             max_runs: None,
             jobs: 2,
             penalty_per_parameter: 2.0,
@@ -130,7 +136,9 @@ pub struct ObservableGain {
 pub struct GainPart {
     pub tests: Vec<String>,
     pub before: f64,
+    pub before_se: Option<f64>,
     pub after: f64,
+    pub after_se: Option<f64>,
     /// 1 − after/before.
     pub reduction: f64,
     pub per_observable: Vec<ObservableGain>,
@@ -169,6 +177,8 @@ pub struct Diagnosis {
     pub tests: Vec<TestInfo>,
     /// The model's misfit on the calibration tests (χ²) and every mismatch, worst first.
     pub misfit_before: f64,
+    /// Its seed-to-seed standard error (None with one seed).
+    pub misfit_before_se: Option<f64>,
     pub mismatches: Vec<Mismatch>,
     /// Plain sentences on the worst observables.
     pub summary: Vec<String>,
@@ -218,13 +228,7 @@ pub fn diagnose(
     let cands = select_candidates(opts, &mut notes)?;
     let budgets = budgets(&ctx, &cands, &split, &mut notes);
     let mut causes = par_map(&(0..cands.len()).collect::<Vec<_>>(), opts.jobs, |&ci| {
-        calibrate_candidate(
-            &ctx,
-            &cands[ci],
-            budgets[ci],
-            &split.calib,
-            base.calib.total,
-        )
+        calibrate_candidate(&ctx, &cands[ci], budgets[ci], &split.calib, &base.calib)
     });
     let ambiguities = rank_causes(&ctx, &mut causes);
     let chosen = causes
@@ -248,6 +252,7 @@ pub fn diagnose(
         model: loaded.scene.name.clone(),
         tests,
         misfit_before: base.calib.total,
+        misfit_before_se: base.calib.se,
         mismatches: base.mismatches,
         summary: base.summary,
         causes,
@@ -427,7 +432,7 @@ fn baseline(ctx: &Ctx, calib: &[usize]) -> Result<Baseline, DiagnoseError> {
         &ctx.out.join("runs").join("baseline"),
         true,
     )?;
-    let calib_obs: Vec<ObsMap> = calib.iter().map(|&t| eval.obs[t].clone()).collect();
+    let calib_obs: Vec<TestObs> = calib.iter().map(|&t| eval.obs[t].clone()).collect();
     let before = ctx.score(calib, &calib_obs);
     ctx.say(&format!(
         "model misfit χ² = {:.1} on the calibration test(s)",
@@ -484,7 +489,8 @@ fn budgets(ctx: &Ctx, cands: &[Extension], split: &Split, notes: &mut Vec<String
         .collect();
     if let Some(max) = opts.max_runs {
         let used = ctx.runs.load(Ordering::Relaxed) + split.held.len();
-        let avail = max.saturating_sub(used) / split.calib.len().max(1);
+        let used = used + (opts.seeds.max(1) - 1) * split.held.len();
+        let avail = max.saturating_sub(used) / (split.calib.len() * opts.seeds).max(1);
         let want: usize = budgets.iter().sum();
         if want > avail {
             let per = (avail / cands.len().max(1)).max(1);
@@ -499,21 +505,21 @@ fn budgets(ctx: &Ctx, cands: &[Extension], split: &Split, notes: &mut Vec<String
     budgets
 }
 
-/// Calibrate `ext` on the calibration tests with at most `budget` runs (runs under
-/// `OUT/runs/<name>/eNN`); the cause with its best parameters, or its error.
+/// Calibrate `ext` on the calibration tests with at most `budget` evaluations (each on
+/// every seed; runs under `OUT/runs/<name>/eNN`); the cause with its accepted parameters,
+/// or its error.
 fn calibrate_candidate(
     ctx: &Ctx,
     ext: &Extension,
     budget: usize,
     calib: &[usize],
-    misfit_before: f64,
+    before: &Misfit,
 ) -> Cause {
     let root = ctx.out.join("runs").join(sanitize(&ext.name));
-    let mut k = 0usize;
-    let best: Mutex<Option<(f64, Eval)>> = Mutex::new(None);
+    let mut evals: Vec<Option<Eval>> = Vec::new();
     let mut failures = Vec::new();
     let cal = minimise(&ext.params, budget, |v| {
-        k += 1;
+        let k = evals.len() + 1;
         let pv: Vec<String> = ext
             .params
             .iter()
@@ -522,7 +528,7 @@ fn calibrate_candidate(
             .collect();
         let e = ext
             .apply(&ctx.base, v)
-            .and_then(|scene| ctx.evaluate(&scene, calib, &root.join(format!("e{k:02}")), false));
+            .and_then(|scene| ctx.evaluate(&scene, calib, &root.join(format!("e{k:02}")), true));
         let e = match e {
             Ok(e) => e,
             Err(err) => {
@@ -530,26 +536,36 @@ fn calibrate_candidate(
                 let msg = format!("run {k} ({}): {err}", pv.join(", "));
                 ctx.say(&format!("[{}] {msg}", ext.name));
                 failures.push(msg);
+                evals.push(None);
                 return Err(err);
             }
         };
-        let m = e.misfit.total;
+        let score = Score {
+            mean: e.misfit.total,
+            se: e.misfit.se,
+        };
         ctx.say(&format!(
-            "[{}] run {k}: {} → χ² = {m:.1}",
+            "[{}] run {k}: {} → χ² = {:.1}{}",
             ext.name,
-            pv.join(", ")
+            pv.join(", "),
+            score.mean,
+            rank::pm(score.se)
         ));
-        let mut b = best.lock().unwrap();
-        if b.as_ref().is_none_or(|x| m < x.0) {
-            *b = Some((m, e));
-        }
-        Ok(m)
+        evals.push(Some(e));
+        Ok(score)
     });
-    let best = best.into_inner().unwrap();
-    cause_of(ext, cal, best.map(|b| b.1), k, failures, misfit_before)
+    let runs = evals.len();
+    let best = cal
+        .as_ref()
+        .ok()
+        .and_then(|c| evals.get_mut(c.best_index))
+        .and_then(Option::take);
+    let mut cause = cause_of(ext, cal, best, runs, failures, before.total);
+    cause.misfit_before_se = before.se;
+    cause
 }
 
-/// The cause of a calibration: its best parameters and runs, or its error.
+/// The cause of a calibration: its accepted parameters and runs, or its error.
 fn cause_of(
     ext: &Extension,
     cal: Result<Calibration, DiagnoseError>,
@@ -565,9 +581,12 @@ fn cause_of(
         params: BTreeMap::new(),
         parameters: ext.params.len(),
         misfit_before,
+        misfit_before_se: None,
         misfit_after: f64::INFINITY,
+        misfit_after_se: None,
         explained_fraction: f64::NAN,
         score: f64::INFINITY,
+        score_se: None,
         runs,
         evaluations: Vec::new(),
         error: None,
@@ -586,6 +605,7 @@ fn cause_of(
                 .zip(c.best.iter().copied())
                 .collect();
             cause.misfit_after = c.misfit;
+            cause.misfit_after_se = c.misfit_se;
             cause.explained_fraction = 0.0;
             cause.score = 0.0;
             cause.runs = c.evaluations.len();
@@ -613,12 +633,14 @@ fn rank_causes(ctx: &Ctx, causes: &mut [Cause]) -> Vec<Ambiguity> {
     for c in causes.iter() {
         match &c.error {
             None => ctx.say(&format!(
-                "#{} {}: explains {:.0} % (χ² {:.1} → {:.1})",
+                "#{} {}: explains {:.0} % (χ² {:.1}{} → {:.1}{})",
                 c.rank,
                 c.name,
                 100.0 * c.explained_fraction,
                 c.misfit_before,
-                c.misfit_after
+                rank::pm(c.misfit_before_se),
+                c.misfit_after,
+                rank::pm(c.misfit_after_se)
             )),
             Some(e) => ctx.say(&format!("{}: not evaluated: {e}", c.name)),
         }
@@ -656,7 +678,7 @@ fn extend(
         .join("runs")
         .join(format!("{}_chosen", sanitize(&c.name)));
     let (held_obs, held_dirs) = ctx.run_tests(&scene, held, &root, true)?;
-    let mut obs_all: Vec<ObsMap> = vec![ObsMap::new(); n];
+    let mut obs_all: Vec<TestObs> = vec![Vec::new(); n];
     let mut dirs_all: Vec<String> = vec![String::new(); n];
     for (k, &t) in calib.iter().enumerate() {
         obs_all[t] = c.obs[k].clone();

@@ -1,4 +1,10 @@
 //! Ranking the calibrated candidates and saying when the data cannot tell them apart.
+//!
+//! With several seeds every misfit is a mean over sample realisations with a seed-to-seed
+//! standard error, and two candidates are told apart when their scores differ by more than
+//! `sigmas` standard errors of the difference. With one seed there is no measured noise:
+//! the margin is the larger of a fraction of the initial χ² and `sigmas` × the χ² noise
+//! model [`chi2_noise`] ([`ambiguity_margin`]).
 use std::collections::BTreeMap;
 
 use serde::Serialize;
@@ -17,14 +23,21 @@ pub struct Cause {
     pub params: BTreeMap<String, f64>,
     /// Number of free parameters.
     pub parameters: usize,
-    /// χ² of the model on the calibration tests.
+    /// χ² of the model on the calibration tests (mean over the seeds).
     pub misfit_before: f64,
-    /// χ² with this extension at its calibrated parameters.
+    /// Its seed-to-seed standard error (None with one seed).
+    pub misfit_before_se: Option<f64>,
+    /// χ² with this extension at its calibrated parameters (mean over the seeds).
     pub misfit_after: f64,
+    /// Its seed-to-seed standard error (None with one seed).
+    pub misfit_after_se: Option<f64>,
     /// 1 − after/before.
     pub explained_fraction: f64,
     /// misfit_after + penalty × parameters (lower is better).
     pub score: f64,
+    /// The standard error of `score` (that of `misfit_after`).
+    #[serde(default)]
+    pub score_se: Option<f64>,
     pub runs: usize,
     pub evaluations: Vec<Evaluation>,
     /// Why it could not be evaluated.
@@ -38,9 +51,9 @@ pub struct Cause {
     pub run_dirs: Vec<String>,
     /// Per-observable misfit at the calibrated parameters.
     pub mismatches_after: Vec<super::Mismatch>,
-    /// Observables of the calibrated runs, per calibration test.
+    /// Observables of the calibrated runs, per calibration test and seed.
     #[serde(skip)]
-    pub obs: Vec<super::ObsMap>,
+    pub obs: Vec<Vec<super::ObsMap>>,
 }
 
 /// Causes the data cannot tell apart.
@@ -67,6 +80,7 @@ pub fn rank(causes: &mut [Cause], penalty: f64) {
                 0.0
             };
             c.score = c.misfit_after + penalty * c.parameters as f64;
+            c.score_se = c.misfit_after_se;
         } else {
             c.score = f64::INFINITY;
             c.explained_fraction = f64::NAN;
@@ -93,11 +107,29 @@ pub fn chi2_noise(chi2: f64, n: usize) -> f64 {
     (2.0 * (n + 2.0 * (chi2 - n).max(0.0))).sqrt()
 }
 
-/// The score margin within which `c` cannot be told from `best`: the larger of
-/// `threshold` × misfit_before and `sigmas` × the noise of the score difference,
-/// √(noise_best² + noise_c²) ([`chi2_noise`] of each calibrated χ² over its observables; the
-/// two taken as independent, which over-estimates the noise of runs sharing a seed).
+/// " ± se" (empty without one).
+pub fn pm(se: Option<f64>) -> String {
+    se.map_or(String::new(), |s| format!(" ± {s:.1}"))
+}
+
+/// The combined seed-to-seed standard error of the score difference of `best` and `c`,
+/// √(se_best² + se_c²), when both carry one (several seeds).
+pub fn seed_noise(best: &Cause, c: &Cause) -> Option<f64> {
+    match (best.score_se, c.score_se) {
+        (Some(a), Some(b)) => Some((a * a + b * b).sqrt()),
+        _ => None,
+    }
+}
+
+/// The score margin within which `c` cannot be told from `best`. With standard errors
+/// from several seeds: `sigmas` × [`seed_noise`]. With one seed: the larger of
+/// `threshold` × misfit_before and `sigmas` × √(noise_best² + noise_c²) ([`chi2_noise`] of
+/// each calibrated χ² over its observables; the two taken as independent, which
+/// over-estimates the noise of runs sharing a seed).
 pub fn ambiguity_margin(best: &Cause, c: &Cause, threshold: f64, sigmas: f64) -> f64 {
+    if let Some(n) = seed_noise(best, c) {
+        return sigmas * n;
+    }
     let nb = chi2_noise(best.misfit_after, best.mismatches_after.len());
     let nc = chi2_noise(c.misfit_after, c.mismatches_after.len());
     (threshold * best.misfit_before.max(1e-12)).max(sigmas * (nb * nb + nc * nc).sqrt())
@@ -165,11 +197,18 @@ pub fn ambiguities(
         .zip(&margins)
         .map(|(d, m)| format!("{d:.1} < {m:.1}"))
         .collect();
+    let rule = if close.iter().all(|c| seed_noise(best, c).is_some()) {
+        format!("{sigmas} seed-to-seed standard errors of the difference")
+    } else {
+        format!(
+            "the larger of {:.0} % of the initial χ² and {sigmas} noises of the difference",
+            100.0 * threshold
+        )
+    };
     let mut sentence = format!(
-        "{list} cannot be told apart with the data given: calibrated, they explain {} of the misfit (score difference {} = the larger of {:.0} % of the initial χ² and {sigmas} noises of the difference)",
+        "{list} cannot be told apart with the data given: calibrated, they explain {} of the misfit (score difference {} = {rule})",
         pct.join(" and "),
         dm.join(", "),
-        100.0 * threshold
     );
     if sep.is_empty() {
         sentence
@@ -213,6 +252,7 @@ mod tests {
             z: 0.0,
             points: 1,
             sentence: String::new(),
+            seed_z2: vec![0.0],
         };
         Cause {
             rank: 0,
@@ -221,9 +261,12 @@ mod tests {
             params: BTreeMap::new(),
             parameters: 1,
             misfit_before: before,
+            misfit_before_se: None,
             misfit_after: after,
+            misfit_after_se: None,
             explained_fraction: 0.0,
             score: 0.0,
+            score_se: None,
             runs: 1,
             evaluations: Vec::new(),
             error: None,
@@ -265,5 +308,33 @@ mod tests {
         ];
         rank(&mut c, 2.0);
         assert!(ambiguities(&c, 0.1, 2.0, &[]).is_empty());
+    }
+
+    #[test]
+    fn with_seeds_the_standard_errors_decide() {
+        // Score gap 10: within 2 × √(3² + 3²) ≈ 8.5? No: separable. With se 4: 11.3, not.
+        let mut c = vec![
+            cause("a", 100.0, 10.0, 7, 5.0),
+            cause("b", 100.0, 20.0, 7, 17.0),
+        ];
+        for x in &mut c {
+            x.misfit_after_se = Some(3.0);
+        }
+        rank(&mut c, 2.0);
+        assert!(ambiguities(&c, 0.1, 2.0, &[]).is_empty());
+        for x in &mut c {
+            x.misfit_after_se = Some(4.0);
+        }
+        rank(&mut c, 2.0);
+        let a = ambiguities(&c, 0.1, 2.0, &[]);
+        assert_eq!(a.len(), 1, "{a:?}");
+        assert!((a[0].margins[0] - 2.0 * 32f64.sqrt()).abs() < 1e-9);
+        assert!(a[0].sentence.contains("seed-to-seed"), "{}", a[0].sentence);
+        // One candidate without a standard error: the one-seed rule (10 % of 100 = 10 and
+        // two χ² noises 2·√(2(7 + 2·3) + 2(7 + 2·13)) = 2·√92 ≈ 19.2).
+        c[1].misfit_after_se = None;
+        rank(&mut c, 2.0);
+        let a = ambiguities(&c, 0.1, 2.0, &[]);
+        assert!((a[0].margins[0] - 2.0 * 92f64.sqrt()).abs() < 1e-9, "{a:?}");
     }
 }
