@@ -10,9 +10,10 @@
 //!   local quadratic of misfit against u over the points around the best one ([`local_fit`]);
 //!   its minimum (clamped to those points' span, hence to the range) is evaluated and the fit
 //!   redone with it, until the budget is spent or the fitted minimum falls on a point already
-//!   evaluated (then the wider gap beside it is halved). The answer is the last fitted
-//!   minimum unless an evaluated point is lower by more than two noises ([`accept`]): the
-//!   seed-to-seed standard errors when several seeds are run, else the fit's residual scatter;
+//!   evaluated (then the wider gap beside it is halved). The answer is the lowest point evaluated
+//!   at the last fitted minimum (within 2 % of the range) unless an evaluated point is lower
+//!   by more than two noises ([`accept`]): the seed-to-seed standard errors when several
+//!   seeds are run, else the fit's residual scatter;
 //! - two or more: the centre and the corners of the box (the axis ends when the corners would
 //!   take more than half the budget), then a coordinate search from the best of them with
 //!   step 1/4, halved when no move improves.
@@ -69,6 +70,9 @@ const MIN_GAP: f64 = 0.01;
 const LINEAR_RESOLUTION: f64 = 0.12;
 /// … and of a log parameter (a factor).
 const LOG_RESOLUTION: f64 = 1.25;
+/// Unit-coordinate distance from a fitted minimum within which evaluated points count as
+/// at it (2 % of the range: 10 % of a value a fifth of the way up a range from 0).
+const NEAR: f64 = 0.02;
 /// Points of the local quadratic fit.
 const FIT_POINTS: usize = 7;
 
@@ -458,22 +462,27 @@ fn split_gap(pts: &[(f64, f64, Option<f64>)], u: f64) -> Option<f64> {
     (g > 4.0 * MIN_GAP).then_some(x)
 }
 
-/// The evaluation a search accepts: among the points the last fit spans, the one the fit
-/// puts lowest, unless the lowest evaluation is below it by more than two noises —
-/// √(se² + se²) of the two points when both carry a standard error, else the fit's residual
-/// scatter. Without a fit, the lowest evaluation.
+/// The evaluation a search accepts: the lowest of the evaluated points within [`NEAR`] of
+/// the last fit's minimum (else the point the fit puts lowest among those it spans), unless
+/// the lowest evaluation of all is below it by more than two noises — √(se² + se²) of the
+/// two points when both carry a standard error, else the fit's residual scatter. Without a
+/// fit, the lowest evaluation.
 fn accept(evals: &[(Vec<f64>, Score)], fit: Option<Fit>) -> usize {
-    let ib = (0..evals.len())
-        .min_by(|a, b| evals[*a].1.mean.total_cmp(&evals[*b].1.mean))
-        .unwrap_or(0);
+    let by_mean = |a: &usize, b: &usize| evals[*a].1.mean.total_cmp(&evals[*b].1.mean);
+    let ib = (0..evals.len()).min_by(by_mean).unwrap_or(0);
     let Some(fit) = fit else { return ib };
-    let Some(jf) = (0..evals.len())
-        .filter(|&i| {
-            let u = evals[i].0[0];
-            evals[i].1.mean.is_finite() && u >= fit.lo && u <= fit.hi
-        })
-        .min_by(|a, b| fit.at(evals[*a].0[0]).total_cmp(&fit.at(evals[*b].0[0])))
-    else {
+    let finite = |i: &usize| evals[*i].1.mean.is_finite();
+    let near = (0..evals.len())
+        .filter(finite)
+        .filter(|&i| (evals[i].0[0] - fit.u).abs() <= NEAR)
+        .min_by(by_mean);
+    let spanned = || {
+        (0..evals.len())
+            .filter(finite)
+            .filter(|&i| (fit.lo..=fit.hi).contains(&evals[i].0[0]))
+            .min_by(|a, b| fit.at(evals[*a].0[0]).total_cmp(&fit.at(evals[*b].0[0])))
+    };
+    let Some(jf) = near.or_else(spanned) else {
         return ib;
     };
     let (b, f) = (evals[ib].1, evals[jf].1);
@@ -481,12 +490,9 @@ fn accept(evals: &[(Vec<f64>, Score)], fit: Option<Fit>) -> usize {
         (Some(x), Some(y)) => (x * x + y * y).sqrt(),
         _ => fit.residual.unwrap_or(0.0),
     };
-    if b.mean < f.mean - 2.0 * noise {
-        ib
-    } else {
-        jf
-    }
+    if b.mean < f.mean - 2.0 * noise { ib } else { jf }
 }
+
 #[cfg(test)]
 mod tests {
     use super::*;

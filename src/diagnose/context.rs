@@ -167,18 +167,21 @@ impl<'a> Ctx<'a> {
         };
         let jobs = self.take_slots(want.min(points.len()));
         let opts = ExecOptions { exe, jobs };
+        let mut started = vec![false; points.len()];
         let outcomes = exec::execute(&points, dir, &opts, None, &NO_STOP, |ev, _| match ev {
-            Event::Started(..) => {
+            Event::Started(i, _) => {
+                started[i] = true;
                 self.runs.fetch_add(1, Ordering::Relaxed);
             }
-            Event::Finished(_, p, o) => {
+            Event::Finished(i, p, o) => {
                 let cpu = o
                     .cpu_seconds
                     .map_or(String::new(), |c| format!(", {c:.1} s CPU"));
                 let shown = dir.join(&p.name);
                 let shown = shown.strip_prefix(self.out).unwrap_or(&shown);
+                let verb = if started[i] { "ran" } else { "kept" };
                 self.say(&format!(
-                    "  ran {} ({}{cpu})",
+                    "  {verb} {} ({}{cpu})",
                     shown.display(),
                     o.status.word()
                 ));
