@@ -268,14 +268,18 @@ fn curves_alone_leave_rolling_and_friction_ambiguous() {
     std::fs::remove_file(data.join("summary.json")).unwrap();
     tiny_sample_dataset(&data, 39200.0);
     let out = temp_dir("ambiguous-out");
-    let d = run_diag(
-        &data,
-        &out,
-        &opts(&["rolling_resistance", "interparticle_friction"]),
-    );
+    // Three seeds: whether the two come within the noise is decided by the measured
+    // seed-to-seed scatter (with the truth's seed alone the friction's calibrated χ² lands
+    // near the one-seed margin, 16–24 against 18–20, by the luck of the points evaluated).
+    let o = DiagnoseOptions {
+        seeds: 3,
+        ..opts(&["rolling_resistance", "interparticle_friction"])
+    };
+    let d = run_diag(&data, &out, &o);
     let a = d.ambiguities.first().expect("an ambiguity");
     assert!(a.candidates.contains(&"rolling_resistance".to_string()));
     assert!(a.candidates.contains(&"interparticle_friction".to_string()));
+    assert!(a.sentence.contains("seed-to-seed"), "{}", a.sentence);
     // The runs' own rotations separate the two: the report says so.
     assert!(
         a.would_separate.iter().any(|s| s.starts_with("rm_")),

@@ -450,7 +450,7 @@ fn quadratic(pts: &[(f64, f64, Option<f64>)], w: &[f64], u0: f64) -> Option<(f64
 /// A point halving the wider gap beside `u` among `pts` (sorted by u), when that gap is
 /// wider than 4 × [`MIN_GAP`].
 fn split_gap(pts: &[(f64, f64, Option<f64>)], u: f64) -> Option<f64> {
-    let left = pts.iter().map(|p| p.0).filter(|x| *x < u - MIN_GAP).last();
+    let left = pts.iter().map(|p| p.0).rfind(|x| *x < u - MIN_GAP);
     let right = pts.iter().map(|p| p.0).find(|x| *x > u + MIN_GAP);
     let gl = left.map_or(0.0, |l| u - l);
     let gr = right.map_or(0.0, |r| r - u);
@@ -490,7 +490,11 @@ fn accept(evals: &[(Vec<f64>, Score)], fit: Option<Fit>) -> usize {
         (Some(x), Some(y)) => (x * x + y * y).sqrt(),
         _ => fit.residual.unwrap_or(0.0),
     };
-    if b.mean < f.mean - 2.0 * noise { ib } else { jf }
+    if b.mean < f.mean - 2.0 * noise {
+        ib
+    } else {
+        jf
+    }
 }
 
 #[cfg(test)]
