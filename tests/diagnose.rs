@@ -608,3 +608,116 @@ fn hidden_stress_reading_is_found() {
         first.misfit_after
     );
 }
+
+/// Hidden wall friction μw = 0.6 (model 0.2) in disks and in hexagons, with the shorter
+/// preparation of the hexagon scenes on both. Calibrated on the disks; the calibrated
+/// extension, unchanged, is then applied to the hexagon model and must lower its misfit
+/// against the hexagon data (`--predict MODEL=DATA`).
+#[test]
+fn calibrated_on_disks_the_wall_friction_predicts_hexagons() {
+    let t = Instant::now();
+    let root = temp_dir("predict");
+    let mut sets: Vec<&str> = HEX_PREP.to_vec();
+    sets.push("interactions.1.params.friction=0.6");
+    let disks = root.join("disks");
+    make_data("diagnose_model.ron", &sets, &disks);
+    tiny_sample_dataset(&disks, 39200.0);
+    // The hexagon model as a scene file, and its truth with the hidden wall friction.
+    let hex_model = hexagon_truth(7);
+    let model_file = root.join("hexagon_model.ron");
+    std::fs::write(&model_file, scene::to_ron(&hex_model.scene)).unwrap();
+    let mut hex_truth = hex_model.clone();
+    hex_truth.scene.interactions[1]
+        .params
+        .insert("friction".into(), 0.6);
+    let hex = root.join("hexagons");
+    run_into(&hex_truth, &hex);
+    tiny_sample_dataset(&hex, 39200.0);
+    let o = DiagnoseOptions {
+        sets: HEX_PREP.iter().map(|s| s.to_string()).collect(),
+        predict: vec![(model_file.clone(), hex.clone())],
+        ..opts(&["wall_friction", "interparticle_friction"])
+    };
+    let out = root.join("out");
+    let d = run_diag(&disks, &out, &o);
+    assert_eq!(d.chosen.as_deref(), Some("wall_friction"), "{:?}", d.causes);
+    let p = d.predictions.first().expect("a prediction");
+    let g = p.gain.as_ref().unwrap_or_else(|| panic!("{:?}", p.error));
+    eprintln!(
+        "  prediction of the hexagons with {:?}: χ² {:.1} → {:.1}; {:.1} s in all",
+        p.params,
+        g.before,
+        g.after,
+        t.elapsed().as_secs_f64()
+    );
+    assert_eq!(p.extension, "wall_friction");
+    assert_eq!(p.params, d.gain.as_ref().unwrap().params, "unchanged");
+    assert!(
+        g.after < g.before,
+        "the prediction does not lower the misfit: {} → {}",
+        g.before,
+        g.after
+    );
+    assert!(!g.per_observable.is_empty());
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("diagnosis.json")).unwrap())
+            .unwrap();
+    assert!(json["predictions"][0]["gain"]["after"].as_f64().is_some());
+    assert_eq!(json["causes"][0]["kind"], "physical");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("Held-out prediction"));
+}
+
+/// Hidden numerics: the truth is the model with local damping 0.8 instead of 0.2, sheared ten
+/// times faster (I = 1e-2 on both, so the damping shows). `damping` ranks first; it is
+/// numerical, so the report leads with the convergence check, says the model is not
+/// converged and does not recommend it. A candidate that does not apply to the model is
+/// skipped with its reason, never run.
+#[test]
+fn a_numerical_best_leads_with_the_convergence_check() {
+    let fast = ["protocol.inertial_number=1e-2"];
+    let data = temp_dir("numerics-data");
+    make_data(
+        "diagnose_model.ron",
+        &["protocol.inertial_number=1e-2", "damping.local=0.8"],
+        &data,
+    );
+    tiny_sample_dataset(&data, 39200.0);
+    let mut o = DiagnoseOptions {
+        sets: fast.iter().map(|s| s.to_string()).collect(),
+        ..opts(&["damping", "interparticle_friction", "packing_only"])
+    };
+    o.extensions.register(
+        Extension::new("packing_only", "a change of a packing file", vec![], |s, _| {
+            Ok(s.clone())
+        })
+        .applies_when(|s| match s.particles {
+            scene::ParticleSource::Packing { .. } => Ok(()),
+            _ => Err("the particles are not read from a packing file".into()),
+        }),
+    );
+    let out = temp_dir("numerics-out");
+    let d = run_diag(&data, &out, &o);
+    let first = d.causes.iter().find(|c| c.rank == 1).unwrap();
+    assert_eq!(first.name, "damping", "{:?}", d.causes);
+    assert_eq!(first.kind, diagnose::Kind::Numerical);
+    let c = d.convergence.as_ref().expect("a convergence check");
+    assert_eq!(c.numerical_candidate, "damping");
+    assert_eq!(c.runs.len(), 2, "{:?}", c.runs);
+    assert!(c.runs.iter().all(|r| r.error.is_none()), "{:?}", c.runs);
+    assert_ne!(d.chosen.as_deref(), Some("damping"));
+    assert!(d.causes.iter().all(|c| c.name != "packing_only"));
+    assert_eq!(d.skipped.len(), 1);
+    assert_eq!(d.skipped[0].name, "packing_only");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let first_h2 = html.find("<h2>").unwrap();
+    assert!(html[first_h2..].starts_with("<h2>Convergence check</h2>"));
+    assert!(html.contains(diagnose::NOT_CONVERGED));
+    assert!(html.contains("packing_only") && html.contains("not read from a packing file"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("diagnosis.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["convergence"]["numerical_candidate"], "damping");
+    assert_eq!(json["skipped"][0]["name"], "packing_only");
+    assert_eq!(json["causes"][0]["kind"], "numerical");
+}

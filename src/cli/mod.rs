@@ -96,6 +96,10 @@ enum Command {
         /// No progress on stderr.
         #[arg(long)]
         quiet: bool,
+        /// Held-out prediction: apply the chosen extension, as calibrated, unchanged to the
+        /// model scene MODEL and score it against the dataset DATA (repeatable).
+        #[arg(long, value_name = "MODEL=DATA", value_parser = crate::diagnose::predict::parse_pair)]
+        predict: Vec<(PathBuf, PathBuf)>,
     },
     /// List the registered contact laws, shapes, systems and stages.
     List,
@@ -164,6 +168,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
             runs_per_parameter,
             jobs,
             quiet,
+            predict,
         } => {
             let d = crate::diagnose::DiagnoseOptions::default();
             let opts = crate::diagnose::DiagnoseOptions {
@@ -173,6 +178,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
                 runs_per_parameter: runs_per_parameter.unwrap_or(d.runs_per_parameter),
                 jobs: jobs.unwrap_or(d.jobs),
                 quiet,
+                predict,
                 registry: registry.clone(),
                 ..d
             };

@@ -1,9 +1,16 @@
 //! Candidate model extensions: named scene transformations with bounded parameters.
 //!
-//! Built in: `rolling_resistance`, `particle_shape` (slow, excluded unless asked for),
-//! `contact_law`, `contact_stiffness`, `interparticle_friction`, `wall_friction`,
-//! `stress_reading` (which walls the stresses are read from: a measurement convention),
-//! `damping`, `initial_density`. Users register their own:
+//! Built in, by [`Kind`]:
+//! - physical: `rolling_resistance`, `particle_shape` (slow, excluded unless asked for),
+//!   `contact_law`, `contact_stiffness`, `interparticle_friction`, `wall_friction`,
+//!   `initial_density`;
+//! - measurement: `stress_reading` (which walls the stresses are read from);
+//! - numerical: `damping`, `inertial_number` (slow), `time_step` (slow).
+//!
+//! Each says whether it applies to a model scene ([`Extension::applies`]): a candidate that
+//! cannot change the model (porosity of a packing read from a file, rolling resistance on a
+//! law without a rolling parameter, polygons for a model already polygonal) is skipped with
+//! the reason, never run. Users register their own:
 //!
 //! ```
 //! use grainbox::diagnose::{DiagnoseOptions, Extension, Param};
@@ -24,7 +31,7 @@ use serde::Serialize;
 
 use super::error::DiagnoseError;
 
-use crate::scene::{ParticleSource, Protocol, Scene, ShapeSpec, StressSource, WallsSpec};
+use crate::scene::{ParticleSource, Protocol, Scene, ShapeSpec, StressSource, TimeStep, WallsSpec};
 use crate::shape::OverlapMeasure;
 
 /// Polygon overlap measure of the shapes `particle_shape` makes. The one place it is named:
@@ -90,6 +97,30 @@ impl Param {
 }
 
 type ApplyFn = dyn Fn(&Scene, &[f64]) -> Result<Scene, String> + Send + Sync;
+type AppliesFn = dyn Fn(&Scene) -> Result<(), String> + Send + Sync;
+
+/// What a candidate changes: the physics of the material, how the numbers are read from the
+/// simulation, or the numerics of the simulation. A numerical candidate that explains the
+/// misfit says the model is not converged, not what the material lacks: the diagnosis then
+/// checks the convergence instead of recommending it.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    Physical,
+    Measurement,
+    Numerical,
+}
+
+impl Kind {
+    /// The word the report uses.
+    pub fn label(self) -> &'static str {
+        match self {
+            Kind::Physical => "physical",
+            Kind::Measurement => "measurement",
+            Kind::Numerical => "numerical",
+        }
+    }
+}
 
 /// A candidate extension: a transformation of the model scene with bounded parameters.
 #[derive(Clone)]
@@ -99,7 +130,10 @@ pub struct Extension {
     pub params: Vec<Param>,
     /// Slow to run (excluded from the default candidates).
     pub slow: bool,
+    /// Physical, measurement or numerical (physical unless said).
+    pub kind: Kind,
     apply: Arc<ApplyFn>,
+    applies: Arc<AppliesFn>,
 }
 
 impl std::fmt::Debug for Extension {
@@ -108,6 +142,7 @@ impl std::fmt::Debug for Extension {
             .field("name", &self.name)
             .field("params", &self.params)
             .field("slow", &self.slow)
+            .field("kind", &self.kind)
             .finish()
     }
 }
@@ -124,13 +159,33 @@ impl Extension {
             description: description.into(),
             params,
             slow: false,
+            kind: Kind::Physical,
             apply: Arc::new(apply),
+            applies: Arc::new(|_| Ok(())),
         }
     }
     /// Mark as slow (left out of the default candidate list).
     pub fn slow(mut self) -> Self {
         self.slow = true;
         self
+    }
+    /// Set its kind (physical by default).
+    pub fn kind(mut self, kind: Kind) -> Self {
+        self.kind = kind;
+        self
+    }
+    /// The condition under which it applies to a model scene (`Err` with the one-line reason
+    /// when it does not); without one it applies to every scene.
+    pub fn applies_when(
+        mut self,
+        f: impl Fn(&Scene) -> Result<(), String> + Send + Sync + 'static,
+    ) -> Self {
+        self.applies = Arc::new(f);
+        self
+    }
+    /// Whether it can change `scene`: `Err` with the reason when it cannot.
+    pub fn applies(&self, scene: &Scene) -> Result<(), String> {
+        (self.applies)(scene)
     }
     /// The scene with this extension at parameter values `p`.
     pub fn apply(&self, scene: &Scene, p: &[f64]) -> Result<Scene, DiagnoseError> {
@@ -415,14 +470,16 @@ pub fn builtins() -> Vec<Extension> {
             "rolling resistance μr on the particle–particle laws (linear → rolling_linear; hertz_mindlin rolling_friction)",
             vec![Param::linear("rolling_friction", 0.0, 0.5)],
             with_rolling,
-        ),
+        )
+        .applies_when(rolling_applies),
         Extension::new(
             "particle_shape",
             "regular polygons instead of disks (Disk(radius) → Regular(sides, inscribed_radius = radius)); slow: polygon packings cost several times more per step",
             vec![Param::integer("sides", 4.0, 8.0)],
             with_polygons,
         )
-        .slow(),
+        .slow()
+        .applies_when(shape_applies),
         Extension::new(
             "contact_law",
             "switch linear ↔ hertz_mindlin, stiffness matched at the typical contact force σ3·2R·t (no parameter)",
@@ -434,7 +491,8 @@ pub fn builtins() -> Vec<Extension> {
                 }
                 Ok(s)
             },
-        ),
+        )
+        .applies_when(|s| known_laws(s, &["linear", "rolling_linear", "hertz_mindlin"], "no linear ↔ hertz_mindlin switch")),
         Extension::new(
             "contact_stiffness",
             "scale of every contact stiffness (linear emod or kn, hertz_mindlin shear_modulus)",
@@ -446,25 +504,30 @@ pub fn builtins() -> Vec<Extension> {
                 }
                 Ok(s)
             },
-        ),
+        )
+        .applies_when(|s| known_laws(s, &["linear", "rolling_linear", "hertz_mindlin"], "no known stiffness parameter")),
         Extension::new(
             "interparticle_friction",
             "Coulomb friction μ between particles",
             vec![Param::linear("friction", 0.05, 0.8)],
             |s, p| set_friction(s, false, p[0]),
-        ),
+        )
+        .applies_when(|s| friction_applies(s, false)),
         Extension::new(
             "wall_friction",
             "Coulomb friction μ between particles and walls",
             vec![Param::linear("wall_friction", 0.0, 0.8)],
             |s, p| set_friction(s, true, p[0]),
-        ),
+        )
+        .applies_when(|s| friction_applies(s, true)),
         Extension::new(
             "stress_reading",
             "which walls σ1 and σ3 are read from (a convention of the measurement, not of the physics): 0 Apparatus (axial = mean of top and bottom, lateral = right), 1 MovingWalls (top, right), 2 AllWalls (means of opposite walls)",
             vec![Param::integer("stress_source", 0.0, 2.0)],
             with_stress_reading,
-        ),
+        )
+        .kind(Kind::Measurement)
+        .applies_when(biaxial_applies),
         Extension::new(
             "damping",
             "Cundall local damping coefficient α",
@@ -474,13 +537,32 @@ pub fn builtins() -> Vec<Extension> {
                 s.damping.local = p[0];
                 Ok(s)
             },
-        ),
+        )
+        .kind(Kind::Numerical),
+        Extension::new(
+            "inertial_number",
+            "inertial number I of the shear (the strain rate); slow: a run costs ∝ 1/I",
+            vec![Param::log("inertial_number", 2.5e-4, 4e-3)],
+            with_inertial_number,
+        )
+        .kind(Kind::Numerical)
+        .slow()
+        .applies_when(inertial_applies),
+        Extension::new(
+            "time_step",
+            "scale of the time step (Auto safety factor or Fixed step); slow: a run costs ∝ 1/scale",
+            vec![Param::log("time_step_scale", 0.25, 1.5)],
+            with_time_step,
+        )
+        .kind(Kind::Numerical)
+        .slow(),
         Extension::new(
             "initial_density",
             "target porosity of the generated sample",
             vec![Param::linear("porosity", 0.11, 0.23)],
             with_porosity,
-        ),
+        )
+        .applies_when(porosity_applies),
     ]
 }
 
@@ -571,4 +653,111 @@ fn set_friction(s: &Scene, walls: bool, mu: f64) -> Result<Scene, String> {
         s.interactions[i].params.insert("friction".into(), mu);
     }
     Ok(s)
+}
+
+/// `inertial_number`: the biaxial shear at inertial number `p[0]`.
+fn with_inertial_number(s: &Scene, p: &[f64]) -> Result<Scene, String> {
+    inertial_applies(s)?;
+    let mut s = s.clone();
+    if let Protocol::Biaxial(b) = &mut s.protocol {
+        b.inertial_number = Some(p[0]);
+    }
+    Ok(s)
+}
+
+/// `time_step`: the time step scaled by `p[0]` (the Auto safety factor, capped at 1, or the
+/// Fixed step).
+fn with_time_step(s: &Scene, p: &[f64]) -> Result<Scene, String> {
+    let mut s = s.clone();
+    s.time_step = match s.time_step {
+        TimeStep::Auto { safety } => TimeStep::Auto {
+            safety: (safety * p[0]).min(1.0),
+        },
+        TimeStep::Fixed(dt) => TimeStep::Fixed(dt * p[0]),
+    };
+    Ok(s)
+}
+
+/// Every interaction's law is one of `laws` (else `what` for the first that is not).
+fn known_laws(s: &Scene, laws: &[&str], what: &str) -> Result<(), String> {
+    match s.interactions.iter().find(|i| !laws.contains(&i.law.as_str())) {
+        Some(i) => Err(format!("law `{}`: {what}", i.law)),
+        None => Ok(()),
+    }
+}
+
+/// Rolling resistance needs particle–particle laws with a known rolling parameter.
+fn rolling_applies(s: &Scene) -> Result<(), String> {
+    let (pp, _) = interaction_roles(s);
+    if pp.is_empty() {
+        return Err("no particle–particle interaction".into());
+    }
+    for i in pp {
+        let law = &s.interactions[i].law;
+        if !["linear", "rolling_linear", "hertz_mindlin"].contains(&law.as_str()) {
+            return Err(format!("law `{law}` has no rolling-resistance parameter"));
+        }
+    }
+    Ok(())
+}
+
+/// Polygons replace generated disk species only.
+fn shape_applies(s: &Scene) -> Result<(), String> {
+    match &s.particles {
+        ParticleSource::Generate(g)
+            if g.species
+                .iter()
+                .any(|sp| matches!(sp.shape, ShapeSpec::Disk { .. })) =>
+        {
+            Ok(())
+        }
+        ParticleSource::Generate(_) => {
+            Err("the model's particles are polygons already (no Disk species)".into())
+        }
+        ParticleSource::Packing { file, .. } => Err(format!(
+            "the particles are read from the packing file `{file}`, not generated"
+        )),
+        ParticleSource::List(_) => Err("the particles are listed in the scene, not generated".into()),
+    }
+}
+
+/// A target porosity needs a generated sample.
+fn porosity_applies(s: &Scene) -> Result<(), String> {
+    match &s.particles {
+        ParticleSource::Generate(_) => Ok(()),
+        ParticleSource::Packing { file, .. } => Err(format!(
+            "the particles are read from the packing file `{file}`: its porosity is fixed"
+        )),
+        ParticleSource::List(_) => {
+            Err("the particles are listed in the scene: their porosity is fixed".into())
+        }
+    }
+}
+
+/// Friction needs particle–particle (`walls` false) or particle–wall interactions.
+fn friction_applies(s: &Scene, walls: bool) -> Result<(), String> {
+    let (pp, pw) = interaction_roles(s);
+    match (walls, pp.is_empty(), pw.is_empty()) {
+        (false, true, _) => Err("no particle–particle interaction".into()),
+        (true, _, true) => Err("no particle–wall interaction".into()),
+        _ => Ok(()),
+    }
+}
+
+fn biaxial_applies(s: &Scene) -> Result<(), String> {
+    match s.protocol {
+        Protocol::Biaxial(_) => Ok(()),
+        _ => Err("needs a Biaxial protocol".into()),
+    }
+}
+
+/// The inertial number sets the shear rate unless `strain_rate` is given.
+fn inertial_applies(s: &Scene) -> Result<(), String> {
+    match &s.protocol {
+        Protocol::Biaxial(b) if b.strain_rate.is_none() => Ok(()),
+        Protocol::Biaxial(_) => {
+            Err("the shear rate is set by protocol.strain_rate, not an inertial number".into())
+        }
+        _ => Err("needs a Biaxial protocol".into()),
+    }
 }

@@ -7,7 +7,14 @@
 //! 4. [`extensions`]: candidate causes as scene transformations with bounded parameters;
 //! 5. [`calibrate`]: a bounded optimiser needing few runs, same seed for every run;
 //! 6. [`rank`]: rank by misfit explained with a penalty per parameter; ambiguity;
-//! 7. [`report`]: `diagnosis.json` and `report.html`.
+//!    [`numerics`]: a numerical candidate ranked first is not recommended: the model's
+//!    convergence is checked instead and the best non-numerical candidate recommended;
+//! 7. [`predict`]: the chosen extension, calibrated, applied unchanged to other models
+//!    and scored against their own data (`--predict MODEL=DATA`);
+//! 8. [`report`]: `diagnosis.json` and `report.html`.
+//!
+//! Candidates that do not apply to the model ([`Extension::applies`]) are skipped with the
+//! reason, never run.
 //!
 //! Runs go to `OUT/runs/<candidate>/…` (each a full run directory), at most
 //! [`DiagnoseOptions::jobs`] at a time, with progress on stderr.
@@ -17,12 +24,14 @@ pub mod dataset;
 pub mod error;
 pub mod extensions;
 pub mod misfit;
+pub mod numerics;
 pub mod observables;
+pub mod predict;
 pub mod rank;
 pub mod report;
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
@@ -33,13 +42,15 @@ pub use calibrate::{Calibration, Evaluation, minimise};
 pub use context::par_map;
 pub use dataset::{Dataset, Scalar, TestData, load_dataset};
 pub use error::{DatasetError, DiagnoseError};
-pub use extensions::{Extension, ExtensionRegistry, Param, SHAPE_OVERLAP};
+pub use extensions::{Extension, ExtensionRegistry, Kind, Param, SHAPE_OVERLAP};
 pub use misfit::{Misfit, Mismatch, Uncertainties};
+pub use numerics::{ConvergenceCheck, ConvergenceRun, NOT_CONVERGED, Recommendation, recommend};
+pub use predict::Prediction;
 pub use observables::{ObsMap, Spec, Value};
 pub use rank::{Ambiguity, Cause};
 
 use crate::registry::Registry;
-use crate::scene::{self, LoadedScene, Protocol};
+use crate::scene::{self, LoadedScene, Protocol, Scene};
 use context::{Ctx, Eval, gain_part, restrict, sanitize, scalars_of};
 
 /// Options of [`diagnose`].
@@ -79,6 +90,9 @@ pub struct DiagnoseOptions {
     pub max_steps: u64,
     /// No progress on stderr.
     pub quiet: bool,
+    /// Held-out predictions: (model scene, measured dataset) pairs the chosen extension, as
+    /// calibrated, is applied to and scored against (`sets` apply to these models too).
+    pub predict: Vec<(PathBuf, PathBuf)>,
 }
 
 impl Default for DiagnoseOptions {
@@ -99,6 +113,7 @@ impl Default for DiagnoseOptions {
             sets: Vec::new(),
             max_steps: 5_000_000,
             quiet: false,
+            predict: Vec::new(),
         }
     }
 }
@@ -111,6 +126,15 @@ pub struct TestInfo {
     pub calibration: bool,
     pub observables: Vec<String>,
     pub spec: Spec,
+}
+
+/// A candidate left out because it does not apply to the model.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Skipped {
+    pub name: String,
+    pub kind: Kind,
+    /// One line: why it cannot change this model.
+    pub reason: String,
 }
 
 /// Before/after on one observable.
@@ -173,9 +197,18 @@ pub struct Diagnosis {
     /// Plain sentences on the worst observables.
     pub summary: Vec<String>,
     pub causes: Vec<Cause>,
+    /// Candidates that do not apply to the model, with the reason (never run).
+    pub skipped: Vec<Skipped>,
+    /// The recommended cause: the best-ranked one, or the best non-numerical one when a
+    /// numerical candidate ranks first (see `convergence`).
     pub chosen: Option<String>,
+    /// Made when a numerical candidate ranks first: the model with the inertial number and
+    /// the damping halved, and the verdict [`NOT_CONVERGED`].
+    pub convergence: Option<ConvergenceCheck>,
     pub ambiguities: Vec<Ambiguity>,
     pub gain: Option<Gain>,
+    /// The chosen extension applied unchanged to the `predict` models.
+    pub predictions: Vec<Prediction>,
     pub runs: usize,
     pub wall_seconds: f64,
     pub notes: Vec<String>,
@@ -214,8 +247,12 @@ pub fn diagnose(
         data.tests.len(),
         split.calib_names.join(", ")
     ));
+    let targets = predict::load_targets(opts)?;
     let base = baseline(&ctx, &split.calib)?;
-    let cands = select_candidates(opts, &mut notes)?;
+    let (cands, skipped) = select_candidates(opts, &ctx.base, &mut notes)?;
+    for s in &skipped {
+        ctx.say(&format!("{}: skipped: {}", s.name, s.reason));
+    }
     let budgets = budgets(&ctx, &cands, &split, &mut notes);
     let mut causes = par_map(&(0..cands.len()).collect::<Vec<_>>(), opts.jobs, |&ci| {
         calibrate_candidate(
@@ -227,21 +264,40 @@ pub fn diagnose(
         )
     });
     let ambiguities = rank_causes(&ctx, &mut causes);
-    let chosen = causes
-        .iter()
-        .find(|c| c.rank == 1 && c.explained_fraction >= opts.min_explained)
-        .cloned();
+    let rec = recommend(&causes, opts.min_explained);
+    let convergence = rec.numerical_best.map(|i| {
+        ctx.say(&format!(
+            "{} (numerical) ranks first: checking the model's convergence",
+            causes[i].name
+        ));
+        let calib_obs: Vec<ObsMap> = split.calib.iter().map(|&t| base.eval.obs[t].clone()).collect();
+        numerics::check(&ctx, &causes[i], &split.calib, base.calib.total, &calib_obs)
+    });
+    let chosen = rec.chosen.map(|i| causes[i].clone());
     let (gain, extended_runs) = match &chosen {
         Some(c) => extend(&ctx, &cands, c, &split, &base, &mut notes)?,
         None => {
             notes.push(format!(
-                "no candidate explains at least {:.0} % of the misfit: no extension chosen",
+                "no {}candidate explains at least {:.0} % of the misfit: no extension chosen",
+                if convergence.is_some() { "non-numerical " } else { "" },
                 100.0 * opts.min_explained
             ));
             (None, Vec::new())
         }
     };
-    let runs = ctx.runs.load(Ordering::Relaxed);
+    let (predictions, predict_runs) = match &chosen {
+        Some(c) if !targets.is_empty() => {
+            let (ext, values) = chosen_extension(&cands, c);
+            predict::predict(&targets, ext, &values, out, opts)
+        }
+        _ => {
+            if !targets.is_empty() {
+                notes.push("no extension chosen: nothing to predict".into());
+            }
+            (Vec::new(), 0)
+        }
+    };
+    let runs = ctx.runs.load(Ordering::Relaxed) + predict_runs;
     let d = Diagnosis {
         dataset: data.name.clone(),
         dataset_source: data.source.clone(),
@@ -251,9 +307,12 @@ pub fn diagnose(
         mismatches: base.mismatches,
         summary: base.summary,
         causes,
+        skipped,
         chosen: chosen.map(|c| c.name),
+        convergence,
         ambiguities,
         gain,
+        predictions,
         runs,
         wall_seconds: t0.elapsed().as_secs_f64(),
         notes,
@@ -448,24 +507,62 @@ fn baseline(ctx: &Ctx, calib: &[usize]) -> Result<Baseline, DiagnoseError> {
     })
 }
 
-/// The candidate extensions (named, or the default ones with a note on those left out as slow).
+/// The candidate extensions (named, or the default ones with a note on those left out as
+/// slow) that apply to the model `scene`, and those that do not, with the reason.
 fn select_candidates(
     opts: &DiagnoseOptions,
+    scene: &Scene,
     notes: &mut Vec<String>,
-) -> Result<Vec<Extension>, DiagnoseError> {
+) -> Result<(Vec<Extension>, Vec<Skipped>), DiagnoseError> {
     let cands = opts
         .extensions
         .select(opts.candidates.as_deref(), opts.include_slow)?;
-    if opts.candidates.is_none()
-        && !opts.include_slow
-        && let Some(e) = opts.extensions.all().iter().find(|e| e.slow)
-    {
+    let slow: Vec<&str> = opts
+        .extensions
+        .all()
+        .iter()
+        .filter(|e| e.slow)
+        .map(|e| e.name.as_str())
+        .collect();
+    if opts.candidates.is_none() && !opts.include_slow && !slow.is_empty() {
         notes.push(format!(
-            "candidate `{}` left out as slow (set include_slow or name it in candidates): {}",
-            e.name, e.description
+            "candidates left out as slow (set include_slow or name them in candidates): {}",
+            slow.join(", ")
         ));
     }
-    Ok(cands)
+    let (mut keep, mut skipped) = (Vec::new(), Vec::new());
+    for e in cands {
+        match applicability(&e, scene, &opts.registry) {
+            Ok(()) => keep.push(e),
+            Err(reason) => skipped.push(Skipped {
+                name: e.name.clone(),
+                kind: e.kind,
+                reason,
+            }),
+        }
+    }
+    Ok((keep, skipped))
+}
+
+/// Whether `ext` can change `scene`: its own condition, then a trial at the middle of its
+/// bounds that must give a valid scene (so user extensions without a condition are skipped
+/// too rather than failing every run).
+fn applicability(ext: &Extension, scene: &Scene, registry: &Registry) -> Result<(), String> {
+    ext.applies(scene)?;
+    let mid: Vec<f64> = ext.params.iter().map(|p| p.at(0.5)).collect();
+    let s = ext.apply(scene, &mid).map_err(|e| match e {
+        DiagnoseError::Extension { message, .. } => message,
+        e => e.to_string(),
+    })?;
+    scene::validate::validate(&s, registry)
+        .map_err(|e| format!("the extended scene is not valid: {}", e.join("; ")))
+}
+
+/// The extension of cause `c` among `cands` and its calibrated parameter values.
+fn chosen_extension<'a>(cands: &'a [Extension], c: &Cause) -> (&'a Extension, Vec<f64>) {
+    let ext = cands.iter().find(|e| e.name == c.name).expect("candidate");
+    let values: Vec<f64> = ext.params.iter().map(|p| c.params[&p.name]).collect();
+    (ext, values)
 }
 
 /// Calibration runs per candidate: `runs_per_parameter` per free parameter (one without),
@@ -561,6 +658,7 @@ fn cause_of(
     let mut cause = Cause {
         rank: 0,
         name: ext.name.clone(),
+        kind: ext.kind,
         description: ext.description.clone(),
         params: BTreeMap::new(),
         parameters: ext.params.len(),
@@ -648,8 +746,7 @@ fn extend(
 ) -> Result<(Option<Gain>, Vec<String>), DiagnoseError> {
     let n = ctx.data.tests.len();
     let (calib, held) = (&split.calib, &split.held);
-    let ext = cands.iter().find(|e| e.name == c.name).expect("candidate");
-    let values: Vec<f64> = ext.params.iter().map(|p| c.params[&p.name]).collect();
+    let (ext, values) = chosen_extension(cands, c);
     let scene = ext.apply(&ctx.base, &values)?;
     let root = ctx
         .out

@@ -12,6 +12,8 @@ pub struct Cause {
     /// 1 = most likely; 0 when the candidate could not be evaluated.
     pub rank: usize,
     pub name: String,
+    /// Physical, measurement or numerical.
+    pub kind: super::extensions::Kind,
     pub description: String,
     /// Calibrated parameters.
     pub params: BTreeMap<String, f64>,
@@ -217,6 +219,7 @@ mod tests {
         Cause {
             rank: 0,
             name: name.into(),
+            kind: crate::diagnose::extensions::Kind::Physical,
             description: String::new(),
             params: BTreeMap::new(),
             parameters: 1,

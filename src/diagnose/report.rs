@@ -1,11 +1,14 @@
-//! `OUT/diagnosis.json` and `OUT/report.html`: mismatches, ranked causes, the chosen
-//! extension and its gain, with measured, model and extended curves overlaid.
+//! `OUT/diagnosis.json` and `OUT/report.html`: the convergence check when a numerical
+//! candidate ranks first, mismatches, ranked causes (with their kind) and the skipped ones,
+//! the chosen extension and its gain, the held-out predictions, with measured, model and
+//! extended curves overlaid.
 use std::fmt::Write as _;
 use std::path::Path;
 
 use super::dataset::{Curves, load_curves};
 use super::observables::label;
-use super::{DiagnoseError, Diagnosis, Gain};
+use super::numerics::ConvergenceCheck;
+use super::{DiagnoseError, Diagnosis, Gain, Prediction};
 use crate::post::ReportError;
 use crate::post::analysis::io::write_atomic;
 use crate::post::plot::{self, Curve};
@@ -37,11 +40,18 @@ pub fn write(out: &Path, d: &Diagnosis) -> Result<(), DiagnoseError> {
     write_atomic(&out.join("diagnosis.json"), json.as_bytes())?;
     let figs = curve_plots(&out.join("plots"), d)?;
     let mut h = String::new();
+    html_head(&mut h, d);
+    if let Some(c) = &d.convergence {
+        html_convergence(&mut h, c);
+    }
     html_mismatches(&mut h, d);
     html_causes(&mut h, d);
     match (&d.chosen, &d.gain) {
-        (Some(c), Some(g)) => html_gain(&mut h, c, g),
+        (Some(c), Some(g)) => html_gain(&mut h, c, g, d.convergence.is_some()),
         _ => h.push_str("<h2>No extension chosen</h2>\n"),
+    }
+    if !d.predictions.is_empty() {
+        html_predictions(&mut h, &d.predictions);
     }
     html_notes_and_figures(&mut h, d, &figs);
     write_atomic(&out.join("report.html"), h.as_bytes())?;
@@ -122,8 +132,8 @@ fn curve_plots(plots_dir: &Path, d: &Diagnosis) -> Result<Vec<(String, String)>,
     Ok(figs)
 }
 
-/// The head of the page, the summary sentences and the table of mismatches.
-fn html_mismatches(h: &mut String, d: &Diagnosis) {
+/// The head of the page.
+fn html_head(h: &mut String, d: &Diagnosis) {
     let _ = write!(
         h,
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>grainbox diagnosis: {m} vs {ds}</title>\n<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 10px;text-align:left}}th{{background:#f3f3f3}}img{{max-width:100%;border:1px solid #ddd}}.bad{{color:#b00}}</style></head><body>\n<h1>Diagnosis: model <code>{m}</code> against <code>{ds}</code></h1>\n<p>Data source: {src}. {runs} simulations in {secs:.1} s.</p>\n",
@@ -133,6 +143,10 @@ fn html_mismatches(h: &mut String, d: &Diagnosis) {
         runs = d.runs,
         secs = d.wall_seconds
     );
+}
+
+/// The summary sentences and the table of mismatches.
+fn html_mismatches(h: &mut String, d: &Diagnosis) {
     h.push_str("<h2>What the model gets wrong</h2>\n<ul>\n");
     for s in &d.summary {
         let _ = writeln!(h, "<li>{}</li>", esc(s));
@@ -162,7 +176,7 @@ fn html_mismatches(h: &mut String, d: &Diagnosis) {
 
 /// The table of candidate causes, their failed runs and the ambiguities.
 fn html_causes(h: &mut String, d: &Diagnosis) {
-    h.push_str("<h2>Candidate causes</h2>\n<table><tr><th>rank</th><th>extension</th><th>calibrated parameters</th><th>runs</th><th>χ² after</th><th>explained</th><th>score</th></tr>\n");
+    h.push_str("<h2>Candidate causes</h2>\n<table><tr><th>rank</th><th>extension</th><th>kind</th><th>calibrated parameters</th><th>runs</th><th>χ² after</th><th>explained</th><th>score</th></tr>\n");
     for c in &d.causes {
         let params: Vec<String> = c
             .params
@@ -171,13 +185,14 @@ fn html_causes(h: &mut String, d: &Diagnosis) {
             .collect();
         let _ = writeln!(
             h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
             if c.rank > 0 {
                 c.rank.to_string()
             } else {
                 "–".into()
             },
             esc(&c.name),
+            c.kind.label(),
             esc(&match &c.error {
                 Some(e) => format!("not evaluated: {e}"),
                 None => params.join(", "),
@@ -193,6 +208,19 @@ fn html_causes(h: &mut String, d: &Diagnosis) {
         );
     }
     h.push_str("</table>\n");
+    if !d.skipped.is_empty() {
+        h.push_str("<p>Skipped (they do not apply to this model; not run):</p>\n<ul>");
+        for s in &d.skipped {
+            let _ = write!(
+                h,
+                "<li>{} ({}): {}</li>",
+                esc(&s.name),
+                s.kind.label(),
+                esc(&s.reason)
+            );
+        }
+        h.push_str("</ul>\n");
+    }
     for c in d.causes.iter().filter(|c| !c.failed_runs.is_empty()) {
         let _ = writeln!(
             h,
@@ -214,8 +242,9 @@ fn html_causes(h: &mut String, d: &Diagnosis) {
 }
 
 /// The chosen extension `c`: its parameters, the misfit before and after per set of
-/// tests, and per observable.
-fn html_gain(h: &mut String, c: &str, g: &Gain) {
+/// tests, and per observable; `after_check`: recommended as the best non-numerical cause,
+/// after the convergence check.
+fn html_gain(h: &mut String, c: &str, g: &Gain, after_check: bool) {
     let params: Vec<String> = g
         .params
         .iter()
@@ -223,7 +252,12 @@ fn html_gain(h: &mut String, c: &str, g: &Gain) {
         .collect();
     let _ = writeln!(
         h,
-        "<h2>Chosen extension: {} ({})</h2>",
+        "<h2>{}: {} ({})</h2>",
+        if after_check {
+            "Chosen extension (the best non-numerical cause; read it once the numerics are fixed)"
+        } else {
+            "Chosen extension"
+        },
         esc(c),
         esc(&params.join(", "))
     );
@@ -262,6 +296,103 @@ fn html_gain(h: &mut String, c: &str, g: &Gain) {
         );
     }
     h.push_str("</table>\n");
+}
+
+/// The convergence check, leading the report when a numerical candidate ranks first.
+fn html_convergence(h: &mut String, c: &ConvergenceCheck) {
+    let params: Vec<String> = c
+        .params
+        .iter()
+        .map(|(k, v)| format!("{k} = {}", num(*v))
+        )
+        .collect();
+    let _ = writeln!(
+        h,
+        "<h2>Convergence check</h2>\n<p class=\"bad\"><strong>{}.</strong></p>\n<p>The candidate ranked first is numerical: <code>{}</code> ({}) explains {:.0} % of the misfit. A numerical setting that changes the answer says the model's response depends on its numerics, not what the material lacks, so it is not recommended. The model as it is, with one numerical setting changed (χ² on the calibration test(s), model as is: {}):</p>",
+        esc(&c.verdict),
+        esc(&c.numerical_candidate),
+        esc(&params.join(", ")),
+        100.0 * c.explained_fraction,
+        num(c.misfit_before)
+    );
+    h.push_str("<table><tr><th>change</th><th>χ² vs data</th><th>misfit change</th><th>response moved (χ² vs the model as is)</th></tr>\n");
+    for r in &c.runs {
+        match &r.error {
+            None => {
+                let _ = writeln!(
+                    h,
+                    "<tr><td>{}</td><td>{}</td><td>{:+.1}</td><td>{}</td></tr>",
+                    esc(&r.change),
+                    num(r.misfit),
+                    r.misfit_change,
+                    num(r.response_change)
+                );
+            }
+            Some(e) => {
+                let _ = writeln!(
+                    h,
+                    "<tr><td>{}</td><td colspan=\"3\">failed: {}</td></tr>",
+                    esc(&r.change),
+                    esc(e)
+                );
+            }
+        }
+    }
+    h.push_str("</table>\n<p>The extension recommended below is the best non-numerical candidate (the numerical ones stay listed in the ranking).</p>\n");
+}
+
+/// One table per predicted dataset: data, model before and model after per observable.
+fn html_predictions(h: &mut String, preds: &[Prediction]) {
+    h.push_str("<h2>Held-out prediction</h2>\n<p>The chosen extension with its calibrated parameters, unchanged, applied to other models and scored against their own data.</p>\n");
+    for p in preds {
+        let params: Vec<String> = p
+            .params
+            .iter()
+            .map(|(k, v)| format!("{k} = {}", num(*v)))
+            .collect();
+        let _ = writeln!(
+            h,
+            "<h3>Model <code>{}</code> against <code>{}</code>, with {} ({})</h3>",
+            esc(&p.model_name),
+            esc(&p.dataset_name),
+            esc(&p.extension),
+            esc(&params.join(", "))
+        );
+        let Some(g) = &p.gain else {
+            let _ = writeln!(
+                h,
+                "<p>No prediction: {}</p>",
+                esc(p.error.as_deref().unwrap_or("no run"))
+            );
+            continue;
+        };
+        let _ = writeln!(
+            h,
+            "<p>χ² {} (model as is) → {} (with the extension): {:.0} % {}.</p>",
+            num(g.before),
+            num(g.after),
+            100.0 * g.reduction.abs(),
+            if g.reduction >= 0.0 { "lower" } else { "higher" }
+        );
+        h.push_str("<table><tr><th>observable</th><th>test</th><th>data</th><th>model before</th><th>model after</th><th>z before</th><th>z after</th></tr>\n");
+        for o in &g.per_observable {
+            let _ = writeln!(
+                h,
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:+.2}</td><td>{:+.2}</td></tr>",
+                esc(label(&o.observable)),
+                esc(&o.test),
+                num(o.data),
+                num(o.model),
+                num(o.extended),
+                o.z_before,
+                o.z_after
+            );
+        }
+        h.push_str("</table>\n");
+        for n in &p.notes {
+            let _ = writeln!(h, "<p>{}</p>", esc(n));
+        }
+    }
 }
 
 /// The notes and the figures.
