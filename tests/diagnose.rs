@@ -688,9 +688,12 @@ fn a_numerical_best_leads_with_the_convergence_check() {
         ..opts(&["damping", "interparticle_friction", "packing_only"])
     };
     o.extensions.register(
-        Extension::new("packing_only", "a change of a packing file", vec![], |s, _| {
-            Ok(s.clone())
-        })
+        Extension::new(
+            "packing_only",
+            "a change of a packing file",
+            vec![],
+            |s, _| Ok(s.clone()),
+        )
         .applies_when(|s| match s.particles {
             scene::ParticleSource::Packing { .. } => Ok(()),
             _ => Err("the particles are not read from a packing file".into()),
@@ -720,4 +723,29 @@ fn a_numerical_best_leads_with_the_convergence_check() {
     assert_eq!(json["convergence"]["numerical_candidate"], "damping");
     assert_eq!(json["skipped"][0]["name"], "packing_only");
     assert_eq!(json["causes"][0]["kind"], "numerical");
+}
+
+/// A `--predict` pair that cannot be used stops the diagnosis before any run, naming it.
+#[test]
+fn a_bad_prediction_target_fails_before_any_run() {
+    let out = temp_dir("predict-bad");
+    let missing = out.join("no_such_dataset");
+    let o = DiagnoseOptions {
+        predict: vec![(scene_path("diagnose_model.ron"), missing.clone())],
+        quiet: true,
+        ..opts(&["wall_friction"])
+    };
+    let e = diagnose::diagnose(
+        &scene_path("measured/seed_study"),
+        &scene_path("diagnose_model.ron"),
+        &out,
+        &o,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("no_such_dataset") && e.contains("not a directory"),
+        "{e}"
+    );
+    assert!(!out.join("runs").exists());
 }

@@ -680,7 +680,11 @@ fn with_time_step(s: &Scene, p: &[f64]) -> Result<Scene, String> {
 
 /// Every interaction's law is one of `laws` (else `what` for the first that is not).
 fn known_laws(s: &Scene, laws: &[&str], what: &str) -> Result<(), String> {
-    match s.interactions.iter().find(|i| !laws.contains(&i.law.as_str())) {
+    match s
+        .interactions
+        .iter()
+        .find(|i| !laws.contains(&i.law.as_str()))
+    {
         Some(i) => Err(format!("law `{}`: {what}", i.law)),
         None => Ok(()),
     }
@@ -717,7 +721,9 @@ fn shape_applies(s: &Scene) -> Result<(), String> {
         ParticleSource::Packing { file, .. } => Err(format!(
             "the particles are read from the packing file `{file}`, not generated"
         )),
-        ParticleSource::List(_) => Err("the particles are listed in the scene, not generated".into()),
+        ParticleSource::List(_) => {
+            Err("the particles are listed in the scene, not generated".into())
+        }
     }
 }
 
@@ -759,5 +765,82 @@ fn inertial_applies(s: &Scene) -> Result<(), String> {
             Err("the shear rate is set by protocol.strain_rate, not an inertial number".into())
         }
         _ => Err("needs a Biaxial protocol".into()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> Scene {
+        crate::scene::parse(include_str!("../../scenes/diagnose_model.ron"), "model")
+            .expect("the model scene parses")
+    }
+
+    fn reason(name: &str, s: &Scene) -> Result<(), String> {
+        ExtensionRegistry::default().get(name).unwrap().applies(s)
+    }
+
+    #[test]
+    fn every_builtin_applies_to_the_disk_model() {
+        let s = model();
+        for e in ExtensionRegistry::default().all() {
+            e.applies(&s).unwrap_or_else(|r| panic!("{}: {r}", e.name));
+        }
+    }
+
+    #[test]
+    fn candidates_that_cannot_change_the_model_say_why() {
+        let mut s = model();
+        s.particles = ParticleSource::Packing {
+            file: "grid.csv".into(),
+            material: "aluminium".into(),
+            size_split: None,
+        };
+        let e = reason("initial_density", &s).unwrap_err();
+        assert!(e.contains("packing file `grid.csv`"), "{e}");
+        assert!(
+            reason("particle_shape", &s)
+                .unwrap_err()
+                .contains("packing")
+        );
+        let hex = crate::scene::parse(
+            include_str!("../../scenes/diagnose_truth_hexagons.ron"),
+            "hexagons",
+        )
+        .unwrap();
+        let e = reason("particle_shape", &hex).unwrap_err();
+        assert!(e.contains("polygons already"), "{e}");
+        let mut s = model();
+        s.interactions[0].law = "my_law".into();
+        let e = reason("rolling_resistance", &s).unwrap_err();
+        assert!(e.contains("`my_law` has no rolling"), "{e}");
+        assert!(reason("contact_law", &s).is_err());
+        assert!(reason("contact_stiffness", &s).is_err());
+        let mut s = model();
+        if let Protocol::Biaxial(b) = &mut s.protocol {
+            b.strain_rate = Some(0.1);
+        }
+        assert!(
+            reason("inertial_number", &s)
+                .unwrap_err()
+                .contains("strain_rate")
+        );
+    }
+
+    #[test]
+    fn candidates_carry_their_kind() {
+        let r = ExtensionRegistry::default();
+        let kind = |n: &str| r.get(n).unwrap().kind;
+        assert_eq!(kind("wall_friction"), Kind::Physical);
+        assert_eq!(kind("initial_density"), Kind::Physical);
+        assert_eq!(kind("stress_reading"), Kind::Measurement);
+        for n in ["damping", "inertial_number", "time_step"] {
+            assert_eq!(kind(n), Kind::Numerical, "{n}");
+        }
+        assert!(r.get("inertial_number").unwrap().slow && r.get("time_step").unwrap().slow);
+        let s = model();
+        let t = r.get("time_step").unwrap().apply(&s, &[0.5]).unwrap();
+        assert_eq!(t.time_step, TimeStep::Auto { safety: 0.1 });
     }
 }

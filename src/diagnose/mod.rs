@@ -45,8 +45,8 @@ pub use error::{DatasetError, DiagnoseError};
 pub use extensions::{Extension, ExtensionRegistry, Kind, Param, SHAPE_OVERLAP};
 pub use misfit::{Misfit, Mismatch, Uncertainties};
 pub use numerics::{ConvergenceCheck, ConvergenceRun, NOT_CONVERGED, Recommendation, recommend};
-pub use predict::Prediction;
 pub use observables::{ObsMap, Spec, Value};
+pub use predict::Prediction;
 pub use rank::{Ambiguity, Cause};
 
 use crate::registry::Registry;
@@ -270,7 +270,11 @@ pub fn diagnose(
             "{} (numerical) ranks first: checking the model's convergence",
             causes[i].name
         ));
-        let calib_obs: Vec<ObsMap> = split.calib.iter().map(|&t| base.eval.obs[t].clone()).collect();
+        let calib_obs: Vec<ObsMap> = split
+            .calib
+            .iter()
+            .map(|&t| base.eval.obs[t].clone())
+            .collect();
         numerics::check(&ctx, &causes[i], &split.calib, base.calib.total, &calib_obs)
     });
     let chosen = rec.chosen.map(|i| causes[i].clone());
@@ -279,7 +283,11 @@ pub fn diagnose(
         None => {
             notes.push(format!(
                 "no {}candidate explains at least {:.0} % of the misfit: no extension chosen",
-                if convergence.is_some() { "non-numerical " } else { "" },
+                if convergence.is_some() {
+                    "non-numerical "
+                } else {
+                    ""
+                },
                 100.0 * opts.min_explained
             ));
             (None, Vec::new())

@@ -115,10 +115,7 @@ fn changes(base: &Scene) -> Vec<(String, Scene)> {
     s.damping.local = if old > 0.0 { 0.5 * old } else { 0.1 };
     let verb = if old > 0.0 { "halved" } else { "set" };
     out.push((
-        format!(
-            "local damping {verb}: {old:.3} → {:.3}",
-            s.damping.local
-        ),
+        format!("local damping {verb}: {old:.3} → {:.3}", s.damping.local),
         s,
     ));
     out

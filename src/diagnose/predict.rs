@@ -113,10 +113,9 @@ pub(super) fn predict(
             baseline_runs: Vec::new(),
             extended_runs: Vec::new(),
         };
-        let root = out.join("runs").join(format!(
-            "predict{k}_{}",
-            sanitize(&t.loaded.scene.name)
-        ));
+        let root = out
+            .join("runs")
+            .join(format!("predict{k}_{}", sanitize(&t.loaded.scene.name)));
         if let Err(e) = score(&ctx, ext, values, &root, &mut p) {
             ctx.say(&format!("prediction of {}: {e}", p.dataset_name));
             p.error = Some(e);

@@ -6,8 +6,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::dataset::{Curves, load_curves};
-use super::observables::label;
 use super::numerics::ConvergenceCheck;
+use super::observables::label;
 use super::{DiagnoseError, Diagnosis, Gain, Prediction};
 use crate::post::ReportError;
 use crate::post::analysis::io::write_atomic;
@@ -303,8 +303,7 @@ fn html_convergence(h: &mut String, c: &ConvergenceCheck) {
     let params: Vec<String> = c
         .params
         .iter()
-        .map(|(k, v)| format!("{k} = {}", num(*v))
-        )
+        .map(|(k, v)| format!("{k} = {}", num(*v)))
         .collect();
     let _ = writeln!(
         h,
@@ -372,7 +371,11 @@ fn html_predictions(h: &mut String, preds: &[Prediction]) {
             num(g.before),
             num(g.after),
             100.0 * g.reduction.abs(),
-            if g.reduction >= 0.0 { "lower" } else { "higher" }
+            if g.reduction >= 0.0 {
+                "lower"
+            } else {
+                "higher"
+            }
         );
         h.push_str("<table><tr><th>observable</th><th>test</th><th>data</th><th>model before</th><th>model after</th><th>z before</th><th>z after</th></tr>\n");
         for o in &g.per_observable {
