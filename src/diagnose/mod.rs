@@ -264,20 +264,7 @@ pub fn diagnose(
         )
     });
     let ambiguities = rank_causes(&ctx, &mut causes);
-    let rec = recommend(&causes, opts.min_explained);
-    let convergence = rec.numerical_best.map(|i| {
-        ctx.say(&format!(
-            "{} (numerical) ranks first: checking the model's convergence",
-            causes[i].name
-        ));
-        let calib_obs: Vec<ObsMap> = split
-            .calib
-            .iter()
-            .map(|&t| base.eval.obs[t].clone())
-            .collect();
-        numerics::check(&ctx, &causes[i], &split.calib, base.calib.total, &calib_obs)
-    });
-    let chosen = rec.chosen.map(|i| causes[i].clone());
+    let (chosen, convergence) = recommend_or_check(&ctx, &causes, &split, &base);
     let (gain, extended_runs) = match &chosen {
         Some(c) => extend(&ctx, &cands, c, &split, &base, &mut notes)?,
         None => {
@@ -293,18 +280,8 @@ pub fn diagnose(
             (None, Vec::new())
         }
     };
-    let (predictions, predict_runs) = match &chosen {
-        Some(c) if !targets.is_empty() => {
-            let (ext, values) = chosen_extension(&cands, c);
-            predict::predict(&targets, ext, &values, out, opts)
-        }
-        _ => {
-            if !targets.is_empty() {
-                notes.push("no extension chosen: nothing to predict".into());
-            }
-            (Vec::new(), 0)
-        }
-    };
+    let (predictions, predict_runs) =
+        predictions(&targets, &cands, chosen.as_ref(), out, opts, &mut notes);
     let runs = ctx.runs.load(Ordering::Relaxed) + predict_runs;
     let d = Diagnosis {
         dataset: data.name.clone(),
@@ -564,6 +541,54 @@ fn applicability(ext: &Extension, scene: &Scene, registry: &Registry) -> Result<
     })?;
     scene::validate::validate(&s, registry)
         .map_err(|e| format!("the extended scene is not valid: {}", e.join("; ")))
+}
+
+/// The cause recommended ([`recommend`]) and, when a numerical candidate ranks first, the
+/// convergence check of the model made instead of recommending it.
+fn recommend_or_check(
+    ctx: &Ctx,
+    causes: &[Cause],
+    split: &Split,
+    base: &Baseline,
+) -> (Option<Cause>, Option<ConvergenceCheck>) {
+    let rec = recommend(causes, ctx.opts.min_explained);
+    let convergence = rec.numerical_best.map(|i| {
+        ctx.say(&format!(
+            "{} (numerical) ranks first: checking the model's convergence",
+            causes[i].name
+        ));
+        let calib_obs: Vec<ObsMap> = split
+            .calib
+            .iter()
+            .map(|&t| base.eval.obs[t].clone())
+            .collect();
+        numerics::check(ctx, &causes[i], &split.calib, base.calib.total, &calib_obs)
+    });
+    (rec.chosen.map(|i| causes[i].clone()), convergence)
+}
+
+/// The held-out predictions of the `chosen` cause on the `targets` and the runs they took
+/// (none, with a note, when nothing is chosen).
+fn predictions(
+    targets: &[predict::Target],
+    cands: &[Extension],
+    chosen: Option<&Cause>,
+    out: &Path,
+    opts: &DiagnoseOptions,
+    notes: &mut Vec<String>,
+) -> (Vec<Prediction>, usize) {
+    match chosen {
+        Some(c) if !targets.is_empty() => {
+            let (ext, values) = chosen_extension(cands, c);
+            predict::predict(targets, ext, &values, out, opts)
+        }
+        _ => {
+            if !targets.is_empty() {
+                notes.push("no extension chosen: nothing to predict".into());
+            }
+            (Vec::new(), 0)
+        }
+    }
 }
 
 /// The extension of cause `c` among `cands` and its calibrated parameter values.
