@@ -78,10 +78,12 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Candidate extensions, comma-separated (default: every built-in not marked slow;
-        /// `particle_shape` is slow and runs only when named or with --include-slow).
+        /// `particle_shape`, `inertial_number` and `time_step` are slow and run only when
+        /// named or with --include-slow).
         #[arg(long, value_delimiter = ',', value_name = "NAME,...")]
         candidates: Option<Vec<String>>,
-        /// With the default candidates, also try the slow ones (particle_shape).
+        /// With the default candidates, also try the slow ones (particle_shape,
+        /// inertial_number, time_step).
         #[arg(long)]
         include_slow: bool,
         /// Override a field of the model scene first: path.to.field=value (repeatable).

@@ -58,7 +58,8 @@ use context::{Ctx, Eval, gain_part, restrict, sanitize, scalars_of};
 pub struct DiagnoseOptions {
     /// Candidate extensions by name (None: every registered one not marked slow).
     pub candidates: Option<Vec<String>>,
-    /// With `candidates: None`, also try the slow ones (`particle_shape`).
+    /// With `candidates: None`, also try the slow ones (`particle_shape`, `inertial_number`,
+    /// `time_step`).
     pub include_slow: bool,
     /// The extensions known (built-ins plus the user's).
     pub extensions: ExtensionRegistry,
