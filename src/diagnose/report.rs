@@ -337,7 +337,7 @@ fn html_convergence(h: &mut String, c: &ConvergenceCheck) {
             }
         }
     }
-    h.push_str("</table>\n<p>The extension recommended below is the best non-numerical candidate (the numerical ones stay listed in the ranking).</p>\n");
+    h.push_str("</table>\n<p>The extension recommended below, if any, is the best non-numerical candidate (the numerical ones stay listed in the ranking).</p>\n");
 }
 
 /// One table per predicted dataset: data, model before and model after per observable.
