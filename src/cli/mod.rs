@@ -79,10 +79,12 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Candidate extensions, comma-separated (default: every built-in not marked slow;
-        /// `particle_shape` is slow and runs only when named or with --include-slow).
+        /// `particle_shape`, `inertial_number` and `time_step` are slow and run only when
+        /// named or with --include-slow).
         #[arg(long, value_delimiter = ',', value_name = "NAME,...")]
         candidates: Option<Vec<String>>,
-        /// With the default candidates, also try the slow ones (particle_shape).
+        /// With the default candidates, also try the slow ones (particle_shape,
+        /// inertial_number, time_step).
         #[arg(long)]
         include_slow: bool,
         /// Override a field of the model scene first: path.to.field=value (repeatable).
@@ -101,6 +103,10 @@ enum Command {
         /// No progress on stderr.
         #[arg(long)]
         quiet: bool,
+        /// Held-out prediction: apply the chosen extension, as calibrated, unchanged to the
+        /// model scene MODEL and score it against the dataset DATA (repeatable).
+        #[arg(long, value_name = "MODEL=DATA", value_parser = crate::diagnose::predict::parse_pair)]
+        predict: Vec<(PathBuf, PathBuf)>,
     },
     /// List the registered contact laws, shapes, systems and stages.
     List,
@@ -170,6 +176,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
             seeds,
             jobs,
             quiet,
+            predict,
         } => {
             let d = crate::diagnose::DiagnoseOptions::default();
             let opts = crate::diagnose::DiagnoseOptions {
@@ -181,6 +188,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
                 exe: std::env::current_exe().ok(),
                 jobs: jobs.unwrap_or(d.jobs),
                 quiet,
+                predict,
                 registry: registry.clone(),
                 ..d
             };
