@@ -1,14 +1,17 @@
-//! `grainbox sweep SPEC --out DIR [--jobs N]`: run every point of a sweep
-//! file as a child `grainbox run` and gather `DIR/sweep.csv`. Exit codes:
-//! 0 every point done, 2 bad input, 3 some point failed, 4 interrupted
-//! (run the same command again to finish).
+//! `grainbox sweep SPEC --out DIR [--jobs N] [--executor local|slurm …]`:
+//! run every point of a sweep file as a child `grainbox run` (or as Slurm
+//! job array tasks) and gather `DIR/sweep.csv`. Exit codes: 0 every point
+//! done, 2 bad input, 3 some point failed, 4 interrupted (run the same
+//! command again to finish).
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use crate::sweep::{Event, Status};
+use crate::sweep::slurm::SlurmOptions;
+use crate::sweep::spec::{EXECUTORS, ExecutorSpec};
+use crate::sweep::{Event, Executor, Status};
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(clap::Args)]
@@ -18,15 +21,88 @@ pub struct SweepArgs {
     /// The sweep directory (default runs/<sweep file name>).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Runs at a time.
+    /// Runs at a time (local executor).
     #[arg(long, default_value_t = 1)]
     jobs: usize,
-    /// List the points and their commands, run nothing.
+    /// List the points and their commands, run nothing (with Slurm: write
+    /// the batch script and its task list into DIR/slurm/, submit nothing).
     #[arg(long)]
     dry_run: bool,
     /// No progress on stderr.
     #[arg(long)]
     quiet: bool,
+    /// Where the points run: child processes here, or Slurm job arrays
+    /// (default: the sweep file's `executor:` section, else local).
+    #[arg(long, value_parser = EXECUTORS)]
+    executor: Option<String>,
+    #[command(flatten)]
+    slurm: SlurmArgs,
+}
+
+/// The Slurm executor's options (over the sweep file's `executor:`).
+#[derive(clap::Args)]
+struct SlurmArgs {
+    /// Slurm partition (`sbatch --partition`).
+    #[arg(long)]
+    partition: Option<String>,
+    /// Time limit of each task (`sbatch --time`, e.g. 00:30:00).
+    #[arg(long)]
+    time: Option<String>,
+    /// CPUs per task (`sbatch --cpus-per-task`).
+    #[arg(long)]
+    cpus_per_task: Option<u32>,
+    /// Account to charge (`sbatch --account`).
+    #[arg(long)]
+    account: Option<String>,
+    /// One more sbatch option, e.g. --sbatch-arg=--qos=long (repeatable).
+    #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
+    sbatch_args: Vec<String>,
+    /// Seconds between two looks at the Slurm queue.
+    #[arg(long, default_value_t = 2.0)]
+    poll: f64,
+}
+
+impl SlurmArgs {
+    fn any(&self) -> bool {
+        self.partition.is_some()
+            || self.time.is_some()
+            || self.cpus_per_task.is_some()
+            || self.account.is_some()
+            || !self.sbatch_args.is_empty()
+    }
+}
+
+/// The executor: the flags over the sweep file's section over local.
+fn executor(args: &SweepArgs) -> Result<Executor, String> {
+    let section = crate::sweep::spec::load(&args.spec)?.spec.executor;
+    let mut e = section.unwrap_or_else(|| ExecutorSpec {
+        kind: "local".into(),
+        ..ExecutorSpec::default()
+    });
+    if let Some(k) = &args.executor {
+        e.kind = k.clone();
+    }
+    if e.kind != "slurm" {
+        if args.slurm.any() {
+            return Err("--partition, --time, --cpus-per-task, --account and --sbatch-arg need --executor slurm".into());
+        }
+        return Ok(Executor::Local);
+    }
+    let s = &args.slurm;
+    e.partition = s.partition.clone().or(e.partition);
+    e.time = s.time.clone().or(e.time);
+    e.cpus_per_task = s.cpus_per_task.or(e.cpus_per_task);
+    e.account = s.account.clone().or(e.account);
+    e.sbatch_args.extend(s.sbatch_args.iter().cloned());
+    e.validate()?;
+    if !(s.poll.is_finite() && s.poll > 0.0) {
+        return Err(format!("--poll {}: expected seconds > 0", s.poll));
+    }
+    Ok(Executor::Slurm(SlurmOptions {
+        dry_run: args.dry_run,
+        poll_seconds: s.poll,
+        ..SlurmOptions::from_spec(&e)
+    }))
 }
 
 fn stem(args: &SweepArgs) -> String {
@@ -80,7 +156,15 @@ pub fn run_sweep(args: SweepArgs) -> ExitCode {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(stem(&args)));
-    if args.dry_run {
+    let executor = match executor(&args) {
+        Ok(e) => e,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let slurm_dry_run = matches!(&executor, Executor::Slurm(s) if s.dry_run);
+    if args.dry_run && !slurm_dry_run {
         return dry_run(&args, &out);
     }
     let exe = match std::env::current_exe() {
@@ -98,6 +182,7 @@ pub fn run_sweep(args: SweepArgs) -> ExitCode {
         out: out.clone(),
         jobs: args.jobs,
         exe,
+        executor,
     };
     let (bar, show) = progress(args.quiet);
     let mut running: Vec<String> = Vec::new();
@@ -133,6 +218,9 @@ pub fn run_sweep(args: SweepArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if slurm_dry_run {
+        return ExitCode::SUCCESS;
+    }
     let (done, failed) = (report.count("done"), report.count("failed"));
     let unfinished = report.points.len() - done - failed;
     println!(

@@ -1,3 +1,7 @@
+//! The executors: [`Executor::Local`] here, [`Executor::Slurm`] in
+//! [`super::slurm`] (each batch of points one Slurm job array; the run
+//! directories mean the same to both).
+//!
 //! The local executor: each point runs as a child process of this same
 //! binary (`grainbox run … --quiet`), at most `jobs` at a time. A child
 //! isolates a crash, and killing the driver (even with SIGKILL) costs at
@@ -28,7 +32,7 @@ pub const RECORD: &str = "sweep_point.json";
 /// The child's stdout and stderr (appended on each resume).
 pub const LOG: &str = "run.log";
 /// The exit code of `grainbox run` interrupted with a checkpoint.
-const EXIT_INTERRUPTED: i32 = 4;
+pub(super) const EXIT_INTERRUPTED: i32 = 4;
 
 /// Where a point stands.
 #[derive(Clone, Debug, PartialEq)]
@@ -64,7 +68,7 @@ impl Status {
     }
 
     /// The status as `sweep_point.json` records it: only `failed` is final.
-    fn record_word(&self) -> &'static str {
+    pub(super) fn record_word(&self) -> &'static str {
         match self {
             Status::Killed(_) => "killed",
             other => other.word(),
@@ -89,13 +93,36 @@ impl Outcome {
     }
 }
 
+/// Where the points run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Executor {
+    /// Child processes of this driver, `jobs` at a time.
+    #[default]
+    Local,
+    /// Slurm job arrays (`jobs` is then Slurm's business).
+    Slurm(super::slurm::SlurmOptions),
+}
+
 /// How to run the points.
 #[derive(Clone, Debug)]
 pub struct ExecOptions {
-    /// The `grainbox` binary the children run.
+    /// The `grainbox` binary the children (or the Slurm tasks) run.
     pub exe: PathBuf,
-    /// Runs at a time (at least 1).
+    /// Runs at a time (at least 1; the local executor's).
     pub jobs: usize,
+    /// Where the points run.
+    pub executor: Executor,
+}
+
+impl ExecOptions {
+    /// Local children of `exe`, `jobs` at a time.
+    pub fn local(exe: PathBuf, jobs: usize) -> Self {
+        Self {
+            exe,
+            jobs,
+            executor: Executor::Local,
+        }
+    }
 }
 
 /// What the executor reports while it works.
@@ -105,7 +132,7 @@ pub enum Event<'a> {
 }
 
 /// What a run directory holds, read before running its point.
-enum Found {
+pub(super) enum Found {
     Final(Outcome),
     Resume(Option<f64>),
     Fresh,
@@ -116,7 +143,7 @@ fn read_record(dir: &Path) -> Option<serde_json::Value> {
     serde_json::from_str(&text).ok()
 }
 
-fn found(dir: &Path) -> Found {
+pub(super) fn found(dir: &Path) -> Found {
     let rec = read_record(dir);
     let field = |k: &str| rec.as_ref().and_then(|r| r.get(k).cloned());
     let cpu = field("cpu_seconds").and_then(|v| v.as_f64());
@@ -144,7 +171,7 @@ fn found(dir: &Path) -> Found {
     }
 }
 
-fn write_record(dir: &Path, o: &Outcome) -> Result<(), String> {
+pub(super) fn write_record(dir: &Path, o: &Outcome) -> Result<(), String> {
     let v = json!({
         "status": o.status.record_word(),
         "error": o.status.error(),
@@ -156,7 +183,7 @@ fn write_record(dir: &Path, o: &Outcome) -> Result<(), String> {
 
 /// The first `error:` line the child wrote after `from` (else its last
 /// line), without the `error: ` prefix.
-fn first_error(log: &Path, from: u64) -> Option<String> {
+pub(super) fn first_error(log: &Path, from: u64) -> Option<String> {
     let bytes = std::fs::read(log).ok()?;
     let tail = String::from_utf8_lossy(bytes.get(from as usize..).unwrap_or(&[])).into_owned();
     let lines: Vec<&str> = tail
@@ -279,11 +306,28 @@ fn point_outcome(
     o
 }
 
-/// Run every point not finished yet, `opts.jobs` at a time, and return
-/// each point's outcome (in the points' order). `on_event` sees each start
-/// and end on the calling thread. When `stop` turns true (a signal), no new
-/// point starts and the running children get SIGTERM (they checkpoint).
+/// Run every point not finished yet with `opts.executor` and return each
+/// point's outcome (in the points' order). `on_event` sees each start and
+/// end on the calling thread. When `stop` turns true (a signal), no new
+/// point starts and the running ones are asked to checkpoint (SIGTERM to
+/// local children, `scancel` of the Slurm jobs). `lock_fd` (the sweep
+/// directory's lock) is kept open in local children.
 pub fn execute(
+    points: &[Point],
+    runs_dir: &Path,
+    opts: &ExecOptions,
+    lock_fd: Option<i32>,
+    stop: &AtomicBool,
+    on_event: impl FnMut(Event<'_>, &[Outcome]),
+) -> Vec<Outcome> {
+    match &opts.executor {
+        Executor::Local => execute_local(points, runs_dir, opts, lock_fd, stop, on_event),
+        Executor::Slurm(s) => super::slurm::execute(points, runs_dir, &opts.exe, s, stop, on_event),
+    }
+}
+
+/// The local executor: `opts.jobs` children at a time.
+fn execute_local(
     points: &[Point],
     runs_dir: &Path,
     opts: &ExecOptions,

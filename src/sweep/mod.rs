@@ -11,6 +11,7 @@
 //! run again finishes only what is missing.
 pub mod exec;
 pub mod points;
+pub mod slurm;
 pub mod spec;
 pub mod study;
 pub mod study_html;
@@ -19,7 +20,7 @@ pub mod table;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-pub use exec::{Event, ExecOptions, Outcome, Status};
+pub use exec::{Event, ExecOptions, Executor, Outcome, Status};
 pub use points::Point;
 pub use spec::{LoadedSweep, SweepSpec};
 
@@ -32,6 +33,8 @@ pub struct SweepOptions {
     pub jobs: usize,
     /// The `grainbox` binary that runs each point.
     pub exe: PathBuf,
+    /// Where the points run.
+    pub executor: Executor,
 }
 
 /// A sweep's end: each point's outcome and where the table is.
@@ -105,6 +108,7 @@ pub fn run(
     let exec_opts = ExecOptions {
         exe: opts.exe.clone(),
         jobs: opts.jobs.max(1),
+        executor: opts.executor.clone(),
     };
     let mut table_error = None;
     let outcomes = exec::execute(&points, &runs, &exec_opts, lock_fd, stop, |ev, all| {

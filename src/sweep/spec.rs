@@ -11,6 +11,7 @@
 //!     grid: {"protocol.confining_stress": [19600, 39200, 58800]},
 //!     points: [(name: "mu0.3", set: ["interactions.0.params.friction=0.3"])],
 //!     seeds: [1, 2],                                  // or seed_count: 2
+//!     executor: (kind: "slurm", partition: "short", time: "00:30:00"), // optional
 //! )
 //! ```
 use std::collections::BTreeMap;
@@ -44,6 +45,76 @@ pub struct SweepSpec {
     /// Seeds 1..=N, instead of `seeds`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed_count: Option<u64>,
+    /// Where the points run (the command line's flags win over it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub executor: Option<ExecutorSpec>,
+}
+
+/// The `executor:` section: `local` (the default) or `slurm` with the
+/// job options each Slurm job array is submitted with.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ExecutorSpec {
+    /// `"local"` or `"slurm"`.
+    #[serde(default = "local_kind")]
+    pub kind: String,
+    /// `sbatch --partition`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub partition: Option<String>,
+    /// `sbatch --time` per task, e.g. `"00:30:00"` or `"90"` (minutes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<String>,
+    /// `sbatch --cpus-per-task`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpus_per_task: Option<u32>,
+    /// `sbatch --account`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub account: Option<String>,
+    /// More `sbatch` options, one each (`"--qos=long"`, `"--mem=2G"`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sbatch_args: Vec<String>,
+}
+
+fn local_kind() -> String {
+    "local".into()
+}
+
+/// The executor names `kind` takes.
+pub const EXECUTORS: [&str; 2] = ["local", "slurm"];
+
+impl ExecutorSpec {
+    /// Known kind; option texts that fit one `#SBATCH` line.
+    pub fn validate(&self) -> Result<(), String> {
+        if !EXECUTORS.contains(&self.kind.as_str()) {
+            return Err(format!(
+                "executor: unknown kind `{}` (expected \"local\" or \"slurm\")",
+                self.kind
+            ));
+        }
+        let texts = [
+            ("partition", &self.partition),
+            ("time", &self.time),
+            ("account", &self.account),
+        ];
+        for (name, v) in texts {
+            if let Some(v) = v
+                && (v.trim().is_empty() || v.chars().any(char::is_whitespace))
+            {
+                return Err(format!("executor.{name}: `{v}` is empty or has spaces"));
+            }
+        }
+        if self.cpus_per_task == Some(0) {
+            return Err("executor.cpus_per_task must be at least 1".into());
+        }
+        for a in &self.sbatch_args {
+            if !a.starts_with('-') || a.contains(['\n', '\r']) {
+                return Err(format!(
+                    "executor.sbatch_args: `{a}` is not one sbatch option (e.g. \"--qos=long\")"
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// One named point of the list.
@@ -209,6 +280,9 @@ pub fn validate(spec: &SweepSpec) -> Result<(), String> {
         if values.is_empty() {
             return Err(format!("grid: `{path}` has no values"));
         }
+    }
+    if let Some(e) = &spec.executor {
+        e.validate()?;
     }
     let mut names = std::collections::BTreeSet::new();
     for p in &spec.points {
