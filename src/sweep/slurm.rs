@@ -164,7 +164,10 @@ pub fn execute(
             eprintln!("warning: slurm: cancelled jobs still running after {CANCEL_WAIT:?}");
             break;
         }
-        if d.live.iter().any(|b| b.tasks.iter().any(|t| t.seen != Seen::Over)) {
+        if d.live
+            .iter()
+            .any(|b| b.tasks.iter().any(|t| t.seen != Seen::Over))
+        {
             nap(opts.poll_seconds, stop, stopping);
         }
     }
@@ -185,7 +188,9 @@ fn nap(secs: f64, stop: &AtomicBool, stopping: bool) {
 impl<'a> Driver<'a> {
     fn new(points: &'a [Point], runs_dir: &Path, exe: &'a Path, opts: &'a SlurmOptions) -> Self {
         let runs_dir = std::path::absolute(runs_dir).unwrap_or_else(|_| runs_dir.to_path_buf());
-        let sweep_dir = runs_dir.parent().map_or(runs_dir.clone(), Path::to_path_buf);
+        let sweep_dir = runs_dir
+            .parent()
+            .map_or(runs_dir.clone(), Path::to_path_buf);
         let name = sweep_dir
             .file_name()
             .map_or("sweep".into(), |n| n.to_string_lossy().into_owned());
@@ -325,13 +330,7 @@ impl<'a> Driver<'a> {
             dir: self.slurm_dir.clone(),
             k: batch::next_index(&self.slurm_dir),
         };
-        batch::write(
-            &files,
-            &self.lines(points),
-            self.exe,
-            &self.name,
-            self.opts,
-        )?;
+        batch::write(&files, &self.lines(points), self.exe, &self.name, self.opts)?;
         Ok(files)
     }
 
@@ -403,7 +402,9 @@ impl<'a> Driver<'a> {
             return;
         }
         match query::scancel(&jobs) {
-            Ok(()) => eprintln!("slurm: cancelled jobs {jobs:?}; waiting for the runs to checkpoint"),
+            Ok(()) => {
+                eprintln!("slurm: cancelled jobs {jobs:?}; waiting for the runs to checkpoint")
+            }
             Err(e) => eprintln!("warning: slurm: {e}"),
         }
     }
@@ -457,7 +458,11 @@ impl<'a> Driver<'a> {
                 }
             }
         }
-        live.retain(|b| b.tasks.iter().any(|t| t.point.is_some() && t.seen != Seen::Over));
+        live.retain(|b| {
+            b.tasks
+                .iter()
+                .any(|t| t.point.is_some() && t.seen != Seen::Over)
+        });
         self.live = live;
     }
 
@@ -484,7 +489,10 @@ impl<'a> Driver<'a> {
             status,
             cpu_seconds,
         };
-        if let Err(e) = exec::write_record(&dir, &o) {
+        // A task cancelled before it ran has no run directory to record in.
+        if dir.is_dir()
+            && let Err(e) = exec::write_record(&dir, &o)
+        {
             eprintln!("warning: {}: {e}", self.points[i].name);
         }
         let again = again && !stopping;
@@ -538,7 +546,10 @@ fn classify(st: &TaskState, dir: &Path, log: &Path, from: u64) -> (Status, bool)
         return if done {
             (Status::Done, false)
         } else {
-            (Status::Failed("the run wrote no summary.json".into()), false)
+            (
+                Status::Failed("the run wrote no summary.json".into()),
+                false,
+            )
         };
     }
     if st.exit_code == EXIT_INTERRUPTED {

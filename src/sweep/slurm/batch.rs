@@ -78,7 +78,10 @@ fn header(f: &Files, tasks: usize, name: &str, o: &SlurmOptions) -> String {
     h.extend(opt("partition", &o.partition));
     h.extend(opt("time", &o.time));
     h.extend(opt("account", &o.account));
-    h.extend(o.cpus_per_task.map(|c| format!("#SBATCH --cpus-per-task={c}")));
+    h.extend(
+        o.cpus_per_task
+            .map(|c| format!("#SBATCH --cpus-per-task={c}")),
+    );
     h.extend(o.sbatch_args.iter().map(|a| format!("#SBATCH {a}")));
     h.join("\n")
 }
@@ -106,7 +109,8 @@ fi
 echo "$(date -u +%FT%TZ) job ${SLURM_JOB_ID} (array ${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}, restart ${SLURM_RESTART_COUNT:-0}) on $(hostname): grainbox ${args[*]}"
 "$exe" "${args[@]}" >> "$run/run.log" 2>&1
 rc=$?
-times | tail -n 1 >> "$cpu"
+times > "$cpu.now"  # not in a pipe: a subshell has no children's times
+tail -n 1 "$cpu.now" >> "$cpu" && rm -f "$cpu.now"
 echo "$(date -u +%FT%TZ) exit code $rc"
 exit $rc
 "#;
@@ -123,7 +127,10 @@ pub fn write(
     for t in tasks {
         let mut fields = vec![t.dir.display().to_string()];
         fields.extend(t.args.iter().cloned());
-        if fields.iter().any(|x| x.is_empty() || x.contains(['\t', '\n'])) {
+        if fields
+            .iter()
+            .any(|x| x.is_empty() || x.contains(['\t', '\n']))
+        {
             return Err(format!(
                 "{}: an argument is empty or has a tab or a line break, which a Slurm task list cannot hold",
                 t.dir.display()
@@ -139,7 +146,8 @@ pub fn write(
         quote(&f.list().display().to_string()),
         quote(&f.dir.join(format!("batch_{}", f.k)).display().to_string()),
     );
-    std::fs::create_dir_all(&f.dir).map_err(|e| format!("cannot create {}: {e}", f.dir.display()))?;
+    std::fs::create_dir_all(&f.dir)
+        .map_err(|e| format!("cannot create {}: {e}", f.dir.display()))?;
     crate::core::output::write_atomic(&f.list(), list.as_bytes())?;
     crate::core::output::write_atomic(&f.script(), script.as_bytes())
 }
@@ -208,7 +216,10 @@ mod tests {
     fn cpu_lines_and_quotes() {
         let d = std::env::temp_dir().join(format!("grainbox-batch-{}", std::process::id()));
         std::fs::create_dir_all(&d).unwrap();
-        let f = Files { dir: d.clone(), k: 0 };
+        let f = Files {
+            dir: d.clone(),
+            k: 0,
+        };
         std::fs::write(f.cpu(1), "0m1.500s 0m0.250s\n1m0.000s 0m0.000s\n").unwrap();
         assert_eq!(cpu_seconds(&f, 1), Some(61.75));
         assert_eq!(cpu_seconds(&f, 2), None);

@@ -63,7 +63,11 @@ fn run(cmd: &str, args: &[&str]) -> Result<String, String> {
     } else {
         let err = String::from_utf8_lossy(&out.stderr);
         let line = err.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
-        Err(format!("`{cmd} {}` failed ({}): {line}", args.join(" "), out.status))
+        Err(format!(
+            "`{cmd} {}` failed ({}): {line}",
+            args.join(" "),
+            out.status
+        ))
     }
 }
 
