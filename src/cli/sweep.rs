@@ -31,17 +31,18 @@ pub struct SweepArgs {
     /// No progress on stderr.
     #[arg(long)]
     quiet: bool,
+    #[command(flatten)]
+    executor: ExecutorArgs,
+}
+
+/// `--executor` and the Slurm executor's options (over a sweep file's
+/// `executor:` section); any command that runs sweep points can flatten it.
+#[derive(clap::Args)]
+pub(super) struct ExecutorArgs {
     /// Where the points run: child processes here, or Slurm job arrays
     /// (default: the sweep file's `executor:` section, else local).
     #[arg(long, value_parser = EXECUTORS)]
     executor: Option<String>,
-    #[command(flatten)]
-    slurm: SlurmArgs,
-}
-
-/// The Slurm executor's options (over the sweep file's `executor:`).
-#[derive(clap::Args)]
-struct SlurmArgs {
     /// Slurm partition (`sbatch --partition`).
     #[arg(long)]
     partition: Option<String>,
@@ -62,47 +63,61 @@ struct SlurmArgs {
     poll: f64,
 }
 
-impl SlurmArgs {
-    fn any(&self) -> bool {
+impl ExecutorArgs {
+    fn any_slurm(&self) -> bool {
         self.partition.is_some()
             || self.time.is_some()
             || self.cpus_per_task.is_some()
             || self.account.is_some()
             || !self.sbatch_args.is_empty()
     }
+
+    /// The executor: these flags over `section` (a sweep file's) over
+    /// local; `dry_run` makes the Slurm executor submit nothing.
+    pub(super) fn executor(
+        &self,
+        section: Option<ExecutorSpec>,
+        dry_run: bool,
+    ) -> Result<Executor, String> {
+        let mut e = section.unwrap_or_else(|| ExecutorSpec {
+            kind: "local".into(),
+            ..ExecutorSpec::default()
+        });
+        if let Some(k) = &self.executor {
+            e.kind = k.clone();
+        }
+        if e.kind != "slurm" {
+            if self.any_slurm() {
+                return Err("--partition, --time, --cpus-per-task, --account and --sbatch-arg need --executor slurm".into());
+            }
+            return Ok(Executor::Local);
+        }
+        self.slurm(e, dry_run)
+    }
+
+    fn slurm(&self, mut e: ExecutorSpec, dry_run: bool) -> Result<Executor, String> {
+        let s = self;
+        e.partition = s.partition.clone().or(e.partition);
+        e.time = s.time.clone().or(e.time);
+        e.cpus_per_task = s.cpus_per_task.or(e.cpus_per_task);
+        e.account = s.account.clone().or(e.account);
+        e.sbatch_args.extend(s.sbatch_args.iter().cloned());
+        e.validate()?;
+        if !(s.poll.is_finite() && s.poll > 0.0) {
+            return Err(format!("--poll {}: expected seconds > 0", s.poll));
+        }
+        Ok(Executor::Slurm(SlurmOptions {
+            dry_run,
+            poll_seconds: s.poll,
+            ..SlurmOptions::from_spec(&e)
+        }))
+    }
 }
 
-/// The executor: the flags over the sweep file's section over local.
+/// The executor of `grainbox sweep`: its flags over the file's section.
 fn executor(args: &SweepArgs) -> Result<Executor, String> {
     let section = crate::sweep::spec::load(&args.spec)?.spec.executor;
-    let mut e = section.unwrap_or_else(|| ExecutorSpec {
-        kind: "local".into(),
-        ..ExecutorSpec::default()
-    });
-    if let Some(k) = &args.executor {
-        e.kind = k.clone();
-    }
-    if e.kind != "slurm" {
-        if args.slurm.any() {
-            return Err("--partition, --time, --cpus-per-task, --account and --sbatch-arg need --executor slurm".into());
-        }
-        return Ok(Executor::Local);
-    }
-    let s = &args.slurm;
-    e.partition = s.partition.clone().or(e.partition);
-    e.time = s.time.clone().or(e.time);
-    e.cpus_per_task = s.cpus_per_task.or(e.cpus_per_task);
-    e.account = s.account.clone().or(e.account);
-    e.sbatch_args.extend(s.sbatch_args.iter().cloned());
-    e.validate()?;
-    if !(s.poll.is_finite() && s.poll > 0.0) {
-        return Err(format!("--poll {}: expected seconds > 0", s.poll));
-    }
-    Ok(Executor::Slurm(SlurmOptions {
-        dry_run: args.dry_run,
-        poll_seconds: s.poll,
-        ..SlurmOptions::from_spec(&e)
-    }))
+    args.executor.executor(section, args.dry_run)
 }
 
 fn stem(args: &SweepArgs) -> String {

@@ -128,17 +128,20 @@ pub fn execute(
     mut on_event: impl FnMut(Event<'_>, &[Outcome]),
 ) -> Vec<Outcome> {
     let mut d = Driver::new(points, runs_dir, exe, opts);
-    let mut pending = match d.adopt() {
-        Ok(owned) => d.unfinished(&owned, &mut on_event),
-        Err(e) => {
-            eprintln!("error: slurm: {e}");
-            let o = Outcome {
-                status: Status::Failed(format!("slurm: {e}")),
-                cpu_seconds: None,
-            };
-            return vec![o; points.len()];
+    let adopted = d.adopt();
+    let owned = adopted
+        .as_ref()
+        .map_or(vec![false; points.len()], Clone::clone);
+    let mut pending = d.unfinished(&owned, &mut on_event);
+    if let Err(e) = adopted {
+        // Without knowing what is queued, submitting could run a point twice.
+        eprintln!("error: slurm: {e}");
+        for i in pending {
+            d.outcomes[i].status = Status::Failed(format!("slurm: {e}"));
+            on_event(Event::Finished(i, &points[i], &d.outcomes[i]), &d.outcomes);
         }
-    };
+        return d.outcomes;
+    }
     if opts.dry_run {
         d.dry_run(&pending);
         return d.outcomes;
@@ -164,10 +167,7 @@ pub fn execute(
             eprintln!("warning: slurm: cancelled jobs still running after {CANCEL_WAIT:?}");
             break;
         }
-        if d.live
-            .iter()
-            .any(|b| b.tasks.iter().any(|t| t.seen != Seen::Over))
-        {
+        if !d.live.is_empty() {
             nap(opts.poll_seconds, stop, stopping);
         }
     }
@@ -212,7 +212,8 @@ impl<'a> Driver<'a> {
     }
 
     /// Take over the recorded jobs that still have tasks in the queue; the
-    /// points they hold (a point belongs to its latest batch).
+    /// points they hold (a point belongs to its latest batch; a finished
+    /// run belongs to none).
     fn adopt(&mut self) -> Result<Vec<bool>, String> {
         let mut owned = vec![false; self.points.len()];
         let recorded = batch::recorded_jobs(&self.slurm_dir);
@@ -230,7 +231,8 @@ impl<'a> Driver<'a> {
                 .iter()
                 .map(|d| {
                     let point = (0..self.points.len()).find(|&i| &self.dir(i) == d);
-                    self.task(point)
+                    let finished = matches!(exec::found(d), Found::Final(_));
+                    self.task(point.filter(|_| !finished))
                 })
                 .collect();
             live.push(Live {
@@ -287,10 +289,7 @@ impl<'a> Driver<'a> {
         on_event: &mut impl FnMut(Event<'_>, &[Outcome]),
     ) -> Vec<usize> {
         let mut pending = Vec::new();
-        for i in 0..self.points.len() {
-            if owned[i] {
-                continue;
-            }
+        for (i, _) in owned.iter().enumerate().filter(|(_, o)| !**o) {
             match exec::found(&self.dir(i)) {
                 Found::Final(o) => {
                     self.outcomes[i] = o;
