@@ -13,8 +13,8 @@
 //! When `stop` turns true (Ctrl-C) the driver cancels its jobs, waits for
 //! the runs to checkpoint and returns. Every submitted job is recorded in
 //! `DIR/slurm/jobs.tsv`; the next driver on the same folder adopts the
-//! recorded jobs that still have tasks in the queue (`squeue --me`)
-//! instead of submitting their runs again.
+//! recorded jobs that still have tasks in the queue (`squeue --me`, the
+//! same id and batch script) instead of submitting their runs again.
 pub mod batch;
 pub mod query;
 
@@ -222,11 +222,17 @@ impl<'a> Driver<'a> {
         }
         let queued = query::queued_jobs()?;
         let mut live: Vec<Live> = Vec::new();
-        for (job, k) in recorded.into_iter().filter(|(j, _)| queued.contains(j)) {
+        for (job, k) in recorded {
             let files = Files {
                 dir: self.slurm_dir.clone(),
                 k,
             };
+            // The same id and script: a job id of another cluster or of
+            // before a reinstall is not this batch.
+            let script = files.script().display().to_string();
+            if !queued.iter().any(|(j, cmd)| *j == job && *cmd == script) {
+                continue;
+            }
             let tasks = batch::read_list(&files)
                 .iter()
                 .map(|d| {

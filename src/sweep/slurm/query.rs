@@ -142,14 +142,20 @@ fn task_ids(spec: &str) -> Vec<usize> {
     ids
 }
 
-/// The array job ids of this user's jobs with a task still in the queue
-/// (pending, running, requeued…).
-pub fn queued_jobs() -> Result<Vec<u64>, String> {
-    let out = run("squeue", &["--me", "-h", "-r", "-o", "%F"])?;
-    let mut ids: Vec<u64> = out.lines().filter_map(|l| l.trim().parse().ok()).collect();
-    ids.sort_unstable();
-    ids.dedup();
-    Ok(ids)
+/// This user's jobs with a task still in the queue (pending, running,
+/// requeued…): each array job id and its batch script.
+pub fn queued_jobs() -> Result<Vec<(u64, String)>, String> {
+    let out = run("squeue", &["--me", "-h", "-r", "-o", "%F|%o"])?;
+    let mut jobs: Vec<(u64, String)> = out
+        .lines()
+        .filter_map(|l| {
+            let (id, cmd) = l.split_once('|')?;
+            Some((id.trim().parse().ok()?, cmd.trim().to_string()))
+        })
+        .collect();
+    jobs.sort_unstable();
+    jobs.dedup();
+    Ok(jobs)
 }
 
 /// Cancel these jobs (every task; the runs get SIGTERM and checkpoint).
