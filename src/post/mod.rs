@@ -5,6 +5,7 @@
 pub mod analysis;
 pub mod error;
 pub mod plot;
+pub mod reference;
 pub mod report;
 pub mod vtk;
 

@@ -7,15 +7,16 @@
 use crate::post::analysis::fabric::Fabric;
 use crate::post::analysis::io::write_atomic;
 use crate::post::analysis::{
-    BandOptions, Frame, Histogram, RmHistory, ShearBand, fabric_tensor, load_contacts,
+    BandOptions, Frame, Histogram, History, RmHistory, ShearBand, fabric_tensor, load_contacts,
     load_history, load_tracks, rm_history, rm_sets, rose, rotation_histogram,
     shear_band_from_frames,
 };
 use crate::post::plot::{self, Curve};
 use crate::post::{AnalysisError, ReportError};
 use serde::Serialize;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+mod html;
 
 /// Headline numbers of the offline analysis, named like the `summary.json` keys.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -165,41 +166,18 @@ struct BandJson {
     particles: usize,
 }
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
-fn fmt_json(v: &serde_json::Value) -> String {
-    match v {
-        serde_json::Value::Number(n) => match n.as_f64() {
-            Some(x) if n.is_f64() => {
-                if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e6) {
-                    format!("{x:.4e}")
-                } else {
-                    format!("{x:.4}")
-                }
-            }
-            _ => n.to_string(),
-        },
-        serde_json::Value::String(s) => s.clone(),
-        serde_json::Value::Null => "–".into(),
-        other => other.to_string(),
-    }
-}
-
-fn history_curves(
-    dir: &Path,
-    label: &str,
-    measured: bool,
-) -> Result<(Option<Curve>, Option<Curve>), AnalysisError> {
+/// `DIR/history.csv`, when the directory has one.
+fn dir_history(dir: &Path) -> Result<Option<History>, AnalysisError> {
     let p = dir.join("history.csv");
-    if !p.is_file() {
-        return Ok((None, None));
+    if p.is_file() {
+        load_history(&p).map(Some)
+    } else {
+        Ok(None)
     }
-    let h = load_history(&p)?;
+}
+
+/// σ1/σ3 and εv against εs of a history, drawn as lines or as measured markers.
+fn history_curves(h: &History, label: &str, measured: bool) -> (Option<Curve>, Option<Curve>) {
     let mk = |xy: Option<(Vec<f64>, Vec<f64>)>| {
         xy.map(|(x, y)| {
             if measured {
@@ -211,7 +189,7 @@ fn history_curves(
     };
     let sr = h.stress_ratio().and_then(|y| h.xy("deviatoric_strain", &y));
     let ev = h.xy_cols("deviatoric_strain", "volumetric_strain");
-    Ok((mk(sr), mk(ev)))
+    (mk(sr), mk(ev))
 }
 
 fn label_of(dir: &Path) -> String {
@@ -264,7 +242,8 @@ pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, Re
         notes: Vec::new(),
     };
     let me = label_of(dir);
-    history_plots(&mut fig, dir, opts, &me)?;
+    let history = dir_history(dir)?;
+    history_plots(&mut fig, dir, history.as_ref(), opts, &me)?;
 
     // Particle-scale analysis.
     let mut json = AnalysisJson::default();
@@ -306,7 +285,18 @@ pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, Re
     })?;
     write_atomic(&dir.join("analysis.json"), text.as_bytes())?;
 
-    let h = report_html(dir, &me, run.as_ref(), &json, &fig)?;
+    let summary = read_summary(&dir.join("summary.json"))?;
+    let (scene, scene_error) = read_scene(&dir.join("scene.ron"));
+    let h = html::render(&html::Inputs {
+        me: &me,
+        summary: summary.as_ref(),
+        scene: scene.as_ref(),
+        scene_error,
+        history: history.as_ref(),
+        run: run.as_ref(),
+        json: &json,
+        fig: &fig,
+    });
     let out = dir.join("report.html");
     write_atomic(&out, h.as_bytes())?;
     Ok(out)
@@ -316,18 +306,24 @@ pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, Re
 fn history_plots(
     fig: &mut Figures,
     dir: &Path,
+    mine: Option<&History>,
     opts: &ReportOptions,
     me: &str,
 ) -> Result<(), ReportError> {
     let mut sr = Vec::new();
     let mut ev = Vec::new();
-    let (a, b) = history_curves(dir, me, dir.join("dataset.ron").is_file())?;
-    sr.extend(a);
-    ev.extend(b);
-    for other in &opts.compare {
-        let (a, b) = history_curves(other, &label_of(other), other.join("dataset.ron").is_file())?;
+    if let Some(h) = mine {
+        let (a, b) = history_curves(h, me, dir.join("dataset.ron").is_file());
         sr.extend(a);
         ev.extend(b);
+    }
+    for other in &opts.compare {
+        if let Some(h) = dir_history(other)? {
+            let measured = other.join("dataset.ron").is_file();
+            let (a, b) = history_curves(&h, &label_of(other), measured);
+            sr.extend(a);
+            ev.extend(b);
+        }
     }
     if !sr.is_empty() {
         fig.add(
@@ -573,7 +569,11 @@ fn fabric_plots(
                     &r,
                     Some(&fab),
                 ),
-                "Rose diagram of contact normals (axial, drawn at θ and θ+π); red dashed: principal direction of the fabric tensor.",
+                if k == 0 {
+                    "Rose diagram of contact normals at the first contact frame (axial, drawn at θ and θ+π); red dashed: principal direction of the fabric tensor."
+                } else {
+                    "Rose diagram of contact normals at the frame of the final rotations (axial, drawn at θ and θ+π); red dashed: principal direction of the fabric tensor."
+                },
             )?;
             json.fabric.push(FabricEntry {
                 frame: c.frame,
@@ -618,116 +618,36 @@ fn anisotropy_plot(
     )
 }
 
-/// `report.html`: the summary and analysis tables, fabric lines, notes and figures.
-fn report_html(
-    dir: &Path,
-    me: &str,
-    run: Option<&RunAnalysis>,
-    json: &AnalysisJson,
-    fig: &Figures,
-) -> Result<String, ReportError> {
-    let mut h = String::new();
-    let _ = write!(
-        h,
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>grainbox report: {t}</title>\n<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 10px;text-align:left}}th{{background:#f3f3f3}}img{{max-width:100%;border:1px solid #ddd}}figure{{margin:2em 0}}</style></head><body>\n<h1>Run report: {t}</h1>\n",
-        t = esc(me)
-    );
-    html_summary(&mut h, &dir.join("summary.json"))?;
-    if let Some(r) = run {
-        html_analysis(&mut h, r, json);
+/// `summary.json`, when the file exists.
+fn read_summary(path: &Path) -> Result<Option<serde_json::Value>, ReportError> {
+    if !path.is_file() {
+        return Ok(None);
     }
-    for f in &json.fabric {
-        let _ = writeln!(
-            h,
-            "<p>Fabric, frame {}: anisotropy a = 2(λ1−λ2) = {:.4}, principal direction {:.1}°, {} contacts.</p>",
-            f.frame,
-            f.fabric.anisotropy,
-            f.fabric.direction.to_degrees(),
-            f.fabric.contacts
-        );
-    }
-    for n in &fig.notes {
-        let _ = writeln!(h, "<p><em>{}</em></p>", esc(n));
-    }
-    if fig.list.is_empty() {
-        h.push_str("<p>No plot: the directory has no history.csv, tracks.csv or contacts.csv with usable columns.</p>\n");
-    }
-    h.push_str("<h2>Plots</h2>\n");
-    for (stem, caption) in &fig.list {
-        let _ = writeln!(
-            h,
-            "<figure><img src=\"plots/{s}.png\" alt=\"{s}\"><figcaption>{c} (<a href=\"plots/{s}.svg\">SVG</a>)</figcaption></figure>",
-            s = esc(stem),
-            c = esc(caption)
-        );
-    }
-    h.push_str("</body></html>\n");
-    Ok(h)
+    let s = std::fs::read_to_string(path).map_err(|e| AnalysisError::io(path, e))?;
+    serde_json::from_str(&s)
+        .map(Some)
+        .map_err(|e| ReportError::Json {
+            path: path.to_path_buf(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        })
 }
 
-/// The table of `summary.json`, when the file exists.
-fn html_summary(h: &mut String, summary_path: &Path) -> Result<(), ReportError> {
-    if !summary_path.is_file() {
-        return Ok(());
+/// `scene.ron` of a run directory, or why it cannot be read (None, None without one).
+fn read_scene(path: &Path) -> (Option<crate::scene::Scene>, Option<String>) {
+    if !path.is_file() {
+        return (None, None);
     }
-    let s =
-        std::fs::read_to_string(summary_path).map_err(|e| AnalysisError::io(summary_path, e))?;
-    let v: serde_json::Value = serde_json::from_str(&s).map_err(|e| ReportError::Json {
-        path: summary_path.to_path_buf(),
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string(),
-    })?;
-    h.push_str(
-        "<h2>Summary (summary.json)</h2>\n<table><tr><th>quantity</th><th>value</th></tr>\n",
-    );
-    match v.as_object() {
-        Some(o) => {
-            for (k, v) in o {
-                let _ = writeln!(
-                    h,
-                    "<tr><td>{}</td><td>{}</td></tr>",
-                    esc(k),
-                    esc(&fmt_json(v))
-                );
-            }
-        }
-        None => {
-            let _ = writeln!(
-                h,
-                "<tr><td>(not an object)</td><td>{}</td></tr>",
-                esc(&fmt_json(&v))
-            );
-        }
+    let parsed = std::fs::read_to_string(path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| {
+            crate::scene::parse(&t, &path.display().to_string()).map_err(|e| e.to_string())
+        });
+    match parsed {
+        Ok(s) => (Some(s), None),
+        Err(e) => (None, Some(format!("scene.ron not read: {e}"))),
     }
-    h.push_str("</table>\n");
-    Ok(())
-}
-
-/// The table of the particle-scale analysis (with the band's convention and triangles).
-fn html_analysis(h: &mut String, r: &RunAnalysis, json: &AnalysisJson) {
-    let v = serde_json::to_value(&r.summary).unwrap_or_default();
-    h.push_str("<h2>Particle-scale analysis (analysis.json)</h2>\n<table><tr><th>quantity</th><th>value</th></tr>\n");
-    if let Some(o) = v.as_object() {
-        for (k, v) in o {
-            let _ = writeln!(
-                h,
-                "<tr><td>{}</td><td>{}</td></tr>",
-                esc(k),
-                esc(&fmt_json(v))
-            );
-        }
-    }
-    if let Some(b) = &json.band {
-        let _ = writeln!(
-            h,
-            "<tr><td>band convention</td><td>{} (local ε1−ε2 by default)</td></tr><tr><td>triangles kept</td><td>{} of {}</td></tr>",
-            esc(&b.convention),
-            b.triangles_kept,
-            b.triangles
-        );
-    }
-    h.push_str("</table>\n");
 }
 
 fn nearest_frame_contacts(cf: &[crate::post::analysis::ContactFrame], eps: f64) -> Option<usize> {
