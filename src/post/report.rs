@@ -1,9 +1,10 @@
 //! Run analysis and the HTML report of a run directory.
 //!
 //! [`analyse_run`] computes the shear band and rotation statistics from `tracks.csv`;
-//! [`write_report`] reads whatever of `history.csv`, `tracks.csv`, `contacts.csv` and
-//! `summary.json` exists, draws every plot the data allows into `DIR/plots/`, writes
-//! `DIR/analysis.json`, a band snapshot `DIR/snapshots/analysis_band.vtp`, and `DIR/report.html`.
+//! [`write_report`] reads whatever of `history.csv`, `tracks.csv`, `contacts.csv`,
+//! `summary.json` and `scene.ron` exists, draws every plot the data allows into `DIR/plots/`,
+//! writes `DIR/analysis.json`, a band snapshot `DIR/snapshots/analysis_band.vtp`, and
+//! `DIR/report.html` (laid out by the `html` submodule: headline numbers beside the seed study's).
 use crate::post::analysis::fabric::Fabric;
 use crate::post::analysis::io::write_atomic;
 use crate::post::analysis::{
