@@ -275,6 +275,9 @@ fn readme_validation_table_is_generated_from_the_committed_results() {
         "disks_rolling",
         "hexagons_linear",
     ] {
-        assert!(table.contains(&format!("| {model} | mean of all | ")), "{model}: {table}");
+        assert!(
+            table.contains(&format!("| {model} | mean of all | ")),
+            "{model}: {table}"
+        );
     }
 }

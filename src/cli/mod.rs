@@ -107,6 +107,8 @@ enum Command {
         /// model scene MODEL and score it against the dataset DATA (repeatable).
         #[arg(long, value_name = "MODEL=DATA", value_parser = crate::diagnose::predict::parse_pair)]
         predict: Vec<(PathBuf, PathBuf)>,
+        #[command(flatten)]
+        executor: sweep::ExecutorArgs,
     },
     /// List the registered contact laws, shapes, systems and stages.
     List,
@@ -177,7 +179,15 @@ pub fn main_with(registry: Registry) -> ExitCode {
             jobs,
             quiet,
             predict,
+            executor,
         } => {
+            let executor = match executor.executor(None, false) {
+                Ok(e) => e,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
             let d = crate::diagnose::DiagnoseOptions::default();
             let opts = crate::diagnose::DiagnoseOptions {
                 candidates,
@@ -186,6 +196,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
                 runs_per_parameter: runs_per_parameter.unwrap_or(d.runs_per_parameter),
                 seeds: seeds as usize,
                 exe: std::env::current_exe().ok(),
+                executor,
                 jobs: jobs.unwrap_or(d.jobs),
                 quiet,
                 predict,

@@ -166,7 +166,11 @@ impl<'a> Ctx<'a> {
             }
         };
         let jobs = self.take_slots(want.min(points.len()));
-        let opts = ExecOptions { exe, jobs };
+        let opts = ExecOptions {
+            exe,
+            jobs,
+            executor: self.opts.executor.clone(),
+        };
         let mut started = vec![false; points.len()];
         let outcomes = exec::execute(&points, dir, &opts, None, &NO_STOP, |ev, _| match ev {
             Event::Started(i, _) => {

@@ -71,6 +71,8 @@ pub struct DiagnoseOptions {
     pub seeds: usize,
     /// The `grainbox` binary that runs the scenes (None: this one, or one beside it).
     pub exe: Option<PathBuf>,
+    /// Where the runs go: child processes here or Slurm job arrays (the sweep's executors).
+    pub executor: crate::sweep::exec::Executor,
     /// Upper bound on the number of simulations in total (None: no bound).
     pub max_runs: Option<usize>,
     /// Simulations at a time.
@@ -110,6 +112,7 @@ impl Default for DiagnoseOptions {
             runs_per_parameter: 10,
             seeds: 1,
             exe: None,
+            executor: crate::sweep::exec::Executor::Local,
             max_runs: None,
             jobs: 2,
             penalty_per_parameter: 2.0,
