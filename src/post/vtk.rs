@@ -1,6 +1,9 @@
 //! VTK XML PolyData (`.vtp`, ASCII) snapshots of particles for ParaView.
 //!
-//! Points are particle centres (z = 0) with one vertex cell each; contacts, if given, are line
+//! A run's snapshots draw particles as their outlines ([`bodies`]) and contacts as force lines,
+//! one pair of files per tracks frame listed in `.pvd` collections ([`series`]). The writer
+//! below draws particles as points, for data that has no outlines (a `tracks.csv` alone):
+//! points are particle centres (z = 0) with one vertex cell each; contacts, if given, are line
 //! cells between two particles. Point data: `id`, `radius`, `rotation` (rad), `rotation_deg`,
 //! `size_class`, `sides`, `angle` (if known), `velocity` (3 components, if given), `band`
 //! (0/1, if given). Cell data: `force` (0 for the vertex cells, the contact normal force for
@@ -11,6 +14,11 @@ use crate::post::analysis::tracks::Frame;
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::Path;
+
+pub mod bodies;
+pub mod series;
+pub use bodies::{BodySnapshot, ForceLine, bodies_vtp_string, force_lines_vtp_string};
+pub use series::{PvdEntry, contacts_file, frame_file, pvd_string, write_pvd, write_with_band};
 
 /// Particle data of one snapshot; optional fields are left out of the file when None.
 #[derive(Clone, Copy, Debug, Default)]
@@ -48,7 +56,7 @@ pub struct VtkContact {
     pub force: f64,
 }
 
-fn check_len(name: &str, len: usize, n: usize) -> Result<(), AnalysisError> {
+pub(crate) fn check_len(name: &str, len: usize, n: usize) -> Result<(), AnalysisError> {
     if len != n {
         return Err(AnalysisError::Vtk(format!(
             "'{name}' has {len} values for {n} particles"
@@ -57,7 +65,7 @@ fn check_len(name: &str, len: usize, n: usize) -> Result<(), AnalysisError> {
     Ok(())
 }
 
-fn num(v: f64) -> String {
+pub(crate) fn num(v: f64) -> String {
     if v.is_finite() {
         format!("{v:e}")
     } else {
@@ -65,7 +73,7 @@ fn num(v: f64) -> String {
     }
 }
 
-fn array<T>(
+pub(crate) fn array<T>(
     out: &mut String,
     ty: &str,
     name: &str,
@@ -227,11 +235,19 @@ pub fn write_vtp(path: &Path, p: &VtkParticles, contacts: &[VtkContact]) -> Resu
 }
 
 /// Write a `.vtp` snapshot of a tracks frame, with band flags when `band` (id → inside) is given.
+/// When the run's outline snapshot of that frame ([`frame_file`]) is beside `path`, the file is
+/// that snapshot with the band added ([`write_with_band`]); otherwise particles are points.
 pub fn write_frame_vtp(
     path: &Path,
     frame: &Frame,
     band: Option<&HashMap<u64, bool>>,
 ) -> Result<(), AnalysisError> {
+    if let (Some(dir), Ok(k)) = (path.parent(), u32::try_from(frame.frame)) {
+        let source = dir.join(frame_file(k));
+        if source.is_file() && source != path && write_with_band(&source, path, band).is_ok() {
+            return Ok(());
+        }
+    }
     let flags: Option<Vec<bool>> = band.map(|b| {
         frame
             .id

@@ -4,6 +4,7 @@
 pub mod checkpoint;
 pub mod cputime;
 pub mod error;
+pub mod snapshot;
 pub mod stage_timer;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -230,6 +231,7 @@ impl Simulation {
             } else {
                 t.open(&tracks).map_err(SimError::output)?;
             }
+            self.open_snapshot_series(dir);
         }
         self.out_dir = Some(dir.to_path_buf());
         Ok(())
@@ -367,6 +369,7 @@ impl Simulation {
                 r.forced = true;
             }
             self.step();
+            self.write_due_frame();
             let step = self.clock().step;
             if step.is_multiple_of(every) {
                 progress(self);
@@ -523,85 +526,6 @@ impl Simulation {
             "verlet_rebuilds": self.world.get_resource::<crate::stages::detect::BroadPhase>().map(|b| b.rebuilds),
             "phase_log": st.log.iter().map(|(s, m)| json!({"step": s, "event": m})).collect::<Vec<_>>(),
         })
-    }
-}
-
-impl Simulation {
-    /// Write a VTK `.vtp` snapshot of the current state (particles with
-    /// radius, rotation, velocity, size class, shape; particle contacts as
-    /// lines with their normal force).
-    pub fn write_snapshot(&mut self, path: &Path) -> Result<(), SimError> {
-        use crate::shape::Shape;
-        let mut q = self.world.query::<(
-            &Particle,
-            &Pose,
-            &Velocity,
-            &ShapeComp,
-            &Rotation,
-            &SizeClass,
-        )>();
-        let mut rows: Vec<_> = q
-            .iter(&self.world)
-            .map(|(p, pose, v, s, r, c)| {
-                let sides = match &s.0 {
-                    Shape::Disk { .. } => 0,
-                    Shape::Polygon(poly) => poly.vertices.len() as u32,
-                };
-                (
-                    p.index,
-                    p.id,
-                    pose.pos,
-                    pose.angle,
-                    v.lin,
-                    s.0.bounding_radius(),
-                    r.cumulative,
-                    c.0,
-                    sides,
-                )
-            })
-            .collect();
-        rows.sort_by_key(|r| r.0);
-        let id: Vec<u64> = rows.iter().map(|r| r.1 as u64).collect();
-        let x: Vec<f64> = rows.iter().map(|r| r.2.x).collect();
-        let y: Vec<f64> = rows.iter().map(|r| r.2.y).collect();
-        let angle: Vec<f64> = rows.iter().map(|r| r.3).collect();
-        let vel: Vec<[f64; 2]> = rows.iter().map(|r| [r.4.x, r.4.y]).collect();
-        let radius: Vec<f64> = rows.iter().map(|r| r.5).collect();
-        let rotation: Vec<f64> = rows.iter().map(|r| r.6).collect();
-        let size_class: Vec<u8> = rows.iter().map(|r| r.7).collect();
-        let sides: Vec<u32> = rows.iter().map(|r| r.8).collect();
-        let mut cq = self.world.query::<(&ContactPair, &ContactForce)>();
-        let contacts: Vec<crate::post::vtk::VtkContact> = cq
-            .iter(&self.world)
-            .filter_map(|(pair, f)| match pair.b {
-                Other::Particle(j) => Some(crate::post::vtk::VtkContact {
-                    i: pair.a as usize,
-                    j: j as usize,
-                    force: f.normal,
-                }),
-                Other::Wall(_) => None,
-            })
-            .filter(|c| c.i < id.len() && c.j < id.len())
-            .collect();
-        let particles = crate::post::vtk::VtkParticles {
-            id: Some(&id),
-            x: &x,
-            y: &y,
-            radius: &radius,
-            rotation: &rotation,
-            size_class: &size_class,
-            sides: Some(&sides),
-            angle: Some(&angle),
-            velocity: Some(&vel),
-            band: None,
-        };
-        if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir).map_err(|source| SimError::CreateDir {
-                path: dir.to_path_buf(),
-                source,
-            })?;
-        }
-        crate::post::vtk::write_vtp(path, &particles, &contacts).map_err(SimError::output)
     }
 }
 
