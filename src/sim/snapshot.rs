@@ -42,7 +42,8 @@ impl SnapshotSeries {
     }
 }
 
-/// The tracks frames below `next` and their εs (the first row of each frame).
+/// The tracks frames recorded so far (below `next_frame`) and their εs (the first row of each
+/// frame).
 fn frame_strains(t: &TracksWriter) -> Vec<(u32, f64)> {
     let mut out: Vec<(u32, f64)> = Vec::new();
     for r in &t.rows {
