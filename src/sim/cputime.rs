@@ -41,14 +41,19 @@ mod tests {
             return; // not Linux
         };
         let s0 = super::stat_cpu_seconds();
+        // Spin until the clock has seen 0.1 s of work (or 30 s of wall time
+        // pass: on a loaded machine this thread may get little of a core).
         let mut x = 0u64;
         let start = std::time::Instant::now();
-        while start.elapsed().as_millis() < 300 {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+        let mut t1 = t0;
+        while t1 - t0 < 0.1 && start.elapsed().as_secs() < 30 {
+            for _ in 0..100_000 {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+            }
+            t1 = super::process_cpu_seconds().unwrap();
         }
         std::hint::black_box(x);
-        let t1 = super::process_cpu_seconds().unwrap();
-        assert!(t1 - t0 > 0.05, "{t0} -> {t1}");
+        assert!(t1 - t0 >= 0.1, "{t0} -> {t1}");
         // The 10 ms source sees the same work (this thread lives throughout,
         // so it counts in both).
         if let (Some(s0), Some(s1)) = (s0, super::stat_cpu_seconds()) {
