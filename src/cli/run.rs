@@ -58,6 +58,9 @@ fn open(registry: &Registry, start: Start) -> Result<(Simulation, PathBuf), Exit
     match start {
         Start::Scene { scene, out, sets } => {
             let mut sim = Simulation::from_file(&scene, &sets, registry).map_err(bad_input)?;
+            if !threads_given(&scene, &sets) {
+                use_default_threads(&mut sim);
+            }
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&sim.scene.name));
             sim.attach_output(&out).map_err(bad_input)?;
             Ok((sim, out))
@@ -72,6 +75,37 @@ fn open(registry: &Registry, start: Start) -> Result<(Simulation, PathBuf), Exit
             );
             Ok((sim, dir))
         }
+    }
+}
+
+/// Whether the scene file or a `--set` names `schedule.threads`.
+fn threads_given(scene: &Path, sets: &[String]) -> bool {
+    let text = std::fs::read_to_string(scene).unwrap_or_default();
+    let named = text.lines().any(|line| {
+        let code = line.split("//").next().unwrap_or("");
+        code.match_indices("threads")
+            .any(|(i, _)| code[i + "threads".len()..].trim_start().starts_with(':'))
+    });
+    named
+        || sets
+            .iter()
+            .any(|s| s.trim_start().starts_with("schedule.threads"))
+}
+
+/// Run on every core the sample can use ([`crate::core::default_threads`]);
+/// the numbers are the same bits on any thread count.
+fn use_default_threads(sim: &mut Simulation) {
+    let particles = sim
+        .world
+        .query::<&crate::model::Particle>()
+        .iter(&sim.world)
+        .len();
+    let threads = crate::core::default_threads(particles);
+    if threads > sim.scene.schedule.threads {
+        sim.scene.schedule.threads = threads;
+        sim.world.resource_mut::<crate::model::Settings>().threads = threads;
+        sim.world
+            .insert_resource(crate::core::Workers::new(threads));
     }
 }
 

@@ -15,6 +15,15 @@ pub const PARTICLE_BLOCK: usize = 64;
 /// per particle, and a fork-join costs µs.
 pub const MIN_PARTICLES_PER_TASK: usize = 512;
 
+/// Worker threads for a sample of `particles` particles when the scene
+/// does not say: every core, but no more than the per-particle passes can
+/// split the sample into ([`MIN_PARTICLES_PER_TASK`] each), since a worker
+/// without a task of its own only polls the pool.
+pub fn default_threads(particles: usize) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    cores.min(particles / MIN_PARTICLES_PER_TASK).max(1)
+}
+
 /// A rayon pool for the data-parallel parts of heavy systems. Results are
 /// collected in input order, so the numbers do not depend on the thread
 /// count.
