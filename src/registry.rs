@@ -1,5 +1,5 @@
-//! Registries of what scenes refer to by name: contact laws, shapes and
-//! extra systems. Users register their own before building a simulation.
+//! Registries of what scenes refer to by name: contact laws, protocols,
+//! shapes and extra systems. Users register their own before building a simulation.
 use std::collections::BTreeMap;
 
 use bevy_ecs::prelude::*;
@@ -9,6 +9,7 @@ use crate::core::SimSet;
 pub use crate::law::registry::{NameKind, RegistryError};
 use crate::law::{LawParams, LawRegistry};
 use crate::model::{Gravity, Load, MassProps};
+pub use crate::protocol::registry::ProtocolRegistry;
 
 /// Adds a named system into `stage` of `schedule`, reading its parameters;
 /// may insert resources into `world`. The error is a message naming the
@@ -72,6 +73,7 @@ impl SystemRegistry {
 pub struct Registry {
     pub laws: LawRegistry,
     pub systems: SystemRegistry,
+    pub protocols: ProtocolRegistry,
 }
 
 impl Registry {

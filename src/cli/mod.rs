@@ -209,6 +209,7 @@ fn list(registry: &Registry) -> ExitCode {
     println!("contact laws: {}", registry.laws.names().join(", "));
     println!("shapes:       {}", registry.shapes().join(", "));
     println!("systems:      {}", registry.systems.names().join(", "));
+    println!("protocols:    {}", registry.protocols.names().join(", "));
     let stages: Vec<_> = crate::core::SimSet::ALL.iter().map(|s| s.name()).collect();
     println!("stages:       {}", stages.join(" → "));
     ExitCode::SUCCESS

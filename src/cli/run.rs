@@ -68,7 +68,7 @@ fn open(registry: &Registry, start: Start) -> Result<(Simulation, PathBuf), Exit
                 "grainbox: resuming {} after step {} (phase {})",
                 dir.display(),
                 sim.clock().step,
-                sim.phase().name()
+                sim.phase_name()
             );
             Ok((sim, dir))
         }
@@ -95,7 +95,7 @@ fn progress_bar(show: bool) -> ProgressBar {
 /// when the bar is hidden), the shear's strain or the step and balance otherwise.
 fn show_progress(s: &Simulation, bar: &ProgressBar, phase: &mut String, show: bool) {
     let obs = s.world.resource::<crate::stages::measure::Observables>();
-    let p = s.phase().name().to_string();
+    let p = s.phase_name();
     if p != *phase {
         if !phase.is_empty() && !show {
             eprintln!("  phase {phase} done at step {}", s.clock().step);

@@ -20,6 +20,8 @@ pub enum NameKind {
     Material,
     /// A stage of the stage graph (`crate::core::SimSet`).
     Stage,
+    /// A protocol (`crate::protocol::registry::ProtocolRegistry`).
+    Protocol,
 }
 
 impl NameKind {
@@ -30,6 +32,7 @@ impl NameKind {
             NameKind::System => "system",
             NameKind::Material => "material",
             NameKind::Stage => "stage",
+            NameKind::Protocol => "protocol",
         }
     }
 
@@ -40,6 +43,7 @@ impl NameKind {
             NameKind::System => "systems",
             NameKind::Material => "materials",
             NameKind::Stage => "stages",
+            NameKind::Protocol => "protocols",
         }
     }
 }
@@ -61,6 +65,9 @@ pub enum RegistryError {
     /// as is).
     #[error("{message}")]
     System { name: String, message: String },
+    /// The protocol's factory refused its parameters (its message, as is).
+    #[error("{message}")]
+    Protocol { name: String, message: String },
 }
 
 impl From<RegistryError> for String {

@@ -6,6 +6,7 @@ pub mod analysis;
 pub mod error;
 pub mod plot;
 pub mod report;
+pub mod stages;
 pub mod vtk;
 
 pub use error::{AnalysisError, ReportError};

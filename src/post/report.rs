@@ -266,6 +266,12 @@ pub fn write_report_with(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, Re
     };
     let me = label_of(dir);
     history_plots(&mut fig, dir, opts, &me)?;
+    if let Some(p) = super::stages::e_log_sigma_plot(dir, &fig.dir) {
+        fig.add(
+            p,
+            "Void ratio e against σ1 at the end of each oedometer stage (stages.csv).",
+        )?;
+    }
 
     // Particle-scale analysis.
     let mut json = AnalysisJson::default();

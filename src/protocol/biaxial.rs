@@ -11,7 +11,11 @@
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
-use super::spec::{BiaxialSpec, Protocol, StressSource};
+use std::sync::Arc;
+
+use super::kind::{ProtocolKind, Transition};
+use super::registry::ProtocolParams;
+use super::spec::{BiaxialSpec, StressSource};
 use super::{Phase, ProtocolState, set_friction};
 use crate::model::*;
 use crate::stages::measure::Observables;
@@ -36,14 +40,8 @@ const RIGHT: usize = 1;
 const BOTTOM: usize = 2;
 const TOP: usize = 3;
 
-fn spec(world: &World) -> Option<BiaxialSpec> {
-    match &world.resource::<ProtocolState>().protocol {
-        Protocol::Biaxial(b) => Some(b.clone()),
-        _ => None,
-    }
-}
-
-fn find_walls(world: &mut World) -> Option<[Entity; 4]> {
+/// The four box walls by role (left, right, bottom, top), from their names.
+pub fn find_walls(world: &mut World) -> Option<[Entity; 4]> {
     let mut out = [Entity::PLACEHOLDER; 4];
     let mut found = 0;
     let mut q = world.query::<(Entity, &Wall)>();
@@ -87,10 +85,67 @@ fn set_drive(world: &mut World, e: Entity, d: WallDrive) {
     }
 }
 
-/// Exclusive part of the `Control` stage for the biaxial phases.
-pub fn control(world: &mut World) {
-    let Some(b) = spec(world) else { return };
-    let step = world.resource::<Clock>().step;
+/// The biaxial test as a protocol.
+pub struct BiaxialProtocol {
+    pub spec: BiaxialSpec,
+}
+
+impl BiaxialProtocol {
+    pub fn new(spec: BiaxialSpec) -> Self {
+        Self { spec }
+    }
+}
+
+/// `Named(name: "biaxial", params: {…})`: the fields of `Biaxial((…))`
+/// (`stress_source` as a word).
+pub fn from_params(p: &ProtocolParams) -> Result<Arc<dyn ProtocolKind>, String> {
+    let value = serde_json::to_value(p).map_err(|e| format!("protocol `biaxial`: {e}"))?;
+    let spec: BiaxialSpec =
+        serde_json::from_value(value).map_err(|e| format!("protocol `biaxial`: {e}"))?;
+    Ok(Arc::new(BiaxialProtocol::new(spec)))
+}
+
+impl ProtocolKind for BiaxialProtocol {
+    fn name(&self) -> &str {
+        "biaxial"
+    }
+    fn phases(&self) -> Vec<Phase> {
+        vec![Phase::Isotropic, Phase::Friction, Phase::Shear]
+    }
+    fn generation_friction(&self) -> f64 {
+        self.spec.generation_friction
+    }
+    fn enter(&self, world: &mut World, phase: Phase) {
+        let Some(walls) = box_walls(world) else {
+            return;
+        };
+        if phase == Phase::Isotropic {
+            let b = &self.spec;
+            let servo = WallDrive::Servo {
+                stress: b.confining_stress,
+                gain: b.servo_gain,
+                max_speed: SERVO_MAX_SPEED,
+            };
+            set_drive(world, walls[LEFT], WallDrive::Fixed);
+            set_drive(world, walls[BOTTOM], WallDrive::Fixed);
+            set_drive(world, walls[RIGHT], servo.clone());
+            set_drive(world, walls[TOP], servo);
+        }
+    }
+    fn step(&self, world: &mut World, phase: Phase) -> Transition {
+        match box_walls(world) {
+            Some(walls) => step(world, &self.spec, &walls, phase),
+            None => Transition::Stay,
+        }
+    }
+    fn measure(&self, world: &mut World) {
+        measure(world, self.spec.stress_source);
+    }
+}
+
+/// The box walls (found once, kept in the state), their loaded lengths set
+/// to the box; none (and the run stopped) without four named walls.
+pub fn box_walls(world: &mut World) -> Option<[Entity; 4]> {
     let walls = match world.resource::<ProtocolState>().biaxial.walls {
         Some(w) => w,
         None => match find_walls(world) {
@@ -100,10 +155,9 @@ pub fn control(world: &mut World) {
             }
             None => {
                 let mut c = world.resource_mut::<RunControl>();
-                c.stop =
-                    Some("protocol: Biaxial needs walls named left, right, bottom, top".into());
+                c.stop = Some("the protocol needs walls named left, right, bottom, top".into());
                 c.failed = true;
-                return;
+                return None;
             }
         },
     };
@@ -114,15 +168,13 @@ pub fn control(world: &mut World) {
             l.loaded_length = len;
         }
     }
-    let servo = WallDrive::Servo {
-        stress: b.confining_stress,
-        gain: b.servo_gain,
-        max_speed: SERVO_MAX_SPEED,
-    };
-    let st = world.resource::<ProtocolState>();
-    let phase = st.phase;
-    let steps = st.phase_steps(step);
-    let entered = st.entered;
+    Some(walls)
+}
+
+/// A biaxial phase after its first step: whether it ends.
+fn step(world: &mut World, b: &BiaxialSpec, walls: &[Entity; 4], phase: Phase) -> Transition {
+    let step = world.resource::<Clock>().step;
+    let steps = world.resource::<ProtocolState>().phase_steps(step);
     let obs = world.resource::<Observables>();
     let stress = |k: usize| obs.walls.get(k).map(|r| r.normal_stress).unwrap_or(0.0);
     let err_r = (stress(RIGHT) / b.confining_stress - 1.0).abs();
@@ -134,42 +186,27 @@ pub fn control(world: &mut World) {
         && unb < b.equilibrium_ratio;
     let timeout = steps > b.max_phase_steps;
     match phase {
-        Phase::Isotropic => {
-            if !entered {
-                world.resource_mut::<ProtocolState>().entered = true;
-                set_drive(world, walls[LEFT], WallDrive::Fixed);
-                set_drive(world, walls[BOTTOM], WallDrive::Fixed);
-                set_drive(world, walls[RIGHT], servo.clone());
-                set_drive(world, walls[TOP], servo);
-            } else if settled || timeout {
-                let why = format!(
-                    "σ_right/σ3 − 1 = {:.1e}, σ_top/σ3 − 1 = {:.1e}, unbalanced {unb:.1e}{}",
-                    err_r,
-                    err_t,
-                    if timeout { " (phase step limit)" } else { "" }
-                );
-                let mu = world.resource::<ProtocolState>().friction.clone();
-                set_friction(world, &mu);
-                world
-                    .resource_mut::<ProtocolState>()
-                    .set_phase(Phase::Friction, step, why);
-            }
+        Phase::Isotropic if settled || timeout => {
+            let why = format!(
+                "σ_right/σ3 − 1 = {:.1e}, σ_top/σ3 − 1 = {:.1e}, unbalanced {unb:.1e}{}",
+                err_r,
+                err_t,
+                if timeout { " (phase step limit)" } else { "" }
+            );
+            let mu = world.resource::<ProtocolState>().friction.clone();
+            set_friction(world, &mu);
+            Transition::Next(Phase::Friction, why)
         }
-        Phase::Friction if settled || timeout => {
-            start_shear(world, &b, &walls, step, err_r, err_t, unb);
-        }
+        Phase::Friction if settled || timeout => start_shear(world, b, walls, err_r, err_t, unb),
         Phase::Shear => {
             let es = world.resource::<Observables>().deviatoric_strain();
             if es >= b.target_deviatoric_strain {
-                world.resource_mut::<ProtocolState>().set_phase(
-                    Phase::Done,
-                    step,
-                    format!("εs = {es:.4}"),
-                );
-                world.resource_mut::<RunControl>().stop = Some("done".into());
+                Transition::Done(format!("εs = {es:.4}"))
+            } else {
+                Transition::Stay
             }
         }
-        _ => {}
+        _ => Transition::Stay,
     }
 }
 
@@ -177,11 +214,10 @@ fn start_shear(
     world: &mut World,
     b: &BiaxialSpec,
     walls: &[Entity; 4],
-    step: u64,
     er: f64,
     et: f64,
     unb: f64,
-) {
+) -> Transition {
     let (w, h) = box_size(world, walls);
     // Mean diameter (equivalent disks) and density for the inertial number.
     let thickness = world.resource::<Settings>().thickness;
@@ -233,16 +269,17 @@ fn start_shear(
     st.biaxial.mean_diameter = d;
     st.biaxial.density = rho;
     st.biaxial.last = None;
-    st.set_phase(
+    Transition::Next(
         Phase::Shear,
-        step,
-        format!("re-equilibrated with friction (σ errors {er:.1e}, {et:.1e}, unbalanced {unb:.1e}); ε̇1 = {axial_rate:.3e} 1/s, H0 = {h:.5} m, W0 = {w:.5} m"),
-    );
+        format!(
+            "re-equilibrated with friction (σ errors {er:.1e}, {et:.1e}, unbalanced {unb:.1e}); ε̇1 = {axial_rate:.3e} 1/s, H0 = {h:.5} m, W0 = {w:.5} m"
+        ),
+    )
 }
 
 /// Exclusive `Measure` system: strains, principal stresses, r_m, porosity,
-/// inertial number into [`Observables`].
-pub fn measure(world: &mut World) {
+/// inertial number into [`Observables`]; σ1 and σ3 from `source`.
+pub fn measure(world: &mut World, source: StressSource) {
     if world
         .get_resource::<ProtocolState>()
         .is_some_and(|s| s.biaxial.walls.is_none())
@@ -254,15 +291,12 @@ pub fn measure(world: &mut World) {
         return;
     };
     let phase = st.phase;
+    let phase_name = st.phase_name();
     let Some(walls) = st.biaxial.walls else {
-        world.resource_mut::<Observables>().phase = phase.name().to_string();
+        world.resource_mut::<Observables>().phase = phase_name;
         return;
     };
     let bx = st.biaxial.clone();
-    let source = match &st.protocol {
-        Protocol::Biaxial(b) => b.stress_source,
-        _ => StressSource::Apparatus,
-    };
     let (w, h) = box_size(world, &walls);
     let mut q = world.query::<(&ShapeComp, &Rotation)>();
     let (mut area, mut rot, mut n) = (0.0, 0.0, 0usize);
@@ -278,7 +312,7 @@ pub fn measure(world: &mut World) {
         .unwrap_or(100);
     let sampled = world.resource::<Clock>().step.is_multiple_of(every);
     let mut obs = world.resource_mut::<Observables>();
-    obs.phase = phase.name().to_string();
+    obs.phase = phase_name;
     let sn = |k: usize| obs.walls.get(k).map(|r| r.normal_stress).unwrap_or(0.0);
     let (axial, lateral) = match source {
         StressSource::Apparatus => (0.5 * (sn(TOP) + sn(BOTTOM)), sn(RIGHT)),

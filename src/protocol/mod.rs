@@ -1,8 +1,14 @@
 //! Protocols: what a run does, as phases of a state machine run in the
-//! `Control` stage. `Run` runs for a number of steps or a duration; the
-//! biaxial test goes generate → settle → isotropic → friction → shear.
+//! `Control` stage. Generation (radius expansion, then settling) and `Run`
+//! (a number of steps or a duration) are built in; after settling, a
+//! [`kind::ProtocolKind`] takes over: the biaxial test (isotropic →
+//! friction → shear), the oedometer, or one a user registers in
+//! [`registry::ProtocolRegistry`].
 
 pub mod biaxial;
+pub mod kind;
+pub mod oedometer;
+pub mod registry;
 pub mod rng;
 pub mod spec;
 pub mod tracks;
@@ -13,6 +19,8 @@ use crate::law::Interactions;
 use crate::model::*;
 use crate::shape::Shape;
 use crate::stages::control::{ActiveControl, ControlDriver};
+pub use kind::{ProtocolHandle, ProtocolKind, Transition};
+pub use registry::{ParamValue, ProtocolParams, ProtocolRegistry};
 pub use spec::{BiaxialSpec, Protocol, StressSource};
 
 /// A protocol phase.
@@ -31,6 +39,8 @@ pub enum Phase {
     /// A plain run.
     Run,
     Done,
+    /// The k-th own phase of a registered protocol (named by it).
+    Custom(u8),
 }
 
 impl Phase {
@@ -43,6 +53,7 @@ impl Phase {
             Phase::Shear => "shear",
             Phase::Run => "run",
             Phase::Done => "done",
+            Phase::Custom(_) => "custom",
         }
     }
 }
@@ -76,6 +87,8 @@ pub struct Expansion {
 #[derive(Resource, Clone, Debug)]
 pub struct ProtocolState {
     pub protocol: Protocol,
+    /// The experiment after settling (none for `Run`).
+    pub kind: Option<ProtocolHandle>,
     pub phase: Phase,
     pub phase_start: u64,
     pub expansion: Option<Expansion>,
@@ -90,17 +103,20 @@ pub struct ProtocolState {
 }
 
 impl ProtocolState {
-    pub fn new(protocol: Protocol, expansion: Option<Expansion>, friction: Vec<f64>) -> Self {
+    pub fn new(
+        protocol: Protocol,
+        kind: Option<ProtocolHandle>,
+        expansion: Option<Expansion>,
+        friction: Vec<f64>,
+    ) -> Self {
         let phase = if expansion.is_some() {
             Phase::Generate
         } else {
-            match protocol {
-                Protocol::Run { .. } => Phase::Run,
-                Protocol::Biaxial(_) => Phase::Isotropic,
-            }
+            first_phase(&kind)
         };
         Self {
             protocol,
+            kind,
             phase,
             phase_start: 0,
             expansion,
@@ -111,11 +127,31 @@ impl ProtocolState {
         }
     }
 
+    /// The name of `phase` (a protocol names its own phases).
+    pub fn name_of(&self, phase: Phase) -> String {
+        match (&self.kind, phase) {
+            (Some(k), Phase::Custom(_)) => k.0.phase_name(phase),
+            _ => phase.name().to_string(),
+        }
+    }
+
+    /// The name of the current phase.
+    pub fn phase_name(&self) -> String {
+        self.name_of(self.phase)
+    }
+
+    /// The registered name of the protocol after settling, if any.
+    pub fn kind_name(&self) -> Option<&str> {
+        self.kind.as_ref().map(|k| k.0.name())
+    }
+
     pub fn set_phase(&mut self, phase: Phase, step: u64, why: String) {
-        self.log.push((
-            step,
-            format!("{} → {}: {why}", self.phase.name(), phase.name()),
-        ));
+        let text = format!(
+            "{} → {}: {why}",
+            self.name_of(self.phase),
+            self.name_of(phase)
+        );
+        self.log.push((step, text));
         self.phase = phase;
         self.phase_start = step;
         self.entered = false;
@@ -124,6 +160,13 @@ impl ProtocolState {
     pub fn phase_steps(&self, step: u64) -> u64 {
         step - self.phase_start
     }
+}
+
+/// The phase after settling: the protocol's first, or `Run`.
+fn first_phase(kind: &Option<ProtocolHandle>) -> Phase {
+    kind.as_ref()
+        .and_then(|k| k.0.phases().first().copied())
+        .unwrap_or(Phase::Run)
 }
 
 /// Set every law's friction (generation runs frictionless).
@@ -169,10 +212,7 @@ pub fn protocol_control(world: &mut World) {
             // the next phase compresses it instead.
             let loose = steps > 2000 && z < LOOSE_COORDINATION;
             if (steps > 200 && unb < ratio) || loose || steps > limit {
-                let next = match st.protocol {
-                    Protocol::Run { .. } => Phase::Run,
-                    Protocol::Biaxial(_) => Phase::Isotropic,
-                };
+                let next = first_phase(&st.kind);
                 let why = if loose && unb >= ratio {
                     format!(
                         "loose sample (coordination {z:.2} < {LOOSE_COORDINATION}) after {steps} steps: compressed by the next phase"
@@ -206,12 +246,42 @@ pub fn protocol_control(world: &mut World) {
                 }
             }
         }
-        Phase::Isotropic | Phase::Friction | Phase::Shear => biaxial::control(world),
+        Phase::Isotropic | Phase::Friction | Phase::Shear | Phase::Custom(_) => {
+            kind_control(world, phase)
+        }
         Phase::Done => {
             world
                 .resource_mut::<RunControl>()
                 .stop
                 .get_or_insert_with(|| "done".into());
+        }
+    }
+}
+
+/// A protocol phase: `enter` on its first step, `step` on the others.
+fn kind_control(world: &mut World, phase: Phase) {
+    let st = world.resource::<ProtocolState>();
+    let Some(kind) = st.kind.clone() else {
+        return;
+    };
+    if !st.entered {
+        world.resource_mut::<ProtocolState>().entered = true;
+        kind.0.enter(world, phase);
+        return;
+    }
+    let step = world.resource::<Clock>().step;
+    match kind.0.step(world, phase) {
+        Transition::Stay => {}
+        Transition::Next(next, why) => {
+            world
+                .resource_mut::<ProtocolState>()
+                .set_phase(next, step, why);
+        }
+        Transition::Done(why) => {
+            world
+                .resource_mut::<ProtocolState>()
+                .set_phase(Phase::Done, step, why);
+            world.resource_mut::<RunControl>().stop = Some("done".into());
         }
     }
 }
@@ -231,10 +301,11 @@ fn generate_step(world: &mut World) {
         .as_mut()
         .expect("the expansion was there a moment ago");
     if exp.steps_done == 0 {
-        let gen_mu = match &st.protocol {
-            Protocol::Biaxial(b) => b.generation_friction,
-            _ => 0.0,
-        };
+        let gen_mu = st
+            .kind
+            .as_ref()
+            .map(|k| k.0.generation_friction())
+            .unwrap_or(0.0);
         let n = st.friction.len();
         set_friction(world, &vec![gen_mu; n]);
         apply_scale(world, &full, exp.scale);
@@ -256,7 +327,7 @@ fn generate_step(world: &mut World) {
     world.insert_resource(st);
 }
 
-/// The Run and Biaxial state machine as the `Control` stage's driver.
+/// The protocol state machine as the `Control` stage's driver.
 pub struct StateMachine;
 
 impl ControlDriver for StateMachine {
@@ -264,7 +335,13 @@ impl ControlDriver for StateMachine {
         protocol_control(world);
     }
     fn measure(&self, world: &mut World) {
-        biaxial::measure(world);
+        let kind = world
+            .get_resource::<ProtocolState>()
+            .and_then(|s| s.kind.clone());
+        match kind {
+            Some(k) => k.0.measure(world),
+            None => biaxial::measure(world, StressSource::Apparatus),
+        }
         world
             .run_system_cached(tracks::record_tracks)
             .expect("record_tracks runs on the world it was built for");
@@ -274,6 +351,9 @@ impl ControlDriver for StateMachine {
 /// Put the protocol's state into the world and make its state machine the
 /// `Control` stage's driver.
 pub fn install(world: &mut World, state: ProtocolState) {
+    if let Some(k) = state.kind.clone() {
+        k.0.install(world);
+    }
     world.insert_resource(state);
     world.insert_resource(ActiveControl(std::sync::Arc::new(StateMachine)));
 }

@@ -24,6 +24,13 @@ pub enum Protocol {
     },
     /// The seed study's biaxial test.
     Biaxial(BiaxialSpec),
+    /// A protocol of the registry by name, e.g.
+    /// `Named(name: "oedometer", params: {"stages": [1e4, 2e4]})`.
+    Named {
+        name: String,
+        #[serde(default)]
+        params: super::registry::ProtocolParams,
+    },
 }
 
 impl Default for Protocol {

@@ -18,7 +18,7 @@ pub fn validate(scene: &Scene, registry: &Registry) -> Result<(), ValidationErro
     c.particles(scene);
     c.walls(&scene.walls);
     c.damping_and_time_step(scene);
-    c.protocol(scene);
+    c.protocol(scene, registry);
     c.output_and_schedule(scene);
     c.systems(scene, registry);
     if c.errs.is_empty() {
@@ -307,7 +307,7 @@ impl Checks<'_> {
         }
     }
 
-    fn protocol(&mut self, scene: &Scene) {
+    fn protocol(&mut self, scene: &Scene, registry: &Registry) {
         match &scene.protocol {
             Protocol::Run { steps, duration } => {
                 if steps.is_none() && duration.is_none() {
@@ -318,6 +318,21 @@ impl Checks<'_> {
                 }
             }
             Protocol::Biaxial(b) => self.biaxial(b, &scene.walls),
+            Protocol::Named { name, params } => {
+                if let Err(e) = registry.protocols.build(name, params) {
+                    self.push(match e {
+                        crate::registry::RegistryError::Unknown { kind, name, known } => {
+                            SceneError::UnknownName {
+                                field: "protocol.name".into(),
+                                kind,
+                                name,
+                                known,
+                            }
+                        }
+                        e => SceneError::invalid("protocol.params", e.to_string()),
+                    });
+                }
+            }
         }
     }
 

@@ -99,8 +99,24 @@ impl Simulation {
     }
 
     fn writes_tracks(&self) -> bool {
-        self.scene.output.tracks
-            && matches!(self.scene.protocol, crate::scene::Protocol::Biaxial(_))
+        self.scene.output.tracks && self.protocol_name() == Some("biaxial")
+    }
+
+    /// The registered name of the protocol after settling (none for `Run`).
+    pub fn protocol_name(&self) -> Option<&str> {
+        self.world.resource::<ProtocolState>().kind_name()
+    }
+
+    /// The protocol's own files (e.g. `stages.csv`) into the run directory.
+    fn write_protocol_outputs(&self) -> Result<(), SimError> {
+        let (Some(dir), Some(k)) = (
+            &self.out_dir,
+            self.world.resource::<ProtocolState>().kind.clone(),
+        ) else {
+            return Ok(());
+        };
+        k.0.write_outputs(&self.world, dir)
+            .map_err(SimError::Output)
     }
 
     /// The complete state as checkpoint file bytes.
@@ -126,6 +142,7 @@ impl Simulation {
             .resource_mut::<TracksWriter>()
             .sync()
             .map_err(SimError::output)?;
+        self.write_protocol_outputs()?;
         let bytes = self.checkpoint_bytes()?;
         Ok(checkpoint::write(&dir, &bytes)?)
     }
@@ -167,9 +184,10 @@ impl Simulation {
             }
             _ => None,
         };
+        let kind = registry.protocols.resolve(&scene.protocol)?;
         crate::protocol::install(
             &mut world,
-            ProtocolState::new(scene.protocol.clone(), expansion, friction),
+            ProtocolState::new(scene.protocol.clone(), kind, expansion, friction),
         );
         world.insert_resource(Observables::default());
         world.insert_resource(HistoryWriter::new(scene.output.history_every));
@@ -322,6 +340,11 @@ impl Simulation {
         self.world.resource::<ProtocolState>().phase
     }
 
+    /// The current phase's name as `history.csv` gives it.
+    pub fn phase_name(&self) -> String {
+        self.world.resource::<ProtocolState>().phase_name()
+    }
+
     pub fn stop_reason(&self) -> Option<String> {
         self.world.resource::<RunControl>().stop.clone()
     }
@@ -415,6 +438,9 @@ impl Simulation {
             last_ck = None;
         }
         progress(self);
+        if let Err(e) = self.write_protocol_outputs() {
+            eprintln!("warning: {e}");
+        }
         let rc = self.world.resource::<RunControl>().clone();
         let wall_seconds = start.elapsed().as_secs_f64();
         let summary = self.run_summary(wall_seconds, cpu0);
@@ -456,7 +482,7 @@ impl Simulation {
         let st = self.world.resource::<ProtocolState>().clone();
         let h = self.world.resource::<HistoryWriter>();
         let obs = self.world.resource::<Observables>().clone();
-        let biaxial = matches!(self.scene.protocol, crate::scene::Protocol::Biaxial(_));
+        let biaxial = st.kind_name() == Some("biaxial");
         let (col_es, col_r) = (h.column("deviatoric_strain"), h.column("stress_ratio"));
         let shear: Vec<(f64, f64)> = match (col_es, col_r) {
             (Some(a), Some(b)) => h
@@ -503,7 +529,7 @@ impl Simulation {
                 serde_json::Value::Null
             }
         };
-        json!({
+        let mut out = json!({
             "scene": self.scene.name,
             "critical_stress_ratio": num(critical),
             "critical_stress_ratio_definition": "mean of sigma1/sigma3 over history rows with 0.15 <= deviatoric_strain <= 0.20",
@@ -522,7 +548,11 @@ impl Simulation {
             "wall_seconds": wall_seconds,
             "verlet_rebuilds": self.world.get_resource::<crate::stages::detect::BroadPhase>().map(|b| b.rebuilds),
             "phase_log": st.log.iter().map(|(s, m)| json!({"step": s, "event": m})).collect::<Vec<_>>(),
-        })
+        });
+        if let (Some(k), Some(map)) = (&st.kind, out.as_object_mut()) {
+            map.extend(k.0.summary(&self.world));
+        }
+        out
     }
 }
 

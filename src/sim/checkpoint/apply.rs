@@ -258,6 +258,12 @@ fn apply_protocol(world: &mut World, p: ProtocolSaved, wall_entity: &[Entity]) -
     b.density = p.density;
     b.last = p.last;
     b.peak_ratio = p.peak_ratio;
+    let kind = st.kind.clone();
+    if let Some(k) = kind
+        && let Err(e) = k.0.load_state(world, &p.custom)
+    {
+        return mismatch(e);
+    }
     Ok(())
 }
 

@@ -34,7 +34,7 @@ impl State {
         let (walls, wall_index) = capture_walls(world);
         let (contacts, row_of) = capture_contacts(world);
         let broad = capture_broad(world.resource::<BroadPhase>(), &row_of)?;
-        let protocol = capture_protocol(world.resource::<ProtocolState>(), &wall_index)?;
+        let protocol = capture_protocol(world, world.resource::<ProtocolState>(), &wall_index)?;
         Ok(State {
             clock: *world.resource::<Clock>(),
             energy: *world.resource::<Energy>(),
@@ -149,7 +149,11 @@ fn capture_broad(bp: &BroadPhase, row_of: &HashMap<Entity, u32>) -> R<BroadState
 }
 
 /// The protocol's state machine, its walls by index.
-fn capture_protocol(st: &ProtocolState, wall_index: &HashMap<Entity, u32>) -> R<ProtocolSaved> {
+fn capture_protocol(
+    world: &World,
+    st: &ProtocolState,
+    wall_index: &HashMap<Entity, u32>,
+) -> R<ProtocolSaved> {
     let walls = match st.biaxial.walls {
         None => None,
         Some(ws) => {
@@ -182,6 +186,11 @@ fn capture_protocol(st: &ProtocolState, wall_index: &HashMap<Entity, u32>) -> R<
         density: b.density,
         last: b.last,
         peak_ratio: b.peak_ratio,
+        custom: st
+            .kind
+            .as_ref()
+            .map(|k| k.0.save_state(world))
+            .unwrap_or_default(),
     })
 }
 

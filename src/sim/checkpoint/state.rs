@@ -251,6 +251,8 @@ pub(super) struct ProtocolSaved {
     pub(super) density: f64,
     pub(super) last: Option<(f64, f64)>,
     pub(super) peak_ratio: f64,
+    /// A registered protocol's own state (`ProtocolKind::save_state`).
+    pub(super) custom: Vec<u8>,
 }
 
 /// The history writer's progress: rows kept in memory, bytes written.
@@ -447,6 +449,7 @@ enum PhaseDef {
     Shear,
     Run,
     Done,
+    Custom(u8),
 }
 
 #[derive(Serialize, Deserialize)]
