@@ -21,7 +21,7 @@ use crate::scene::Scene;
 /// Name of the checkpoint in a run directory.
 pub const FILE_NAME: &str = "checkpoint.bin";
 /// Version of the file layout; a file of another version is refused.
-pub const FORMAT_VERSION: u32 = 5;
+pub const FORMAT_VERSION: u32 = 6;
 const MAGIC: &[u8; 12] = b"GRAINBOXCKPT";
 /// Magic, format version and body length.
 const PREFIX: usize = MAGIC.len() + 4 + 8;

@@ -204,6 +204,7 @@ fn sample_state() -> State {
             density: 2650.0,
             last: Some((nan(2), -0.0)),
             peak_ratio: f64::INFINITY,
+            custom: vec![7, 0, 255],
         },
         observables,
         history: HistorySaved {
