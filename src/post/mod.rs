@@ -8,6 +8,7 @@ pub mod error;
 pub mod plot;
 pub mod reference;
 pub mod report;
+pub mod stages;
 pub mod vtk;
 
 pub use error::{AnalysisError, ReportError};
