@@ -24,9 +24,16 @@ pub struct Point {
 }
 
 impl Point {
-    /// The `--set` arguments of the point's run, the seed last.
+    /// The `--set` arguments of the point's run, the seed last. A point
+    /// runs on one thread (`schedule.threads=1` first) unless its overrides
+    /// set the thread count: the points of a sweep run side by side, and
+    /// the numbers do not depend on the thread count.
     pub fn set_args(&self) -> Vec<String> {
-        let mut v: Vec<String> = self.sets.iter().map(|(p, x)| format!("{p}={x}")).collect();
+        let mut v: Vec<String> = Vec::new();
+        if !self.sets.iter().any(|(p, _)| p == "schedule.threads") {
+            v.push("schedule.threads=1".into());
+        }
+        v.extend(self.sets.iter().map(|(p, x)| format!("{p}={x}")));
         if self.seed_set {
             v.push(format!("seed={}", self.seed));
         }
