@@ -114,6 +114,12 @@ fn three_point_sweep_tabulates_each_runs_summary() {
     assert!(out.join("sweep.ron").is_file());
     let (header, rows) = read_table(&out.join("sweep.csv"));
     assert_eq!(rows.len(), 3, "{header:?}");
+    // report.html lists every point, linking its run's report.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    for r in &rows {
+        let link = format!("<a href=\"runs/{n}/report.html\">{n}</a>", n = r["name"]);
+        assert!(html.contains(&link), "{link} not in report.html");
+    }
     for col in [
         "name",
         "scene",

@@ -11,6 +11,7 @@
 //! run again finishes only what is missing.
 pub mod exec;
 pub mod points;
+pub mod report;
 pub mod slurm;
 pub mod spec;
 pub mod study;
@@ -122,6 +123,9 @@ pub fn run(
         on_event(ev, all);
     });
     table::write(&table, &points, &outcomes, &runs)?;
+    if let Err(e) = report::write(&opts.out, &loaded.resolved().name, &points, &outcomes) {
+        eprintln!("warning: {}: {e}", opts.out.join("report.html").display());
+    }
     drop(lock);
     if let Some(e) = table_error {
         eprintln!("warning: {e}");
