@@ -389,25 +389,39 @@ fn malformed_sweep_files_give_line_and_column() {
 }
 
 #[test]
-fn the_study_sweeps_list_fifteen_named_points() {
-    for (file, first) in [
+fn the_study_sweeps_list_their_named_points() {
+    // The quick matrix: 5 models × 3 pressures; the full one adds seeds 2, 3
+    // and I = 1e-4 for the two Hertz–Mindlin models at 39.2 kPa.
+    for (file, first, count) in [
         (
             "scenes/study/seed_study_quick.ron",
             "quick_disks_hertz_19.6kPa_s1",
+            "15 points",
         ),
         (
             "scenes/study/seed_study.ron",
             "biaxial_disks_hertz_19.6kPa_s1",
+            "21 points",
         ),
     ] {
         let o = grainbox(&["sweep", file, "--dry-run"]);
         assert!(o.status.success(), "{file}: {}", text(&o.stderr));
         let s = text(&o.stdout);
-        assert!(s.contains("15 points"), "{s}");
+        assert!(s.contains(count), "{s}");
         assert!(s.starts_with(first), "{s}");
         assert!(
             s.contains("_39.2kPa_s1") && s.contains("hexagons_linear_58.8kPa_s1"),
             "{s}"
         );
+        assert!(s.contains("--set schedule.threads=1"), "{s}");
     }
+    let o = grainbox(&["sweep", "scenes/study/seed_study.ron", "--dry-run"]);
+    let s = text(&o.stdout);
+    for name in [
+        "biaxial_hexagons_hertz_39.2kPa_s3",
+        "biaxial_disks_hertz_39.2kPa_I1e-4_s1",
+    ] {
+        assert!(s.contains(name), "{name}: {s}");
+    }
+    assert!(!s.contains("biaxial_disks_linear_39.2kPa_s2"), "{s}");
 }

@@ -8,7 +8,7 @@ use std::path::Path;
 use super::dataset::{Curves, load_curves};
 use super::numerics::ConvergenceCheck;
 use super::observables::label;
-use super::{DiagnoseError, Diagnosis, Gain, Prediction};
+use super::{DiagnoseError, Diagnosis, Gain, ObservableGain, Prediction};
 use crate::post::ReportError;
 use crate::post::analysis::io::write_atomic;
 use crate::post::plot::{self, Curve};
@@ -281,8 +281,18 @@ fn html_gain(h: &mut String, c: &str, g: &Gain, after_check: bool) {
             );
         }
     }
-    h.push_str("</table>\n<table><tr><th>observable</th><th>test</th><th>data</th><th>model</th><th>extended</th><th>z before</th><th>z after</th></tr>\n");
-    for o in &g.all.per_observable {
+    h.push_str("</table>\n");
+    observable_table(h, &g.all.per_observable, ["model", "extended"]);
+}
+
+/// Per observable: data, the model before and after, and their z scores.
+fn observable_table(h: &mut String, rows: &[ObservableGain], heads: [&str; 2]) {
+    let _ = writeln!(
+        h,
+        "<table><tr><th>observable</th><th>test</th><th>data</th><th>{}</th><th>{}</th><th>z before</th><th>z after</th></tr>",
+        heads[0], heads[1]
+    );
+    for o in rows {
         let _ = writeln!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:+.2}</td><td>{:+.2}</td></tr>",
@@ -377,21 +387,7 @@ fn html_predictions(h: &mut String, preds: &[Prediction]) {
                 "higher"
             }
         );
-        h.push_str("<table><tr><th>observable</th><th>test</th><th>data</th><th>model before</th><th>model after</th><th>z before</th><th>z after</th></tr>\n");
-        for o in &g.per_observable {
-            let _ = writeln!(
-                h,
-                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:+.2}</td><td>{:+.2}</td></tr>",
-                esc(label(&o.observable)),
-                esc(&o.test),
-                num(o.data),
-                num(o.model),
-                num(o.extended),
-                o.z_before,
-                o.z_after
-            );
-        }
-        h.push_str("</table>\n");
+        observable_table(h, &g.per_observable, ["model before", "model after"]);
         for n in &p.notes {
             let _ = writeln!(h, "<p>{}</p>", esc(n));
         }

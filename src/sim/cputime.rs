@@ -41,12 +41,17 @@ mod tests {
             return; // not Linux
         };
         let s0 = super::stat_cpu_seconds();
-        // Spin until the clock has seen 0.1 s of work (or 30 s of wall time
-        // pass: on a loaded machine this thread may get little of a core).
+        let stat_grown = |s0: Option<f64>| match (s0, super::stat_cpu_seconds()) {
+            (Some(a), Some(b)) => b - a,
+            _ => f64::INFINITY, // no stat source: nothing to check
+        };
+        // Spin until both clocks have seen 0.1 s of work (or 30 s of wall
+        // time pass: on a loaded machine this thread may get little of a
+        // core, and the 10 ms source is updated at the scheduler's ticks).
         let mut x = 0u64;
         let start = std::time::Instant::now();
         let mut t1 = t0;
-        while t1 - t0 < 0.1 && start.elapsed().as_secs() < 30 {
+        while (t1 - t0 < 0.1 || stat_grown(s0) < 0.1) && start.elapsed().as_secs() < 30 {
             for _ in 0..100_000 {
                 x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
             }
@@ -56,8 +61,10 @@ mod tests {
         assert!(t1 - t0 >= 0.1, "{t0} -> {t1}");
         // The 10 ms source sees the same work (this thread lives throughout,
         // so it counts in both).
-        if let (Some(s0), Some(s1)) = (s0, super::stat_cpu_seconds()) {
-            assert!(s1 - s0 > 0.05, "stat: {s0} -> {s1}");
-        }
+        assert!(
+            stat_grown(s0) >= 0.1,
+            "stat: {s0:?} grew by {}",
+            stat_grown(s0)
+        );
     }
 }
