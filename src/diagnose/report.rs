@@ -178,11 +178,7 @@ fn html_mismatches(h: &mut String, d: &Diagnosis) {
 fn html_causes(h: &mut String, d: &Diagnosis) {
     h.push_str("<h2>Candidate causes</h2>\n<table><tr><th>rank</th><th>extension</th><th>kind</th><th>calibrated parameters</th><th>runs</th><th>χ² after</th><th>explained</th><th>score</th></tr>\n");
     for c in &d.causes {
-        let params: Vec<String> = c
-            .params
-            .iter()
-            .map(|(k, v)| format!("{k} = {}", num(*v)))
-            .collect();
+        let params = params_text(&c.params);
         let _ = writeln!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
@@ -195,7 +191,7 @@ fn html_causes(h: &mut String, d: &Diagnosis) {
             c.kind.label(),
             esc(&match &c.error {
                 Some(e) => format!("not evaluated: {e}"),
-                None => params.join(", "),
+                None => params.clone(),
             }),
             c.runs,
             num(c.misfit_after),
@@ -245,11 +241,7 @@ fn html_causes(h: &mut String, d: &Diagnosis) {
 /// tests, and per observable; `after_check`: recommended as the best non-numerical cause,
 /// after the convergence check.
 fn html_gain(h: &mut String, c: &str, g: &Gain, after_check: bool) {
-    let params: Vec<String> = g
-        .params
-        .iter()
-        .map(|(k, v)| format!("{k} = {}", num(*v)))
-        .collect();
+    let params = params_text(&g.params);
     let _ = writeln!(
         h,
         "<h2>{}: {} ({})</h2>",
@@ -259,7 +251,7 @@ fn html_gain(h: &mut String, c: &str, g: &Gain, after_check: bool) {
             "Chosen extension"
         },
         esc(c),
-        esc(&params.join(", "))
+        esc(&params)
     );
     h.push_str(
         "<table><tr><th>tests</th><th>χ² before</th><th>χ² after</th><th>reduction</th></tr>\n",
@@ -308,19 +300,24 @@ fn observable_table(h: &mut String, rows: &[ObservableGain], heads: [&str; 2]) {
     h.push_str("</table>\n");
 }
 
-/// The convergence check, leading the report when a numerical candidate ranks first.
-fn html_convergence(h: &mut String, c: &ConvergenceCheck) {
-    let params: Vec<String> = c
-        .params
+/// Calibrated parameters as `name = value, …`.
+fn params_text(params: &std::collections::BTreeMap<String, f64>) -> String {
+    params
         .iter()
         .map(|(k, v)| format!("{k} = {}", num(*v)))
-        .collect();
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The convergence check, leading the report when a numerical candidate ranks first.
+fn html_convergence(h: &mut String, c: &ConvergenceCheck) {
+    let params = params_text(&c.params);
     let _ = writeln!(
         h,
         "<h2>Convergence check</h2>\n<p class=\"bad\"><strong>{}.</strong></p>\n<p>The candidate ranked first is numerical: <code>{}</code> ({}) explains {:.0} % of the misfit. A numerical setting that changes the answer says the model's response depends on its numerics, not what the material lacks, so it is not recommended. The model as it is, with one numerical setting changed (χ² on the calibration test(s), model as is: {}):</p>",
         esc(&c.verdict),
         esc(&c.numerical_candidate),
-        esc(&params.join(", ")),
+        esc(&params),
         100.0 * c.explained_fraction,
         num(c.misfit_before)
     );
@@ -354,18 +351,14 @@ fn html_convergence(h: &mut String, c: &ConvergenceCheck) {
 fn html_predictions(h: &mut String, preds: &[Prediction]) {
     h.push_str("<h2>Held-out prediction</h2>\n<p>The chosen extension with its calibrated parameters, unchanged, applied to other models and scored against their own data.</p>\n");
     for p in preds {
-        let params: Vec<String> = p
-            .params
-            .iter()
-            .map(|(k, v)| format!("{k} = {}", num(*v)))
-            .collect();
+        let params = params_text(&p.params);
         let _ = writeln!(
             h,
             "<h3>Model <code>{}</code> against <code>{}</code>, with {} ({})</h3>",
             esc(&p.model_name),
             esc(&p.dataset_name),
             esc(&p.extension),
-            esc(&params.join(", "))
+            esc(&params)
         );
         let Some(g) = &p.gain else {
             let _ = writeln!(
